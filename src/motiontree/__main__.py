@@ -1,0 +1,3 @@
+from motiontree.cli import main
+
+main()

@@ -1,0 +1,21 @@
+"""The ``motiontree`` command. Thin: it parses arguments and calls the layers.
+
+Each command group lives in its own module and registers itself on ``app`` when imported.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from motiontree.cli import bvh as _bvh  # noqa: F401  (registers commands)
+from motiontree.cli._app import app
+from motiontree.errors import InputError
+
+
+def main() -> None:
+    """Entry point: run the app; a user error prints one line and exits with code 2."""
+    try:
+        app()
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
