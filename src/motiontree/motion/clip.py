@@ -112,7 +112,7 @@ class Clip:
 
     @property
     def turn_rad(self) -> float:
-        """Heading change over the clip, radians (positive toward +X, i.e. a right turn)."""
+        """Heading change over the clip, radians; positive turns toward +X, which is the avatar's left."""
         return float(self.end_pose[2])
 
 
