@@ -1,3 +1,150 @@
 """Hypothesis strategies shared by the test modules, one section per area."""
 
 from __future__ import annotations
+
+# collision
+import math
+
+import numpy as np
+from hypothesis import strategies as st
+
+from motiontree.motion.clip import DEFAULT_MARGINS, Clip, ClipSet
+
+
+def make_clip_from_positions(
+    name: str, positions: np.ndarray, end_pose: np.ndarray, fps: float = 30.0
+) -> Clip:
+    """A clip straight from clip-frame joint positions ``(F, J, 3)`` metres (chain skeleton,
+    identity rotations), with per-frame AABBs grown by the default body margins."""
+    f, j = positions.shape[:2]
+    m = DEFAULT_MARGINS
+    lo = positions.min(axis=1).astype(np.float64)
+    hi = positions.max(axis=1).astype(np.float64)
+    lo[:, [0, 2]] -= m.side_m
+    hi[:, [0, 2]] += m.side_m
+    lo[:, 1] = np.maximum(lo[:, 1] - m.bottom_m, 0.0)
+    hi[:, 1] += m.top_m
+    rot = np.zeros((f, j, 4))
+    rot[..., 0] = 1.0
+    track = np.column_stack(
+        (positions[:, 0, 0], positions[:, 0, 2], np.linspace(0.0, end_pose[2], f, endpoint=False))
+    )
+    return Clip(
+        name=name,
+        fps=fps,
+        joint_names=tuple(f"j{i}" for i in range(j)),
+        parents=np.arange(-1, j - 1, dtype=np.int64),
+        positions=positions.astype(np.float32),
+        rotations=rot,
+        translations=np.zeros((f, j, 3)),
+        root_track=track.astype(np.float64),
+        end_pose=np.asarray(end_pose, dtype=np.float64),
+        aabb=np.concatenate((lo, hi), axis=1),
+        source="test",
+    )
+
+
+def random_walk_clip(
+    rng: np.random.Generator, name: str, n_frames: int, n_joints: int, quantum: float = 0.0
+) -> Clip:
+    """A plausible clip: joints scattered around a body that walks forward while turning.
+
+    The root (joint 0) starts over the origin facing +Z. ``quantum > 0`` snaps positions to
+    multiples of it so that boxes on the same lattice can touch the avatar exactly.
+    """
+    speed = rng.uniform(0.0, 2.0)  # m/s
+    turn = rng.uniform(-math.pi / 2, math.pi / 2)  # over the whole clip
+    lateral = rng.uniform(-0.5, 0.5)  # m/s, side steps
+    top = rng.uniform(0.9, 1.8)  # crouching to standing height of the head
+    dt = 1.0 / 30.0
+    body = np.column_stack(
+        (
+            rng.uniform(-0.3, 0.3, n_joints),
+            rng.uniform(0.0, top, n_joints),
+            rng.uniform(-0.3, 0.3, n_joints),
+        )
+    )
+    body[0] = (0.0, 0.9 * top / 1.8, 0.0)
+    swing = rng.uniform(-0.3, 0.3, n_joints)
+    swing[0] = 0.0
+    t = np.arange(n_frames + 1) * dt
+    heading = turn * t / (n_frames * dt)
+    c, s = np.cos(heading), np.sin(heading)
+    vx = lateral * c + speed * s
+    vz = -lateral * s + speed * c
+    rx = np.concatenate(([0.0], np.cumsum(vx[:-1]) * dt))
+    rz = np.concatenate(([0.0], np.cumsum(vz[:-1]) * dt))
+    phase = np.sin(2 * math.pi * t[:n_frames] / 0.5)
+    bz = body[None, :, 2] + swing[None, :] * phase[:, None]
+    bx = np.broadcast_to(body[None, :, 0], bz.shape)
+    pos = np.empty((n_frames, n_joints, 3))
+    pos[..., 0] = rx[:n_frames, None] + bx * c[:n_frames, None] + bz * s[:n_frames, None]
+    pos[..., 1] = body[None, :, 1]
+    pos[..., 2] = rz[:n_frames, None] - bx * s[:n_frames, None] + bz * c[:n_frames, None]
+    if quantum > 0:
+        pos = np.round(pos / quantum) * quantum
+    pos[0, 0, [0, 2]] = 0.0
+    return make_clip_from_positions(name, pos, np.array([rx[-1], rz[-1], heading[-1]]))
+
+
+@st.composite
+def clip_sets(
+    draw: st.DrawFn, max_clips: int = 4, max_frames: int = 12, max_joints: int = 8
+) -> ClipSet:
+    """Small random clip sets, sometimes on a 1/8 m lattice (exact touching cases)."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    n_clips = draw(st.integers(1, max_clips))
+    quantum = draw(st.sampled_from([0.0, 0.125]))
+    rng = np.random.default_rng(seed)
+    clips = [
+        random_walk_clip(
+            rng,
+            f"c{i}",
+            draw(st.integers(1, max_frames)),
+            draw(st.integers(2, max_joints)),
+            quantum,
+        )
+        for i in range(n_clips)
+    ]
+    return ClipSet.from_clips(clips)
+
+
+@st.composite
+def obstacle_boxes(draw: st.DrawFn, half_extent_m: float = 4.0, max_boxes: int = 12) -> np.ndarray:
+    """``(B, 6)`` boxes around the origin: walls and pillars on the ground, low beams and
+    table tops above it, and boxes high overhead; corners on a 1/8 m lattice or free."""
+    n = draw(st.integers(0, max_boxes))
+    lattice = draw(st.booleans())
+    rows = []
+    for _ in range(n):
+        if lattice:
+            q = st.integers(-8 * int(half_extent_m), 8 * int(half_extent_m)).map(lambda v: v / 8)
+            x0, z0 = draw(q), draw(q)
+            w = draw(st.integers(0, 16)) / 8
+            d = draw(st.integers(0, 16)) / 8
+        else:
+            coord = st.floats(-half_extent_m, half_extent_m, allow_nan=False)
+            x0, z0 = draw(coord), draw(coord)
+            w = draw(st.floats(0.0, 2.0, allow_nan=False))
+            d = draw(st.floats(0.0, 2.0, allow_nan=False))
+        kind = draw(st.sampled_from(["ground", "beam", "high"]))
+        if kind == "ground":
+            y0, y1 = 0.0, draw(st.sampled_from([0.3, 0.8, 2.5]))
+        elif kind == "beam":
+            y0 = draw(st.sampled_from([0.75, 1.0, 1.25, 1.5]))
+            y1 = y0 + 0.25
+        else:
+            y0, y1 = 2.5, 3.0
+        rows.append((x0, y0, z0, x0 + w, y1, z0 + d))
+    return np.array(rows, dtype=np.float64).reshape(-1, 6)
+
+
+@st.composite
+def ground_poses(draw: st.DrawFn, n: int, half_extent_m: float = 4.0) -> np.ndarray:
+    """``(n, 3)`` poses near the origin; headings often multiples of 90 degrees."""
+    coord = st.floats(-half_extent_m, half_extent_m, allow_nan=False)
+    heading = st.one_of(
+        st.sampled_from([0.0, math.pi / 2, math.pi, -math.pi / 2]),
+        st.floats(-2 * math.pi, 2 * math.pi, allow_nan=False),
+    )
+    return np.array([(draw(coord), draw(coord), draw(heading)) for _ in range(n)])
