@@ -148,3 +148,43 @@ def ground_poses(draw: st.DrawFn, n: int, half_extent_m: float = 4.0) -> np.ndar
         st.floats(-2 * math.pi, 2 * math.pi, allow_nan=False),
     )
     return np.array([(draw(coord), draw(coord), draw(heading)) for _ in range(n)])
+
+
+# graph
+
+_TINY_CLIPSETS: dict[int, ClipSet] = {}
+
+
+def tiny_clipset(n: int) -> ClipSet:
+    """``n`` two-frame clips ``c0 .. c{n-1}`` on one three-joint chain (cached per ``n``)."""
+    if n not in _TINY_CLIPSETS:
+        clips = []
+        for i in range(n):
+            pos = np.array([[[0, 0.9, 0], [0, 1.2, 0], [0, 1.5, 0.1 * i]]] * 2, dtype=np.float32)
+            clips.append(
+                Clip(
+                    name=f"c{i}",
+                    fps=30.0,
+                    joint_names=("a", "b", "c"),
+                    parents=np.array([-1, 0, 1], dtype=np.int64),
+                    positions=pos,
+                    rotations=np.tile([1.0, 0.0, 0.0, 0.0], (2, 3, 1)),
+                    translations=np.zeros((2, 3, 3)),
+                    root_track=np.zeros((2, 3)),
+                    end_pose=np.array([0.0, 0.1, 0.0]),
+                    aabb=np.tile([-0.1, 0.0, -0.1, 0.1, 1.6, 0.1 + 0.1 * i], (2, 1)),
+                    tags=frozenset({"even" if i % 2 == 0 else "odd"}),
+                    source="test",
+                )
+            )
+        _TINY_CLIPSETS[n] = ClipSet.from_clips(clips)
+    return _TINY_CLIPSETS[n]
+
+
+@st.composite
+def graph_edges(draw: st.DrawFn, max_clips: int = 9) -> tuple[int, list[tuple[int, int]]]:
+    """A clip count ``n`` and a random directed edge list over ``0 .. n-1`` (self-loops and
+    repeats allowed), sparse or dense."""
+    n = draw(st.integers(1, max_clips))
+    pair = st.tuples(st.integers(0, n - 1), st.integers(0, n - 1))
+    return n, draw(st.lists(pair, max_size=3 * n))

@@ -8,6 +8,7 @@ from __future__ import annotations
 import sys
 
 from motiontree.cli import bvh as _bvh  # noqa: F401  (registers commands)
+from motiontree.cli import graph as _graph  # noqa: F401
 from motiontree.cli._app import app
 from motiontree.errors import InputError
 

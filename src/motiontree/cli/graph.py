@@ -1,0 +1,98 @@
+"""``motiontree graph ...``: check, show and export motion graphs (spec files or built-ins)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from motiontree.cli._app import app
+from motiontree.errors import InputError
+from motiontree.graph import MotionGraph, check_spec, load_graph
+
+graph_app = typer.Typer(
+    help="Check, show and export motion graphs (a TOML spec file or builtin:default).",
+    no_args_is_help=True,
+)
+app.add_typer(graph_app, name="graph")
+
+SPEC_HELP = "A graph spec TOML file, or builtin:default."
+
+
+def summary(graph: MotionGraph) -> str:
+    """One line: name, clip and transition counts, total clip time, connectivity."""
+    total_s = float(np.sum(graph.clipset.n_frames)) / graph.clipset.fps
+    connected = "strongly connected" if graph.is_strongly_connected() else "not strongly connected"
+    return (
+        f"{graph.name}: {graph.n_clips} clips, {graph.n_edges()} transitions, "
+        f"{total_s:.1f} s of motion at {graph.clipset.fps:g} fps, {connected}"
+    )
+
+
+@graph_app.command("check")
+def check(spec: str = typer.Argument(..., help=SPEC_HELP)) -> None:
+    """Validate a graph: print a summary (exit 0) or every problem, one per line (exit 2)."""
+    graph, problems = check_spec(spec)
+    if problems:
+        for p in problems:
+            typer.echo(str(p))
+        n_err = sum(p.severity == "error" for p in problems)
+        typer.echo(f"{spec}: {n_err} errors, {len(problems) - n_err} warnings")
+        raise typer.Exit(2)
+    assert graph is not None
+    typer.echo(f"ok: {summary(graph)}")
+
+
+@graph_app.command("show")
+def show(spec: str = typer.Argument(..., help=SPEC_HELP)) -> None:
+    """Print a table of the graph's clips and their successors."""
+    graph = load_graph(spec)
+    table = Table(title=summary(graph))
+    for col, justify in (
+        ("clip", "left"),
+        ("frames", "right"),
+        ("duration s", "right"),
+        ("displacement m", "right"),
+        ("turn deg", "right"),
+        ("tags", "left"),
+        ("successors", "left"),
+    ):
+        table.add_column(col, justify=justify)  # type: ignore[arg-type]
+    for c, clip in enumerate(graph.clipset.clips):
+        table.add_row(
+            clip.name,
+            str(clip.n_frames),
+            f"{clip.duration_s:.2f}",
+            f"{float(np.hypot(*clip.displacement)):.2f}",
+            f"{math.degrees(clip.turn_rad):+.0f}",
+            ", ".join(sorted(clip.tags)),
+            ", ".join(graph.names[s] for s in graph.successors(c)) or "(none)",
+        )
+    Console(width=160).print(table)
+
+
+@graph_app.command("export")
+def export(
+    spec: str = typer.Argument(..., help=SPEC_HELP),
+    dot: bool = typer.Option(False, "--dot", help="Write Graphviz DOT text."),
+    out: Path | None = typer.Option(None, "--out", help="Write to this file, not stdout."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing --out file."),
+) -> None:
+    """Export a graph (DOT) to stdout or a file."""
+    if not dot:
+        raise InputError("choose an export format: --dot")
+    if out is not None and out.exists() and not force:
+        raise InputError("exists; pass --force to overwrite it", path=str(out))
+    text = load_graph(spec).to_dot()
+    if out is None:
+        typer.echo(text, nl=False)
+        return
+    try:
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc.strerror}", path=str(out)) from None
+    typer.echo(f"wrote {out}")

@@ -1,0 +1,52 @@
+"""The built-in motion graphs, made from the built-in procedural motion library.
+
+Glossary:
+- Every built-in clip starts and ends in one of a few shared boundary poses (standing,
+  mid-gait walking, crouching). A clip may follow another when the first's end boundary is
+  the second's start boundary, so built-in transitions need no blending.
+- ``builtin:default`` joins each clip to every clip (itself included) whose start boundary
+  matches its end boundary, found by boundary pose distance (metres, mean over joints).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+
+from motiontree.errors import InputError
+from motiontree.graph.model import Boundary, MotionGraph, boundary_distances, boundary_from_motion
+from motiontree.graph.spec import DEFAULTS
+from motiontree.motion.clip import ClipSet
+
+BUILTIN_GRAPHS = ("default",)
+
+
+@cache
+def builtin_boundaries() -> tuple[Boundary, ...]:
+    """Boundary poses of the built-in clips, in ``builtin_clips()`` order."""
+    from motiontree.motion import library
+
+    motions = library.builtin_motions()
+    return tuple(
+        boundary_from_motion(motions[c.name], 0, motions[c.name].n_frames - 1, c)
+        for c in library.builtin_clips()
+    )
+
+
+@cache
+def builtin_graph(name: str = "default") -> MotionGraph:
+    """The built-in graph called ``name`` (see ``BUILTIN_GRAPHS``); ``InputError`` if unknown."""
+    if name not in BUILTIN_GRAPHS:
+        raise InputError(
+            f"unknown built-in graph {name!r}; built-in graphs are: "
+            + ", ".join(f"builtin:{g}" for g in BUILTIN_GRAPHS)
+        )
+    from motiontree.motion import library
+
+    clipset = ClipSet.from_clips(library.builtin_clips())
+    dist = boundary_distances(builtin_boundaries())
+    edges = np.argwhere(dist < DEFAULTS.builtin_match_m)
+    return MotionGraph.from_edges(
+        clipset, edges, name="built-in default graph", source=f"builtin:{name}"
+    )

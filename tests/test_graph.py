@@ -1,0 +1,549 @@
+"""Motion graph: the CSR model, boundary pose distances, spec files, validation, built-ins, CLI."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from motiontree.errors import InputError
+from motiontree.graph import (
+    MotionGraph,
+    Take,
+    boundary_distances,
+    boundary_from_motion,
+    build_graph,
+    load_graph,
+    parse_spec,
+    read_take,
+    validate_graph,
+)
+from motiontree.motion.bvh import read_bvh, write_bvh
+from motiontree.motion.clip import ClipSet, clip_from_motion
+from motiontree.motion.quat import quat_about_axis, quat_identity
+from motiontree.motion.skeleton import Motion
+from strategies import graph_edges, tiny_clipset
+
+# ---------------------------------------------------------------------------- hand-made motions
+
+_JOINTS = ["hips", "spine", "head", "lhip", "lknee", "lfoot", "rhip", "rknee", "rfoot"]
+_PARENTS = np.array([-1, 0, 1, 0, 3, 4, 0, 6, 7], dtype=np.int64)
+_OFFSETS = np.array(
+    [
+        [0, 0, 0],
+        [0, 0.3, 0],
+        [0, 0.3, 0],
+        [0.1, 0, 0],
+        [0, -0.45, 0],
+        [0, -0.45, 0],
+        [-0.1, 0, 0],
+        [0, -0.45, 0],
+        [0, -0.45, 0],
+    ],
+    dtype=np.float64,
+)
+
+
+def gait_motion(
+    n_frames: int = 30,
+    speed: float = 1.4,
+    turn_rad: float = 0.0,
+    swing_rad: float = 0.4,
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    fps: float = 30.0,
+    joints: list[str] | None = None,
+) -> Motion:
+    """A cyclic stick-figure gait of ``n_frames`` frames plus the end frame.
+
+    Local joint rotations repeat after ``n_frames`` frames, so the end frame has the same
+    body pose as frame 0: its end boundary equals its start boundary. The legs start apart
+    (the cycle starts at the swing's extreme), so a ``swing_rad=0`` stand differs from it.
+    """
+    f = n_frames + 1
+    t = np.arange(f)
+    phase = 2 * np.pi * t / n_frames + np.pi / 2
+    heading = start[2] + turn_rad * t / n_frames
+    step = speed / fps
+    x = start[0] + np.concatenate(([0.0], np.cumsum(step * np.sin(heading[:-1]))))
+    z = start[1] + np.concatenate(([0.0], np.cumsum(step * np.cos(heading[:-1]))))
+    rot = quat_identity((f, len(_JOINTS)))
+    rot[:, 0] = quat_about_axis("Y", heading)
+    rot[:, 3] = quat_about_axis("X", swing_rad * np.sin(phase))
+    rot[:, 6] = quat_about_axis("X", -swing_rad * np.sin(phase))
+    rot[:, 4] = quat_about_axis("X", 0.2 * swing_rad * (1 + np.cos(phase)))
+    rot[:, 7] = quat_about_axis("X", 0.2 * swing_rad * (1 - np.cos(phase)))
+    trans = np.broadcast_to(_OFFSETS, (f, len(_JOINTS), 3)).copy()
+    trans[:, 0] = np.stack((x, np.full(f, 0.95), z), axis=1)
+    channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")]
+    channels += [("Zrotation", "Xrotation", "Yrotation")] * (len(_JOINTS) - 1)
+    return Motion(
+        joint_names=list(joints or _JOINTS),
+        parents=_PARENTS.copy(),
+        offsets=_OFFSETS.copy(),
+        channels=channels,
+        fps=fps,
+        rotations=rot,
+        translations=trans,
+        name="gait",
+    )
+
+
+def stand_motion(n_frames: int = 20, **kw: object) -> Motion:
+    return gait_motion(n_frames, speed=0.0, swing_rad=0.0, **kw)  # type: ignore[arg-type]
+
+
+def whole_clip(motion: Motion, name: str, tags: tuple[str, ...] = ()) -> tuple:
+    clip = clip_from_motion(motion, 0, motion.n_frames - 1, name, tags)
+    return clip, boundary_from_motion(motion, 0, motion.n_frames - 1, clip)
+
+
+def graph_of(n: int, edges: list[tuple[int, int]], blend: list[int] | None = None) -> MotionGraph:
+    return MotionGraph.from_edges(tiny_clipset(n), edges, blend, name="test")
+
+
+# ---------------------------------------------------------------------------- model
+
+
+def test_from_edges_builds_sorted_unique_successors_and_matching_predecessors() -> None:
+    """Repeated edges collapse, successor lists are ascending, predecessors mirror them."""
+    g = graph_of(4, [(2, 1), (0, 3), (0, 1), (0, 3), (3, 0), (1, 1)], blend=[1, 2, 3, 9, 4, 5])
+    assert g.n_edges() == 5
+    assert g.successors(0).tolist() == [1, 3]
+    assert g.successors(2).tolist() == [1]
+    assert g.predecessors(1).tolist() == [0, 1, 2]
+    assert g.predecessors(2).tolist() == []
+    assert g.dead_ends().tolist() == []
+    # the repeated edge 0 -> 3 keeps the longer blend
+    e = {tuple(map(int, ab)): int(b) for ab, b in zip(g.edges(), g.blend_frames, strict=True)}
+    assert e[(0, 3)] == 9 and e[(1, 1)] == 5
+
+
+def test_graph_rejects_malformed_csr_arrays() -> None:
+    """Offsets that do not cover the successor array, or indices out of range, are refused."""
+    cs = tiny_clipset(3)
+    with pytest.raises(ValueError, match="succ_offset"):
+        MotionGraph(cs, np.array([0, 1, 2]), np.array([0, 1]))
+    with pytest.raises(ValueError, match="successor indices"):
+        MotionGraph(cs, np.array([0, 1, 1, 1]), np.array([5]))
+    with pytest.raises(ValueError, match="blend_frames"):
+        MotionGraph(cs, np.array([0, 1, 1, 1]), np.array([1]), blend_frames=np.array([1, 2]))
+
+
+def test_subgraph_keeps_only_edges_between_kept_clips_with_their_blends() -> None:
+    """Indices are renumbered in the original order and names follow their clips."""
+    g = graph_of(5, [(0, 1), (1, 3), (3, 0), (3, 4), (4, 2), (2, 2)], blend=[1, 2, 3, 4, 5, 6])
+    sub = g.subgraph(["c3", "c0", "c1"])
+    assert sub.names == ("c0", "c1", "c3")
+    pairs = {(sub.names[a], sub.names[b]): int(bl) for (a, b), bl in
+             zip(sub.edges(), sub.blend_frames, strict=True)}
+    assert pairs == {("c0", "c1"): 1, ("c1", "c3"): 2, ("c3", "c0"): 3}
+    assert sub.clipset.n_frames.tolist() == [g.clipset.n_frames[i] for i in (0, 1, 3)]
+
+
+def test_largest_scc_finds_the_biggest_cycle_and_prefers_the_lowest_index_on_ties() -> None:
+    """Two 2-cycles tie; a 3-cycle beats them; single clips form their own components."""
+    g = graph_of(7, [(0, 1), (1, 0), (2, 3), (3, 2), (1, 2), (6, 6)])
+    assert g.largest_scc().tolist() == [0, 1]
+    g = graph_of(7, [(0, 1), (1, 0), (4, 5), (5, 6), (6, 4), (1, 4)])
+    assert g.largest_scc().tolist() == [4, 5, 6]
+    assert not g.is_strongly_connected()
+    assert g.subgraph(g.largest_scc()).is_strongly_connected()
+
+
+def test_to_dot_lists_every_clip_and_edge_and_escapes_quotes() -> None:
+    """Each edge is one arrow line; blends label the arrows; quotes in names are escaped."""
+    cs = tiny_clipset(3)
+    clips = [replace(c, name=n) for c, n in zip(cs.clips, ['say "hi"', "b", "c"], strict=True)]
+    g = MotionGraph.from_edges(ClipSet.from_clips(clips), [(0, 1), (1, 2), (2, 0)], [0, 6, 0])
+    dot = g.to_dot()
+    assert dot.startswith('digraph "motion graph" {')
+    assert '"say \\"hi\\"" -> "b";' in dot
+    assert '"b" -> "c" [label="6f"];' in dot
+    assert dot.count("->") == 3
+    assert dot.rstrip().endswith("}")
+
+
+def test_to_networkx_mirrors_nodes_and_edges() -> None:
+    """The networkx export (optional dependency) has the same nodes, edges and blends."""
+    nx = pytest.importorskip("networkx", reason="networkx is optional and not installed")
+    g = graph_of(3, [(0, 1), (1, 2), (2, 0)], [1, 2, 3])
+    ng = g.to_networkx()
+    assert isinstance(ng, nx.DiGraph)
+    assert set(ng.edges) == {("c0", "c1"), ("c1", "c2"), ("c2", "c0")}
+    assert ng.edges["c1", "c2"]["blend_frames"] == 2
+
+
+def _reach(n: int, edges: list[tuple[int, int]]) -> np.ndarray:
+    """Reachability ``(n, n)`` bool by repeated boolean matrix products (paths of length >= 1)."""
+    a = np.zeros((n, n), dtype=bool)
+    for x, y in edges:
+        a[x, y] = True
+    r = a.copy()
+    for _ in range(n):
+        r = r | ((r.astype(int) @ a.astype(int)) > 0)
+    return r
+
+
+@settings(max_examples=80)
+@given(graph_edges())
+def test_random_graphs_prune_to_strongly_connected_and_report_dead_ends(
+    case: tuple[int, list[tuple[int, int]]],
+) -> None:
+    """Pruning to the largest SCC leaves a strongly connected graph that no bigger SCC beats;
+    every clip without successors is reported as a dead end; predecessors mirror successors."""
+    n, edges = case
+    g = graph_of(n, edges)
+    reach = _reach(n, edges)
+    keep = g.largest_scc()
+    sub = g.subgraph(keep)
+    n_comp, _ = sub.strong_components()
+    assert n_comp == 1
+    # oracle: i and j share a component when each reaches the other (or i == j)
+    mutual = (reach & reach.T) | np.eye(n, dtype=bool)
+    biggest = int(mutual.sum(axis=1).max())
+    assert len(keep) == biggest
+    assert all(mutual[keep[0], k] for k in keep)
+    if len(keep) > 1 or reach[keep[0], keep[0]]:
+        assert sub.is_strongly_connected()
+    no_succ = {f"c{i}" for i in range(n) if not any(a == i for a, _ in edges)}
+    problems = validate_graph(g)
+    reported = {p.clips[0] for p in problems if p.kind == "dead-end"}
+    assert reported == no_succ
+    for p in problems:
+        if p.kind == "dead-end":
+            assert f"clip {p.clips[0]!r} is a dead end" in p.message
+    outside = [p for p in problems if p.kind == "not-strongly-connected"]
+    assert bool(outside) == (len(keep) < n)
+    if outside:
+        assert set(outside[0].clips) == {f"c{i}" for i in range(n)} - {f"c{k}" for k in keep}
+    for c in range(n):
+        assert g.predecessors(c).tolist() == sorted({a for a, b in edges if b == c})
+        assert g.successors(c).tolist() == sorted({b for a, b in edges if a == c})
+
+
+# ---------------------------------------------------------------------------- boundary poses
+
+
+def test_cyclic_gait_joins_itself_and_a_standing_pose_does_not() -> None:
+    """A gait whose body pose repeats has zero end-to-start distance to itself, whatever its
+    turn; a stand differs from it by more than a threshold of a few centimetres."""
+    walk, bw = whole_clip(gait_motion(), "walk")
+    left, bl = whole_clip(gait_motion(turn_rad=0.5), "left")
+    stand, bs = whole_clip(stand_motion(), "stand")
+    d = boundary_distances([bw, bl, bs])
+    assert d[0, 0] < 1e-9 and d[0, 1] < 1e-9 and d[1, 0] < 1e-9 and d[1, 1] < 1e-9
+    assert d[2, 2] < 1e-9
+    assert d[2, 0] > 0.05 and d[0, 2] > 0.05
+    assert left.turn_rad == pytest.approx(0.5)
+
+
+@settings(max_examples=30)
+@given(
+    x=st.floats(-50, 50),
+    z=st.floats(-50, 50),
+    h=st.floats(-math.pi, math.pi),
+    swing=st.floats(0.0, 0.8),
+)
+def test_boundary_distance_ignores_where_a_take_was_recorded(
+    x: float, z: float, h: float, swing: float
+) -> None:
+    """Moving and turning a whole take on the ground leaves every boundary distance unchanged."""
+    base = [whole_clip(gait_motion(swing_rad=swing), "a")[1], whole_clip(stand_motion(), "b")[1]]
+    moved = [
+        whole_clip(gait_motion(swing_rad=swing, start=(x, z, h)), "a")[1],
+        whole_clip(stand_motion(start=(x, z, h)), "b")[1],
+    ]
+    np.testing.assert_allclose(boundary_distances(moved), boundary_distances(base), atol=1e-9)
+
+
+def test_boundary_distance_is_infinite_across_skeletons_and_velocity_weight_adds() -> None:
+    """Different joint sets cannot be compared; a velocity weight only ever adds distance."""
+    _, a = whole_clip(gait_motion(), "a")
+    _, b = whole_clip(gait_motion(joints=[f"x{i}" for i in range(9)]), "b")
+    _, fast = whole_clip(gait_motion(speed=3.0), "fast")
+    d = boundary_distances([a, b, fast])
+    assert np.isinf(d[0, 1]) and np.isinf(d[1, 0]) and d[0, 2] < 1e-9
+    dv = boundary_distances([a, b, fast], velocity_weight_s=0.1)
+    assert dv[0, 2] > 0.1 * 1.2  # every joint moves about 1.6 m/s faster
+
+
+# ---------------------------------------------------------------------------- spec files
+
+_HEADER = """
+[graph]
+name = "synthetic"
+scale = 1.0
+blend_s = 0.1
+"""
+
+
+@pytest.fixture
+def takes(tmp_path: Path) -> Path:
+    """A folder of small BVH takes (metres, 30 fps): a straight and a turning gait cycle, a
+    stand, and a gait on a skeleton with other joint names."""
+    d = tmp_path / "takes"
+    d.mkdir()
+    write_bvh(gait_motion(), d / "walk.bvh")
+    write_bvh(gait_motion(turn_rad=0.6), d / "left.bvh")
+    write_bvh(stand_motion(), d / "stand.bvh")
+    write_bvh(gait_motion(joints=[f"x{i}" for i in range(9)]), d / "other.bvh")
+    return tmp_path
+
+
+def write_spec(folder: Path, body: str, header: str = _HEADER) -> Path:
+    path = folder / "graph.toml"
+    path.write_text(header + body, encoding="utf-8")
+    return path
+
+
+_THREE = """
+[[clip]]
+name = "walk"
+file = "takes/walk.bvh"
+tags = ["walk"]
+[[clip]]
+name = "left"
+file = "takes/left.bvh"
+tags = ["walk", "turn"]
+[[clip]]
+name = "stand"
+file = "takes/stand.bvh"
+"""
+
+
+def edge_names(g: MotionGraph) -> set[tuple[str, str]]:
+    return {(g.names[a], g.names[b]) for a, b in g.edges()}
+
+
+def test_listed_transitions_make_the_edges_with_blend_lengths_in_frames(takes: Path) -> None:
+    """Each listed pair becomes one edge; blend_s turns into frames at the graph's fps."""
+    spec = write_spec(takes, _THREE + """
+[[transition]]
+from = "stand"
+to = "walk"
+blend_s = 0.5
+[[transition]]
+from = ["walk", "left"]
+to = ["walk", "left", "stand"]
+""")
+    g = load_graph(spec)
+    assert g.name == "synthetic" and g.source == str(spec)
+    assert edge_names(g) == {("stand", "walk")} | {
+        (a, b) for a in ("walk", "left") for b in ("walk", "left", "stand")
+    }
+    blend = dict(zip(map(tuple, g.edges().tolist()), g.blend_frames.tolist(), strict=True))
+    assert blend[(g.clipset.index("stand"), g.clipset.index("walk"))] == 15
+    assert blend[(g.clipset.index("walk"), g.clipset.index("left"))] == 3
+    assert g.clipset.clips[g.clipset.index("left")].tags == {"walk", "turn"}
+    assert g.clipset.clips[0].source == "takes/walk.bvh:0-30"
+    assert g.clipset.n_frames.tolist() == [30, 30, 20]
+
+
+def test_auto_transitions_join_matching_boundaries_only(takes: Path) -> None:
+    """Gait cycles (straight or turning) join each other, the stand joins itself only."""
+    spec = write_spec(takes, _THREE + "[transitions]\nauto = true\nthreshold = 0.02\n")
+    g = load_graph(spec)
+    gait = {"walk", "left"}
+    assert edge_names(g) == {(a, b) for a in gait for b in gait} | {("stand", "stand")}
+    assert set(g.blend_frames.tolist()) == {3}
+
+
+def test_frame_ranges_count_file_frames_and_map_through_resampling(takes: Path) -> None:
+    """A 60 fps take cut at file frames [10, 50] gives 20 frames at 30 fps; one file is read
+    once however many clips cut it."""
+    write_bvh(gait_motion(n_frames=60, fps=60.0), takes / "takes" / "walk60.bvh")
+    spec = write_spec(takes, """
+[[clip]]
+name = "a"
+file = "takes/walk60.bvh"
+frames = [10, 50]
+[[clip]]
+name = "b"
+file = "takes/walk60.bvh"
+frames = [50, 60]
+[transitions]
+auto = true
+threshold = 1e-6
+""")
+    reads: list[Path] = []
+
+    def counting_read(path: Path, scale: str | float, fps: float) -> Take:
+        reads.append(path)
+        return read_take(path, scale, fps)
+
+    g, problems = build_graph(parse_spec(spec), read=counting_read)
+    assert problems == [] and g is not None
+    assert g.clipset.fps == 30.0
+    assert g.clipset.n_frames.tolist() == [20, 5]
+    assert len(reads) == 1
+    # b starts at the frame where a ends, so only a -> b joins (b ends at a's phase 0, not 10)
+    assert edge_names(g) == {("a", "b")}
+    assert g.clipset.clips[0].duration_s == pytest.approx(40 / 60)
+    assert g.clipset.clips[1].source == "takes/walk60.bvh:50-60"
+
+
+def test_scale_converts_file_units_to_metres(takes: Path) -> None:
+    """A take written in centimetres and read with scale = 0.01 walks the same distance."""
+    write_bvh(gait_motion().scaled(100.0), takes / "takes" / "walk_cm.bvh")
+    clip = "[[clip]]\nname = 'w'\nfile = '{}'\n"
+    m = load_graph(write_spec(takes, clip.format("takes/walk.bvh")))
+    header = _HEADER.replace("scale = 1.0", "scale = 0.01")
+    cm = load_graph(write_spec(takes, clip.format("takes/walk_cm.bvh"), header=header))
+    auto = load_graph(
+        write_spec(takes, clip.format("takes/walk_cm.bvh"), header=_HEADER.replace(
+            "scale = 1.0", 'scale = "auto"'))
+    )
+    np.testing.assert_allclose(cm.clipset.end_pose, m.clipset.end_pose, atol=1e-6)
+    assert m.clipset.end_pose[0, 1] == pytest.approx(1.4, rel=1e-3)
+    assert 0.005 <= auto.clipset.end_pose[0, 1] / 140.0 <= 0.02
+
+
+def _problems(spec: Path) -> list[tuple[str, str, str]]:
+    return [(p.kind, p.severity, p.message) for p in validate_graph(spec)]
+
+
+def test_unknown_clip_in_a_transition_is_an_error_with_a_suggestion(takes: Path) -> None:
+    """The message names the transition, the key and the unknown clip, and suggests a name."""
+    spec = write_spec(takes, _THREE + '[[transition]]\nfrom = "walk"\nto = ["wlak", "left"]\n')
+    (kind, severity, message), = _problems(spec)
+    assert (kind, severity) == ("unknown-clip", "error")
+    assert message == "[[transition]] #1: 'to' names unknown clip 'wlak' (did you mean 'walk'?)"
+    with pytest.raises(InputError, match=r"graph\.toml: \[\[transition\]\] #1: 'to' names"):
+        load_graph(spec)
+
+
+def test_empty_and_out_of_file_frame_ranges_are_errors(takes: Path) -> None:
+    """frames = [b, a] with b >= a, a negative start, or an end at or past the file's last
+    frame are each reported with the numbers involved."""
+    spec = write_spec(takes, """
+[[clip]]
+name = "empty"
+file = "takes/walk.bvh"
+frames = [12, 12]
+[[clip]]
+name = "negative"
+file = "takes/walk.bvh"
+frames = [-1, 5]
+[[clip]]
+name = "long"
+file = "takes/walk.bvh"
+frames = [5, 31]
+[[clip]]
+name = "ok"
+file = "takes/walk.bvh"
+frames = [5, 30]
+""")
+    got = _problems(spec)
+    need = "need 0 <= first < end"
+    assert got == [
+        ("empty-range", "error", f"clip 'empty': frames [12, 12] are empty: {need}"),
+        ("empty-range", "error", f"clip 'negative': frames [-1, 5] are empty: {need}"),
+        (
+            "range-past-end",
+            "error",
+            "clip 'long': frames [5, 31] go past the end of takes/walk.bvh (31 frames, so the "
+            "end frame can be at most 30)",
+        ),
+    ]
+    with pytest.raises(InputError) as exc:
+        load_graph(spec)
+    assert str(exc.value) == (
+        f"{spec}: clip 'empty': frames [12, 12] are empty: need 0 <= first < end "
+        "(and 2 more; see 'motiontree graph check')"
+    )
+
+
+def test_unreadable_and_missing_bvh_files_carry_the_readers_message(takes: Path) -> None:
+    """A malformed BVH reports the reader's one-line message (file and line); a missing one
+    says so with the path as written in the spec."""
+    (takes / "takes" / "broken.bvh").write_text("HIERARCHY\nROOT hips\n{\n  OFFSET 0 0\n")
+    spec = write_spec(takes, """
+[[clip]]
+name = "broken"
+file = "takes/broken.bvh"
+[[clip]]
+name = "gone"
+file = "takes/gone.bvh"
+[[clip]]
+name = "walk"
+file = "takes/walk.bvh"
+""")
+    problems = validate_graph(spec)
+    assert [p.kind for p in problems] == ["bvh-read", "bvh-read"]
+    with pytest.raises(InputError) as exc:
+        read_bvh(takes / "takes" / "broken.bvh")
+    assert problems[0].message == f"clip 'broken': {exc.value}"
+    assert "broken.bvh:" in problems[0].message and "\n" not in problems[0].message
+    assert problems[1].message == "clip 'gone': takes/gone.bvh: no such BVH file"
+
+
+def test_duplicate_clip_names_are_an_error(takes: Path) -> None:
+    """The second clip of a name is refused; the first still loads."""
+    spec = write_spec(takes, _THREE + "[[clip]]\nname = 'walk'\nfile = 'takes/left.bvh'\n")
+    assert _problems(spec) == [
+        ("duplicate-name", "error", "clip name 'walk' is used more than once")
+    ]
+
+
+def test_dead_ends_and_clips_outside_the_largest_scc_are_warnings(takes: Path) -> None:
+    """A graph with a dead end loads; check lists the dead end and every clip outside the
+    largest strongly connected component."""
+    spec = write_spec(takes, _THREE + """
+[[transition]]
+from = ["walk", "left"]
+to = ["walk", "left"]
+[[transition]]
+from = "walk"
+to = "stand"
+""")
+    g = load_graph(spec)
+    assert g.dead_ends().tolist() == [g.clipset.index("stand")]
+    assert _problems(spec) == [
+        ("dead-end", "warning", "clip 'stand' is a dead end: no transition leaves it"),
+        (
+            "not-strongly-connected",
+            "warning",
+            "1 of 3 clips are not in the largest strongly connected component (the avatar "
+            "cannot both reach them and come back): 'stand'",
+        ),
+    ]
+    pruned = g.subgraph(g.largest_scc())
+    assert pruned.names == ("walk", "left") and validate_graph(pruned) == []
+
+
+def test_a_blend_longer_than_a_clip_it_joins_is_a_warning(takes: Path) -> None:
+    """blend_s = 0.8 s is 24 frames: longer than the 20-frame stand, not the 30-frame walk."""
+    spec = write_spec(takes, _THREE + """
+[[transition]]
+from = ["walk", "left", "stand"]
+to = ["walk", "left", "stand"]
+blend_s = 0.8
+""")
+    got = [m for k, _, m in _problems(spec) if k == "blend-too-long"]
+    assert len(got) == 5  # every edge touching the stand
+    assert "transition 'walk' -> 'stand' blends over 24 frames, longer than clip 'stand' " \
+        "(20 frames)" in got
+
+
+def test_clips_on_different_skeletons_are_reported(takes: Path) -> None:
+    """A clip whose joints differ is named with both joint counts; auto transitions never
+    join it to the others."""
+    spec = write_spec(
+        takes,
+        _THREE + "[[clip]]\nname = 'odd'\nfile = 'takes/other.bvh'\n"
+        "[transitions]\nauto = true\nthreshold = 0.02\n",
+    )
+    g = load_graph(spec)
+    odd = g.clipset.index("odd")
+    assert g.successors(odd).tolist() == [odd]
+    mismatch = [p for p in validate_graph(spec) if p.kind == "skeleton-mismatch"]
+    assert len(mismatch) == 1 and mismatch[0].clips == ("odd",)
+    assert mismatch[0].message == (
+        "clips 'odd' use a different skeleton from 'walk', 'left', 'stand' (joint 0 is 'x0', "
+        "not 'hips'): transitions between them cannot blend"
+    )
