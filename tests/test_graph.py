@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from typer.testing import CliRunner
 
+from motiontree.cli._app import app
 from motiontree.errors import InputError
 from motiontree.graph import (
+    GraphSpec,
     MotionGraph,
     Take,
     boundary_distances,
@@ -547,3 +550,199 @@ def test_clips_on_different_skeletons_are_reported(takes: Path) -> None:
         "clips 'odd' use a different skeleton from 'walk', 'left', 'stand' (joint 0 is 'x0', "
         "not 'hips'): transitions between them cannot blend"
     )
+
+
+_CLIP = "[[clip]]\nname = 'walk'\nfile = 'takes/walk.bvh'\n"
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ("[graph\nname = 'x'\n", ":1: Expected ']' at the end of a table declaration"),
+        ("[graph]\nname = 'x'\nfps = \n", ":3: "),
+        ("[graph]\nfps = 'fast'\n" + _CLIP, "[graph]: 'fps' must be a number, got the string"),
+        ("[graph]\nfps = 0\n" + _CLIP, "[graph]: 'fps' must be greater than 0, got 0"),
+        ("[graph]\nscale = 'big'\n" + _CLIP, "[graph]: 'scale' must be a number, got the string"),
+        ("[graph]\nblend = 0.2\n" + _CLIP, "[graph]: unknown key 'blend' (expected one of: b"),
+        ("[graph]\nname = 'x'\n", "spec: no clips: add at least one [[clip]] table"),
+        ("[[clip]]\nfile = 'takes/walk.bvh'\n", "[[clip]] #1: missing key 'name'"),
+        ("[[clip]]\nname = 'walk'\n", "[[clip]] #1 ('walk'): missing key 'builtin' or 'file'"),
+        (
+            "[[clip]]\nname = 'w'\nfile = 'a.bvh'\nbuiltin = 'walk'\n",
+            "[[clip]] #1 ('w'): give either 'builtin' or 'file', not both",
+        ),
+        (
+            _CLIP + "frames = [3]\n",
+            "[[clip]] #1 ('walk'): 'frames' must be two integers [first, end], got a list",
+        ),
+        (_CLIP + "frames = '3-9'\n", "'frames' must be two integers [first, end], got the string"),
+        (_CLIP + "tags = 'walk'\n", "[[clip]] #1 ('walk'): 'tags' must be a list of strings"),
+        (_CLIP + "name2 = 1\n", "[[clip]] #1 ('walk'): unknown key 'name2'"),
+        (_CLIP + "[[transition]]\nfrom = 'walk'\n", "[[transition]] #1: missing key 'to'"),
+        (
+            _CLIP + "[[transition]]\nfrom = 'walk'\nto = [1, 2]\n",
+            "[[transition]] #1: 'to' must be a clip name or a list of clip names, got a list",
+        ),
+        (_CLIP + "[transitions]\nauto = 'yes'\n", "[transitions]: 'auto' must be true or false"),
+        (_CLIP + "[transitions]\nthreshold = -1\n", "'threshold' must be greater than 0, got -1"),
+        ("transition = 3\n" + _CLIP, "spec: 'transition' must be an array of tables"),
+        ("clip = 'walk'\n", "spec: 'clip' must be an array of tables written [[clip]]"),
+        ("[graph]\n[sequence]\n", "spec: unknown key 'sequence'"),
+    ],
+)
+def test_spec_parse_errors_are_one_line_input_errors_naming_the_file(
+    tmp_path: Path, body: str, message: str
+) -> None:
+    """Bad TOML (with its line), missing keys, wrong types and unknown keys each raise one
+    InputError line that starts with the spec file; check reports the same line."""
+    spec = tmp_path / "bad.toml"
+    spec.write_text(body, encoding="utf-8")
+    with pytest.raises(InputError) as exc:
+        load_graph(spec)
+    text = str(exc.value)
+    assert text.startswith(f"{spec}:") and "\n" not in text
+    assert message in text
+    (problem,) = validate_graph(spec)
+    assert problem.kind == "spec" and problem.message == text
+
+
+def test_missing_spec_file_and_unknown_builtin_graph_are_input_errors(tmp_path: Path) -> None:
+    """A spec path that does not exist, or a builtin: name that is not a built-in graph."""
+    with pytest.raises(InputError, match=r"nope\.toml: no such graph spec file$"):
+        load_graph(tmp_path / "nope.toml")
+    with pytest.raises(InputError, match=r"unknown built-in graph 'fancy'; .*builtin:default"):
+        load_graph("builtin:fancy")
+
+
+# ---------------------------------------------------------------------------- real takes
+
+
+def test_auto_transitions_on_a_real_take_join_a_cut_at_the_same_frame(shared_data: Path) -> None:
+    """A CMU walk cut in two at frame 58: the first half's end boundary is the second half's
+    start boundary exactly, while frames half a gait cycle apart stay above the threshold."""
+    bvh = shared_data / "cmu_bvh" / "16_15_walk_snu30.bvh"
+    g, problems = build_graph(_real_spec(bvh, [(0, 58), (58, 116), (0, 17)], auto=True))
+    assert problems == [] and g is not None
+    assert g.clipset.n_frames.tolist() == [58, 58, 17]
+    edges = edge_names(g)
+    assert ("c0", "c1") in edges
+    assert ("c2", "c1") not in edges and ("c2", "c0") not in edges
+    height = float(g.clipset.clip_y[0, 1])
+    assert 1.5 < height < 2.1  # centimetre-ish CMU units were detected and scaled to metres
+    # a whole-take walk travels about 1.1-1.5 m/s forward (+Z) in its own start frame
+    speed = g.clipset.end_pose[0, 1] / g.clipset.clips[0].duration_s
+    assert 0.9 < speed < 1.6
+
+
+def _real_spec(bvh: Path, ranges: list[tuple[int, int]], auto: bool) -> GraphSpec:
+    from motiontree.graph import ClipSpec
+
+    clips = tuple(
+        ClipSpec(i + 1, f"c{i}", file=str(bvh), frames=r) for i, r in enumerate(ranges)
+    )
+    return GraphSpec(
+        path="real.toml", base_dir=bvh.parent, name="real", fps=30.0, scale="auto",
+        blend_s=0.2, clips=clips, transitions=(), auto=auto, threshold_m=0.05,
+        velocity_weight_s=0.0,
+    )
+
+
+# ---------------------------------------------------------------------------- command line
+
+runner = CliRunner()
+
+_CYCLE = _THREE + """
+[[transition]]
+from = ["walk", "left", "stand"]
+to = ["walk", "left", "stand"]
+"""
+
+
+def test_cli_check_prints_one_summary_line_for_a_valid_spec(takes: Path) -> None:
+    """Exit 0 and one line with the clip and transition counts."""
+    spec = write_spec(takes, _CYCLE)
+    result = runner.invoke(app, ["graph", "check", str(spec)])
+    assert result.exit_code == 0, result.output
+    lines = result.output.strip().splitlines()
+    assert lines == [
+        "ok: synthetic: 3 clips, 9 transitions, 2.7 s of motion at 30 fps, strongly connected"
+    ]
+
+
+def test_cli_check_lists_every_problem_one_per_line_and_exits_2(takes: Path) -> None:
+    """Errors and warnings each get a line naming the spec; a count line closes the list."""
+    spec = write_spec(takes, _THREE + """
+[[clip]]
+name = "walk"
+file = "takes/left.bvh"
+[[transition]]
+from = "walk"
+to = ["left", "stnad"]
+""")
+    result = runner.invoke(app, ["graph", "check", str(spec)])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert lines[0] == f"error: {spec}: clip name 'walk' is used more than once"
+    assert lines[1].startswith(f"error: {spec}: [[transition]] #1: 'to' names unknown clip")
+    assert lines[-1] == f"{spec}: 2 errors, 0 warnings"
+    assert len(lines) == 3
+
+
+def test_cli_check_reports_a_broken_spec_file_in_one_line(tmp_path: Path) -> None:
+    """Bad TOML is one error line, not a traceback."""
+    spec = tmp_path / "g.toml"
+    spec.write_text("[graph\n")
+    result = runner.invoke(app, ["graph", "check", str(spec)])
+    assert result.exit_code == 2
+    assert result.output.splitlines()[0].startswith(f"error: {spec}:1: ")
+
+
+def test_cli_show_tables_clips_with_their_successors(takes: Path) -> None:
+    """Each clip is a row with its frame count, duration, displacement, turn and successors."""
+    spec = write_spec(takes, _CYCLE)
+    result = runner.invoke(app, ["graph", "show", str(spec)])
+    assert result.exit_code == 0, result.output
+    rows = {line.split("│")[1].strip(): line for line in result.output.splitlines()
+            if line.count("│") >= 7}
+    assert set(rows) == {"walk", "left", "stand"}
+    cells = [c.strip() for c in rows["left"].split("│")[1:-1]]
+    left = load_graph(spec).clipset.clips[1]
+    assert cells[:3] == ["left", "30", "1.00"]
+    assert float(cells[3]) == pytest.approx(np.hypot(*left.displacement), abs=0.005)
+    assert cells[4] == "+34"  # the take turns 0.6 rad to the left
+    assert cells[5] == "turn, walk" and cells[6] == "walk, left, stand"
+
+
+def test_cli_export_dot_to_stdout_and_to_a_file_without_overwriting(takes: Path) -> None:
+    """DOT goes to stdout or --out; an existing file is kept unless --force is given."""
+    spec = write_spec(takes, _CYCLE)
+    result = runner.invoke(app, ["graph", "export", str(spec), "--dot"])
+    assert result.exit_code == 0
+    assert result.output == load_graph(spec).to_dot()
+    out = takes / "g.dot"
+    to_file = ["graph", "export", str(spec), "--dot", "--out", str(out)]
+    assert runner.invoke(app, to_file).exit_code == 0
+    assert out.read_text() == result.output
+    out.write_text("keep me")
+    again = runner.invoke(app, to_file)
+    assert isinstance(again.exception, InputError) and "pass --force" in str(again.exception)
+    assert out.read_text() == "keep me"
+    assert runner.invoke(app, [*to_file, "--force"]).exit_code == 0
+    assert out.read_text() == result.output
+    nofmt = runner.invoke(app, ["graph", "export", str(spec)])
+    assert isinstance(nofmt.exception, InputError) and "--dot" in str(nofmt.exception)
+
+
+def test_cli_main_turns_a_bad_spec_into_one_error_line_and_exit_2(
+    takes: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Through the real entry point, show on a spec with an unknown clip prints error: ..."""
+    from motiontree.cli import main
+
+    spec = write_spec(takes, _THREE + "[[transition]]\nfrom = 'walk'\nto = 'nope'\n")
+    monkeypatch.setattr("sys.argv", ["motiontree", "graph", "show", str(spec)])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {spec}: [[transition]] #1: 'to' names unknown clip 'nope'"]

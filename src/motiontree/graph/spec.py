@@ -263,7 +263,9 @@ def parse_spec(path: str | Path, defaults: GraphDefaults = DEFAULTS) -> GraphSpe
 
 
 def _parse_clip(path: str, number: int, table: Any) -> ClipSpec:
-    r = _Reader(path, f"[[clip]] #{number}", table, _CLIP_KEYS)
+    label = table.get("name", table.get("builtin")) if isinstance(table, dict) else None
+    where = f"[[clip]] #{number}" + (f" ({label!r})" if isinstance(label, str) else "")
+    r = _Reader(path, where, table, _CLIP_KEYS)
     builtin = r.string("builtin")
     file = r.string("file")
     if builtin is not None and file is not None:
@@ -272,7 +274,6 @@ def _parse_clip(path: str, number: int, table: Any) -> ClipSpec:
         r.fail("missing key 'builtin' or 'file' (where the clip's frames come from)")
     name = r.string("name", default=builtin, required=builtin is None)
     assert name is not None
-    r.where = f"[[clip]] #{number} ({name!r})"
     frames = None
     if r.has("frames"):
         if builtin is not None:
