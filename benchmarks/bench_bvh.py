@@ -80,8 +80,10 @@ def main() -> None:
     args = ap.parse_args()
     motion = source_motion(args.frames)
     joints = int((~motion.is_end_site).sum())
-    print(f"{args.frames} frames x {joints} joints ({motion.n_joints} with end sites), "
-          f"median of {args.runs} runs")
+    print(
+        f"{args.frames} frames x {joints} joints ({motion.n_joints} with end sites), "
+        f"median of {args.runs} runs"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         real, written = Path(tmp) / "real.bvh", Path(tmp) / "written.bvh"
         write_bvh(motion, written)
@@ -93,10 +95,13 @@ def main() -> None:
             read_bvh(path).world_positions()  # warm caches
             t_read = median_s(lambda p=path: read_bvh(p), args.runs)
             t_all = median_s(lambda p=path: read_bvh(p).world_positions(), args.runs)
-            print(f"  {label:10s} {size_mb:4.1f} MB  read {t_read * 1e3:6.1f} ms"
-                  f"  read + FK {t_all * 1e3:6.1f} ms")
+            print(
+                f"  {label:10s} {size_mb:4.1f} MB  read {t_read * 1e3:6.1f} ms"
+                f"  read + FK {t_all * 1e3:6.1f} ms"
+            )
         t_write = median_s(lambda: write_bvh(motion, written), args.runs)
         print(f"  write {t_write * 1e3:6.1f} ms")
+
 
 if __name__ == "__main__":
     main()

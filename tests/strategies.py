@@ -188,3 +188,117 @@ def graph_edges(draw: st.DrawFn, max_clips: int = 9) -> tuple[int, list[tuple[in
     n = draw(st.integers(1, max_clips))
     pair = st.tuples(st.integers(0, n - 1), st.integers(0, n - 1))
     return n, draw(st.lists(pair, max_size=3 * n))
+
+
+# bvh
+_BVH_POSITIONS = ("Xposition", "Yposition", "Zposition")
+_BVH_ROTATIONS = ("Xrotation", "Yrotation", "Zrotation")
+
+
+@st.composite
+def bvh_motions(draw: st.DrawFn, max_joints: int = 7, max_frames: int = 6):
+    """Random ``Motion``s as a BVH file can hold them, joints in file (depth-first) order.
+
+    Any rotation order, 0-3 rotation channels, position channels (any subset and order) on any
+    joint, End Sites named as the reader names them, integer and fractional frame rates.
+    """
+    from motiontree.motion.quat import quat_about_axis, quat_identity, quat_mul
+    from motiontree.motion.skeleton import Motion
+
+    n = draw(st.integers(1, max_joints))
+    parents_in = [-1] + [draw(st.integers(0, i - 1)) for i in range(1, n)]
+    end_sites = [draw(st.booleans()) for _ in range(n)]
+    children: list[list[int]] = [[] for _ in range(n)]
+    for j in range(1, n):
+        children[parents_in[j]].append(j)
+    # Depth-first relabelling (End Site of a joint after its joint children, as written).
+    order: list[tuple[int, bool]] = []
+
+    def visit(j: int) -> None:
+        order.append((j, False))
+        for c in children[j]:
+            visit(c)
+        if end_sites[j]:
+            order.append((j, True))
+
+    visit(0)
+    index = {}
+    names, parents, is_end, channels = [], [], [], []
+    for k, (j, end) in enumerate(order):
+        if end:
+            names.append(f"j{j}_End")
+            parents.append(index[j])
+            is_end.append(True)
+            channels.append(())
+            continue
+        index[j] = k
+        names.append(f"j{j}")
+        parents.append(-1 if parents_in[j] < 0 else index[parents_in[j]])
+        is_end.append(False)
+        pos = draw(st.permutations(_BVH_POSITIONS))[: draw(st.integers(0, 3))]
+        rot = draw(st.permutations(_BVH_ROTATIONS))[: draw(st.sampled_from([0, 1, 2, 3, 3, 3]))]
+        chans = list(pos + rot)
+        if draw(st.booleans()):
+            chans = draw(st.permutations(chans))
+        channels.append(tuple(chans))
+    n_joints = len(names)
+    n_frames = draw(st.integers(0, max_frames))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    offsets = np.round(rng.normal(0.0, 10.0, (n_joints, 3)), 3)
+    translations = np.repeat(offsets[None], n_frames, axis=0)
+    rotations = quat_identity((n_frames, n_joints))
+    for j, chans in enumerate(channels):
+        for c in chans:
+            axis = "XYZ".index(c[0])
+            if c.endswith("position"):
+                translations[:, j, axis] = rng.normal(0.0, 50.0, n_frames)
+            else:
+                angle = np.deg2rad(rng.uniform(-180.0, 180.0, n_frames))
+                rotations[:, j] = quat_mul(rotations[:, j], quat_about_axis(c[0], angle))
+    fps = draw(st.sampled_from([24.0, 30.0, 60.0, 120.0, 29.97, 7.5]))
+    return Motion(
+        joint_names=names,
+        parents=np.array(parents, dtype=np.int64),
+        offsets=offsets,
+        channels=channels,
+        fps=fps,
+        rotations=rotations,
+        translations=translations,
+        is_end_site=np.array(is_end, dtype=bool),
+        name="random",
+    )
+
+
+# scene
+
+
+@st.composite
+def blocked_grids(draw: st.DrawFn, max_rows: int = 10, max_cols: int = 10) -> np.ndarray:
+    """``(H, W)`` bool grids of blocked cells, from empty to full, often with whole blocked rows
+    and columns (the shapes rectangle merging has to get right)."""
+    h = draw(st.integers(1, max_rows))
+    w = draw(st.integers(1, max_cols))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    grid = rng.random((h, w)) < draw(st.sampled_from([0.0, 0.1, 0.5, 0.9, 1.0]))
+    if draw(st.booleans()):
+        grid[rng.integers(h)] = True
+        grid[:, rng.integers(w)] = True
+    return grid
+
+
+@st.composite
+def ascii_maze_texts(draw: st.DrawFn, max_rows: int = 8, max_cols: int = 10) -> str:
+    """Random ASCII mazes: a wall border around a mix of floor, walls and every obstacle
+    letter, with one ``S`` and one ``G`` on floor cells."""
+    h = draw(st.integers(3, max_rows))
+    w = draw(st.integers(4, max_cols))  # at least two inner cells for S and G
+    inner = st.sampled_from(list("....##blpt"))
+    rows = [["#"] * w] + [
+        ["#"] + [draw(inner) for _ in range(w - 2)] + ["#"] for _ in range(h - 2)
+    ] + [["#"] * w]
+    cells = [(r, c) for r in range(1, h - 1) for c in range(1, w - 1)]
+    s, g = draw(st.lists(st.sampled_from(cells), min_size=2, max_size=2, unique=True))
+    rows[s[0]][s[1]] = "S"
+    rows[g[0]][g[1]] = "G"
+    return "\n".join("".join(r) for r in rows) + "\n"

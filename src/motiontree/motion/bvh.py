@@ -36,8 +36,10 @@ import numpy as np
 from motiontree.errors import InputError
 from motiontree.motion.quat import (
     quat_about_axis,
+    quat_conj,
     quat_identity,
     quat_mul,
+    quat_rotate,
     quat_to_euler,
 )
 from motiontree.motion.skeleton import Motion
@@ -277,6 +279,9 @@ class _Parser:
 
     def parse_values(self, first: int, n_frames: int, n_channels: int) -> np.ndarray:
         """The motion lines from line index ``first`` as ``(n_frames, n_channels)`` float64."""
+        if n_channels == 0:
+            # A skeleton without channels has empty motion lines, which cannot be counted.
+            n_frames = 0
         values = self._values_fast(first, n_frames, n_channels)
         if values is None:
             values = self._values_checked(first, n_frames, n_channels)
@@ -359,6 +364,8 @@ def parse_bvh(data: bytes | str, source: str = "<bvh>", drop_tpose: bool = False
     n_frames, frame_time, first = parser.parse_header(motion_line)
     n_channels = sum(len(n.channels or ()) for n in nodes)
     values = parser.parse_values(first, n_frames, n_channels)
+    if n_channels == 0:
+        values = np.zeros((n_frames, 0))
     stem = Path(source).stem if source != "<bvh>" else ""
     motion = _motion_from_values(nodes, values, frame_time, stem)
     if drop_tpose and detect_tpose(motion):
@@ -549,9 +556,7 @@ def _channel_values(motion: Motion, j: int) -> np.ndarray:
     cols = np.empty((motion.n_frames, len(chans)), dtype=np.float64)
     rot_order = "".join(c[0] for c in chans if c.endswith("rotation"))
     if rot_order:
-        # Pad to a full axis order: the extra angles are zero for rotations the channels can hold.
-        full = rot_order + "".join(a for a in "XYZ" if a not in rot_order)
-        euler = np.rad2deg(quat_to_euler(motion.rotations[:, j], full))
+        euler = np.rad2deg(_angles(motion.rotations[:, j], rot_order))
     k = 0
     for c, ch in enumerate(chans):
         if ch.endswith("position"):
@@ -560,6 +565,28 @@ def _channel_values(motion: Motion, j: int) -> np.ndarray:
             cols[:, c] = euler[:, k]
             k += 1
     return cols
+
+
+def _angles(q: np.ndarray, order: str) -> np.ndarray:
+    """Angles ``(F, len(order))`` radians about the axes of ``order`` composing to ``q (F, 4)``.
+
+    Three axes: ``quat_to_euler``. Fewer: solved so that rotations the axes can express come
+    back exactly; anything else is projected onto them.
+    """
+    if len(order) == 3:
+        return quat_to_euler(q, order)
+    a = _AXIS_INDEX[order[0]]
+    first = 2.0 * np.arctan2(q[:, 1 + a], q[:, 0])
+    if len(order) == 1:
+        return first[:, None]
+    # R = R_a(alpha) R_b(beta) leaves R e_b = cos(alpha) e_b + sin(alpha) (e_a x e_b).
+    b = _AXIS_INDEX[order[1]]
+    e_a, e_b = np.eye(3)[a], np.eye(3)[b]
+    v = quat_rotate(q, e_b)
+    alpha = np.arctan2(v @ np.cross(e_a, e_b), v @ e_b)
+    rest = quat_mul(quat_conj(quat_about_axis(order[0], alpha)), q)
+    beta = 2.0 * np.arctan2(rest[:, 1 + b], rest[:, 0])
+    return np.stack((alpha, beta), axis=-1)
 
 
 def write_bvh(motion: Motion, path: str | Path) -> None:

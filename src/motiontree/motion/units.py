@@ -109,7 +109,8 @@ def to_metres(motion: Motion, scale: float | None = None) -> Motion:
 
 
 def resample(motion: Motion, fps: float = 30.0) -> Motion:
-    """The motion at ``fps`` frames per second, keeping its duration to within half a frame.
+    """The motion at ``fps`` frames per second, keeping its duration to within half a frame
+    (a take of frames keeps at least one).
 
     Result frame ``k`` is source time ``k / fps``; times past the last source frame (when
     upsampling) hold the last frame. Source frames that fall exactly on a result frame are

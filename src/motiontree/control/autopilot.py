@@ -1,0 +1,413 @@
+"""The autopilot: a simulated user who steers toward the goal by pressing keys.
+
+It behaves like a person at a keyboard who can see the scene and the avatar but knows nothing
+of the motion library or the planner: it plans a route over the floor it believes passable,
+watches where the avatar is, and holds the one of the eight camera-relative key directions
+that points best along the route, changing keys only after a human reaction time.
+
+Glossary:
+- Axes: +Y up, ground y = 0, metres; ground points ``(x, z)``; headings in radians (0 toward
+  +Z, positive toward +X). Camera space: ``x`` right, ``y`` up the screen.
+- Navigation grid: square cells of ``cell`` metres over the floor bounds, cell ``(i, j)``
+  centred at ``(x0 + (i + 0.5) cell, z0 + (j + 0.5) cell)``; arrays are ``(nx, nz)`` indexed
+  ``[i, j]`` (x first). A cell is *blocked* when a blocking box's footprint overlaps it or it
+  lies outside the bounds; a box whose bottom is at least ``duck_clearance_m`` up does not
+  block (a person expects to duck under it). *Clearance* is the distance from a cell centre
+  to the nearest blocked cell's edge.
+- Free with inflation ``r``: clearance greater than ``r`` (the route keeps a person's half
+  width plus a margin from walls).
+- Route: grid A* (8-connected, no corner cutting) from the avatar's cell to the goal's, with
+  cells near walls costing more, so the route keeps to the middle of corridors.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from motiontree.control.cameras import camera_to_world, world_to_camera
+from motiontree.control.config import AUTOPILOT_DEFAULTS, AutopilotConfig
+from motiontree.control.input import best_direction, direction_keys, direction_vector
+
+# The grid grows its cells rather than exceed this many (huge imported maps).
+MAX_GRID_CELLS = 1_500_000
+
+_SQRT2 = math.sqrt(2.0)
+_NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+@dataclass(frozen=True, eq=False)
+class NavGrid:
+    """A navigation grid (see the module glossary)."""
+
+    origin: np.ndarray  # (2,) float64 (x0, z0), metres
+    cell_m: float
+    blocked: np.ndarray  # (nx, nz) bool
+    clearance: np.ndarray  # (nx, nz) float64, metres
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return int(self.blocked.shape[0]), int(self.blocked.shape[1])
+
+    @staticmethod
+    def from_boxes(
+        boxes: np.ndarray,
+        bounds: np.ndarray,
+        cell_m: float = AUTOPILOT_DEFAULTS.cell_m,
+        duck_clearance_m: float = AUTOPILOT_DEFAULTS.duck_clearance_m,
+    ) -> NavGrid:
+        """The grid over ``bounds (4,)`` with obstacles ``boxes (B, 6)`` (metres, world)."""
+        b = np.asarray(bounds, dtype=np.float64)
+        w, d = float(b[2] - b[0]), float(b[3] - b[1])
+        cell = max(float(cell_m), math.sqrt(w * d / MAX_GRID_CELLS))
+        nx, nz = max(1, math.ceil(w / cell - 1e-9)), max(1, math.ceil(d / cell - 1e-9))
+        blocked = np.zeros((nx, nz), dtype=bool)
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
+        stops = boxes[(boxes[:, 1] < duck_clearance_m) & (boxes[:, 4] > 0.0)]
+        eps = 1e-9
+        for bx in stops:
+            i0 = max(0, math.floor((bx[0] - b[0]) / cell + eps))
+            i1 = min(nx, math.ceil((bx[3] - b[0]) / cell - eps))
+            j0 = max(0, math.floor((bx[2] - b[1]) / cell + eps))
+            j1 = min(nz, math.ceil((bx[5] - b[1]) / cell - eps))
+            if i0 < i1 and j0 < j1:
+                blocked[i0:i1, j0:j1] = True
+        # A ring of blocked cells outside the floor makes its edge count like a wall.
+        padded = np.pad(blocked, 1, constant_values=True)
+        dist = ndimage.distance_transform_edt(~padded)[1:-1, 1:-1] * cell
+        clearance = np.where(blocked, 0.0, dist - 0.5 * cell)
+        return NavGrid(b[:2].copy(), cell, blocked, clearance)
+
+    @staticmethod
+    def from_scene(scene: Any, config: AutopilotConfig = AUTOPILOT_DEFAULTS) -> NavGrid:
+        """The grid a person would picture for ``scene`` (its boxes and bounds)."""
+        return NavGrid.from_boxes(scene.boxes, scene.bounds, config.cell_m, config.duck_clearance_m)
+
+    def cell_of(self, x: float, z: float) -> tuple[int, int]:
+        """Cell ``(i, j)`` holding ground point ``(x, z)``, clamped to the grid."""
+        nx, nz = self.shape
+        i = math.floor((x - self.origin[0]) / self.cell_m)
+        j = math.floor((z - self.origin[1]) / self.cell_m)
+        return min(max(i, 0), nx - 1), min(max(j, 0), nz - 1)
+
+    def centre(self, i: int, j: int) -> tuple[float, float]:
+        """Ground point ``(x, z)`` at the centre of cell ``(i, j)``."""
+        return (
+            float(self.origin[0] + (i + 0.5) * self.cell_m),
+            float(self.origin[1] + (j + 0.5) * self.cell_m),
+        )
+
+    def free(self, inflate_m: float) -> np.ndarray:
+        """``(nx, nz)`` bool: cells with clearance above ``inflate_m``."""
+        return self.clearance > inflate_m
+
+    def nearest_free(self, free: np.ndarray, i: int, j: int) -> tuple[int, int] | None:
+        """The free cell nearest to ``(i, j)`` (itself if free); None if nothing is free."""
+        if free[i, j]:
+            return i, j
+        idx = np.argwhere(free)
+        if len(idx) == 0:
+            return None
+        k = int(np.argmin((idx[:, 0] - i) ** 2 + (idx[:, 1] - j) ** 2))
+        return int(idx[k, 0]), int(idx[k, 1])
+
+
+def step_costs(
+    grid: NavGrid, free: np.ndarray, comfort_m: float, comfort_cost: float
+) -> np.ndarray:
+    """Cost factor ``(nx, nz)`` >= 1 of entering each cell (inf where not free).
+
+    Cells closer than ``comfort_m`` to an obstacle cost up to ``1 + comfort_cost``.
+    """
+    if comfort_m > 0.0:
+        near = np.clip((comfort_m - grid.clearance) / comfort_m, 0.0, 1.0)
+    else:
+        near = np.zeros(grid.shape)
+    cost = 1.0 + comfort_cost * near
+    return np.where(free, cost, np.inf)
+
+
+def astar(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]]:
+    """Cheapest 8-connected cell path from ``start`` to ``goal`` on ``cost (nx, nz)``.
+
+    Entering cell ``c`` by a straight step costs ``cost[c]``, by a diagonal ``sqrt(2) cost[c]``;
+    a diagonal step needs both cells beside it enterable (no cutting corners). Infinite cost
+    means blocked. Returns the cells from start to goal inclusive, or ``[]`` when the goal
+    cannot be reached or either end is blocked. Octile distance (every factor is >= 1) is the
+    heuristic, so the path is optimal.
+    """
+    nx, nz = cost.shape
+    if not (np.isfinite(cost[start]) and np.isfinite(cost[goal])):
+        return []
+    flat = cost.ravel().tolist()
+    gi, gj = goal
+    s = start[0] * nz + start[1]
+    g_target = gi * nz + gj
+    best = {s: 0.0}
+    came: dict[int, int] = {}
+    heap = [(0.0, 0.0, s)]
+    closed: set[int] = set()
+    inf = math.inf
+    while heap:
+        _, g, u = heapq.heappop(heap)
+        if u in closed:
+            continue
+        if u == g_target:
+            path = [u]
+            while u in came:
+                u = came[u]
+                path.append(u)
+            return [(p // nz, p % nz) for p in reversed(path)]
+        closed.add(u)
+        ui, uj = divmod(u, nz)
+        for di, dj in _NEIGHBOURS:
+            vi, vj = ui + di, uj + dj
+            if not (0 <= vi < nx and 0 <= vj < nz):
+                continue
+            v = vi * nz + vj
+            c = flat[v]
+            if c == inf or v in closed:
+                continue
+            if di and dj:
+                if flat[ui * nz + vj] == inf or flat[vi * nz + uj] == inf:
+                    continue
+                c *= _SQRT2
+            ng = g + c
+            if ng < best.get(v, inf):
+                best[v] = ng
+                came[v] = u
+                ax, az = abs(vi - gi), abs(vj - gj)
+                h = max(ax, az) + (_SQRT2 - 1.0) * min(ax, az)
+                heapq.heappush(heap, (ng + h, ng, v))
+    return []
+
+
+def segments_clear(grid: NavGrid, free: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """``(K,)`` bool: the segments from ``p0 (2,)`` to each ``p1 (K, 2)`` stay on free cells.
+
+    Sampled every third of a cell along each segment.
+    """
+    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
+    length = np.hypot(p1[:, 0] - p0[0], p1[:, 1] - p0[1])
+    n = max(2, int(math.ceil(float(length.max(initial=0.0)) / (grid.cell_m / 3.0))) + 1)
+    s = np.linspace(0.0, 1.0, n)
+    pts = p0[None, None, :] + (p1[:, None, :] - p0[None, None, :]) * s[None, :, None]
+    nx, nz = grid.shape
+    i = np.clip(np.floor((pts[..., 0] - grid.origin[0]) / grid.cell_m).astype(np.int64), 0, nx - 1)
+    j = np.clip(np.floor((pts[..., 1] - grid.origin[1]) / grid.cell_m).astype(np.int64), 0, nz - 1)
+    return np.all(free[i, j], axis=1)
+
+
+def smooth_path(grid: NavGrid, free: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Waypoints ``(M, 2)`` from a dense path ``points (N, 2)``: from each kept point, jump to
+    the furthest later point in straight sight (on ``free`` cells). Keeps both ends."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(points) <= 2:
+        return points.copy()
+    out = [0]
+    k = 0
+    while k < len(points) - 1:
+        ahead = points[k + 1 :]
+        ok = segments_clear(grid, free, points[k], ahead)
+        # The next point is always kept even if sampling grazes a blocked cell.
+        far = int(np.flatnonzero(ok)[-1]) if ok.any() else 0
+        k = k + 1 + far
+        out.append(k)
+    return points[out]
+
+
+def plan_route(
+    grid: NavGrid,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+) -> np.ndarray:
+    """Dense route ``(N, 2)`` of cell centres from ``start`` to ``goal`` (ground points).
+
+    Ends that fall on cells too close to walls are moved to the nearest free cell; the route
+    relaxes the inflation step by step if the full one leaves no way through. Returns an empty
+    ``(0, 2)`` array when there is no way at all.
+    """
+    for inflate in (config.inflate_m, 0.5 * config.inflate_m, 0.0):
+        free = grid.free(inflate)
+        s = grid.nearest_free(free, *grid.cell_of(*start))
+        g = grid.nearest_free(free, *grid.cell_of(*goal))
+        if s is None or g is None:
+            continue
+        cells = astar(step_costs(grid, free, config.comfort_m, config.comfort_cost), s, g)
+        if cells:
+            return np.array([grid.centre(i, j) for i, j in cells], dtype=np.float64)
+    return np.zeros((0, 2), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class AutopilotDecision:
+    """The keys held this frame and why (for logs and tests)."""
+
+    keys: tuple[str, ...]
+    direction: int | None  # key direction index (see ``input``), None when no key
+    target: tuple[float, float] | None  # the ground point it is heading for
+    at_goal: bool
+
+
+class Autopilot:
+    """A simulated player (see the module glossary). Call ``decide`` once per frame.
+
+    ``scene`` gives the boxes, bounds, start and goal; ``rng`` draws reaction times.
+    """
+
+    def __init__(
+        self,
+        scene: Any,
+        config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.config = config
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.grid = NavGrid.from_scene(scene, config)
+        self.goal = np.asarray(scene.goal, dtype=np.float64)
+        self._sight = self.grid.free(config.sight_inflate_m)
+        self._route_free = self.grid.free(config.inflate_m)
+        self.route = np.zeros((0, 2))
+        self._cum = np.zeros(0)
+        self._progress = 0
+        self.replans = 0
+        self.pressed: int | None = None
+        self._pressed_yaw = 0.0
+        self._pending: tuple[int | None, float] | None = None
+        self._hist: list[tuple[float, int]] = []  # (t, progress index) while a key is held
+        self._unstick_until = -1.0
+        self._unstick_dir = 0
+        self._unstick_turn = 1
+        start = np.asarray(scene.start, dtype=np.float64)
+        self._replan(float(start[0]), float(start[1]))
+
+    def _replan(self, x: float, z: float) -> None:
+        route = plan_route(self.grid, (x, z), (float(self.goal[0]), float(self.goal[1])),
+                           self.config)
+        if len(route) == 0:
+            route = np.array([[self.goal[0], self.goal[1]]])
+        self.route = route
+        seg = np.hypot(*np.diff(route, axis=0).T) if len(route) > 1 else np.zeros(0)
+        self._cum = np.concatenate(([0.0], np.cumsum(seg)))
+        self._progress = 0
+        self.replans += 1
+        self._hist.clear()
+
+    @property
+    def waypoints(self) -> np.ndarray:
+        """The current route smoothed by line of sight, ``(M, 2)`` ground points."""
+        return smooth_path(self.grid, self._route_free, self.route)
+
+    def _target(self, p: np.ndarray, may_replan: bool = True) -> np.ndarray:
+        """The ground point ``(2,)`` to head for from ``p (2,)``."""
+        cfg = self.config
+        route = self.route
+        # Progress only moves forward, so a route that doubles back is followed, not cut.
+        window_end = int(np.searchsorted(self._cum, self._cum[self._progress] + cfg.lookahead_m,
+                                         side="right"))
+        window_end = max(window_end, min(self._progress + 2, len(route)))
+        near = route[self._progress : window_end]
+        d = np.hypot(near[:, 0] - p[0], near[:, 1] - p[1])
+        k = int(np.argmin(d))
+        if d[k] > cfg.replan_off_path_m and may_replan:
+            self._replan(float(p[0]), float(p[1]))
+            return self._target(p, may_replan=False)
+        self._progress += k
+        reach = self._cum[self._progress] + cfg.lookahead_m
+        end = max(int(np.searchsorted(self._cum, reach, side="right")), self._progress + 1)
+        ahead = route[self._progress : end]
+        ok = segments_clear(self.grid, self._sight, p, ahead)
+        if ok.any():
+            return ahead[int(np.flatnonzero(ok)[-1])]
+        # Too close to a wall to see anything: aim a little further down the route.
+        step = int(np.searchsorted(self._cum, self._cum[self._progress] + cfg.reach_m))
+        return route[min(step, len(route) - 1)]
+
+    def decide(self, t: float, position: np.ndarray, camera_yaw: float) -> AutopilotDecision:
+        """Keys to hold at time ``t`` (seconds) with the avatar's root at ground point
+        ``position (2,)`` (x, z) and the active camera's yaw ``camera_yaw`` (radians)."""
+        cfg = self.config
+        p = np.asarray(position, dtype=np.float64).reshape(2)
+        gd = math.hypot(p[0] - self.goal[0], p[1] - self.goal[1])
+        at_goal = gd <= cfg.goal_release_frac * self.goal[2]
+        target: tuple[float, float] | None = None
+        if at_goal:
+            intent: int | None = None
+        else:
+            tgt = self._target(p)
+            target = (float(tgt[0]), float(tgt[1]))
+            want = tgt - p
+            if math.hypot(want[0], want[1]) < 1e-6:
+                want = self.goal[:2] - p
+            intent = self._choose(want, camera_yaw)
+            intent = self._unstick(t, intent)
+        self._react(t, intent, camera_yaw)
+        keys = () if self.pressed is None else direction_keys(self.pressed)
+        return AutopilotDecision(keys, self.pressed, target, at_goal)
+
+    def _choose(self, want: np.ndarray, camera_yaw: float) -> int | None:
+        """The key direction to hold for world direction ``want (2,)``."""
+        best = best_direction(world_to_camera(want, camera_yaw))
+        if self.pressed is None or best is None:
+            return best
+        held = camera_to_world(direction_vector(self.pressed), self._pressed_yaw)
+        cos_err = float(held @ want) / math.hypot(want[0], want[1])
+        keep_within = math.pi / 8.0 + self.config.switch_margin_rad
+        if cos_err >= math.cos(keep_within):
+            return self.pressed
+        if best == self.pressed:
+            # The key is right for the camera on screen but is still held in the frame of an
+            # earlier one (the held-key rule): let go, then press it again.
+            return None
+        return best
+
+    def _unstick(self, t: float, intent: int | None) -> int | None:
+        """Try a neighbouring key for a while when holding a key gets the avatar nowhere."""
+        cfg = self.config
+        if t < self._unstick_until:
+            return self._unstick_dir
+        if intent is None or self.pressed is None:
+            self._hist.clear()
+            return intent
+        self._hist.append((t, self._progress))
+        while self._hist and self._hist[0][0] < t - cfg.stuck_s:
+            self._hist.pop(0)
+        t0, k0 = self._hist[0]
+        moved = self._cum[self._progress] - self._cum[k0]
+        if t - t0 >= cfg.stuck_s - 1e-9 and moved < cfg.stuck_progress_m:
+            self._unstick_dir = (intent + self._unstick_turn) % 8
+            self._unstick_turn = -self._unstick_turn
+            self._unstick_until = t + cfg.unstick_s
+            self._hist.clear()
+            return self._unstick_dir
+        return intent
+
+    def _react(self, t: float, intent: int | None, camera_yaw: float) -> None:
+        """Press ``intent`` once a reaction time has passed since the wish first differed."""
+        if intent == self.pressed:
+            self._pending = None
+            return
+        if self._pending is None:
+            lo, hi = self.config.reaction_s
+            self._pending = (intent, t + float(self.rng.uniform(lo, hi)))
+        else:
+            self._pending = (intent, self._pending[1])
+        want, due = self._pending
+        if t + 1e-9 >= due:
+            self.pressed = want
+            self._pressed_yaw = camera_yaw
+            self._pending = None
+            self._hist.clear()
+
+
+def route_length(points: Sequence[Sequence[float]]) -> float:
+    """Length in metres of the polyline ``points (N, 2)``."""
+    arr = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    return float(np.hypot(*np.diff(arr, axis=0).T).sum()) if len(arr) > 1 else 0.0

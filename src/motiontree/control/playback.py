@@ -1,0 +1,208 @@
+"""Clip playback on the ground: clip-frame clock, interpolation, and blending at clip changes.
+
+Glossary:
+- Axes: +Y up, ground y = 0, metres, radians; heading 0 faces +Z, positive turns toward +X.
+  A ground pose is ``(x, z, heading)``; a clip plays from its start pose (where its frame 0's
+  root is), as ``pose_compose`` places it.
+- Clip time ``tau``: frames since the clip's frame 0, a float in ``[0, F)`` for a clip of ``F``
+  frames at the clip set's rate (30 fps). The render rate only decides where ``tau`` is
+  sampled, so the clip timeline is the same at any render rate.
+- Shown frame: ``floor(tau)``, the clip frame whose time has come; its collision box is the
+  avatar's box for the render frame.
+- Drawn pose: between frames ``i`` and ``i + 1`` the ground pose is interpolated linearly and
+  joint rotations by slerp. In the last frame interval the ground pose moves on toward the
+  clip's end pose and the joints hold the last frame (the successor is not known yet).
+- Root-relative rotation: the root's rotation with the ground heading taken out,
+  ``yaw(-heading) * q_root``, so that blending never fights the heading of the ground pose.
+- Blending at a clip change: at the boundary (the new clip's ``tau = 0``) the offset between
+  the old clip's last drawn pose and the new clip's frame 0 (root height, root-relative
+  rotation, every joint's local rotation) is taken; the drawn pose is the new clip plus that
+  offset faded out by a smoothstep over ``blend_frames`` clip frames. The ground pose needs no
+  blending: the new clip starts where the old one ends. The offset is fixed at the boundary,
+  not at the render frame that noticed it, so the drawn pose depends only on the timeline.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from motiontree.motion.clip import ClipSet, pose_compose
+from motiontree.motion.quat import (
+    quat_about_axis,
+    quat_conj,
+    quat_identity,
+    quat_mul,
+    quat_slerp,
+)
+from motiontree.motion.skeleton import forward_kinematics
+
+
+@dataclass(frozen=True)
+class PoseSample:
+    """The avatar at one instant, world frame."""
+
+    ground: np.ndarray  # (3,) float64 (x, z, heading) of the root's ground point
+    root_y: float  # root height, metres
+    frame: int  # shown clip frame, floor(tau)
+    joints: np.ndarray | None  # (J, 3) float64 world positions, metres; None when not drawn
+
+
+def smoothstep(u: float) -> float:
+    """``3u^2 - 2u^3`` for ``u`` clamped to [0, 1]."""
+    u = min(1.0, max(0.0, u))
+    return u * u * (3.0 - 2.0 * u)
+
+
+class _ClipTables:
+    """Per-clip arrays playback reads every frame, precomputed once."""
+
+    def __init__(self, clipset: ClipSet) -> None:
+        self.track: list[np.ndarray] = []  # (F + 1, 3): root track, then the end pose
+        self.local: list[np.ndarray] = []  # (F, J, 4): joint 0 holds the root-relative rotation
+        self.root_y: list[np.ndarray] = []  # (F,)
+        self.trans: list[np.ndarray] = []  # (F, J, 3)
+        for clip in clipset.clips:
+            self.track.append(np.vstack((clip.root_track, clip.end_pose[None])))
+            rot = np.array(clip.rotations, dtype=np.float64)
+            unyaw = quat_about_axis("Y", -clip.root_track[:, 2])
+            rot[:, 0] = quat_mul(unyaw, rot[:, 0])
+            self.local.append(rot)
+            self.root_y.append(np.asarray(clip.translations[:, 0, 1], dtype=np.float64))
+            self.trans.append(np.asarray(clip.translations, dtype=np.float64))
+        self.parents = np.asarray(clipset.clips[0].parents, dtype=np.int64)
+
+
+class Playback:
+    """Plays one clip after another (see the module glossary).
+
+    The caller decides what follows: ``advance`` reports how far past the clip's end the clock
+    went, and ``start`` puts the next clip on at a ground pose and clip time.
+    """
+
+    def __init__(self, clipset: ClipSet, blend_frames: float = 6.0, draw_joints: bool = True):
+        self.clipset = clipset
+        self.blend_frames = float(blend_frames)
+        self.draw_joints = draw_joints
+        self._tab = _ClipTables(clipset)
+        n_joints = self._tab.local[0].shape[1]
+        self.clip = -1
+        self.pose = np.zeros(3, dtype=np.float64)
+        self.tau = 0.0
+        self.held = False
+        self._off_rot = quat_identity((n_joints,))
+        self._off_y = 0.0
+        self._has_offset = False
+
+    @property
+    def n_frames(self) -> int:
+        """Frames of the clip playing."""
+        return int(self.clipset.n_frames[self.clip])
+
+    @property
+    def end_pose(self) -> np.ndarray:
+        """World ground pose ``(3,)`` where the playing clip ends (its successor's start)."""
+        return pose_compose(self.pose, self.clipset.end_pose[self.clip])
+
+    def start(
+        self,
+        clip: int,
+        pose: np.ndarray,
+        tau: float = 0.0,
+        blend: bool = True,
+        blend_frames: float | None = None,
+    ) -> None:
+        """Play ``clip`` from world ground pose ``pose (3,)``, already ``tau`` frames in.
+
+        With ``blend`` and a clip already on, the joints ease out of the old clip's last frame
+        over ``blend_frames`` clip frames (default: the length set at construction).
+        """
+        if blend and self.clip >= 0 and self.blend_frames > 0:
+            last = self.n_frames - 1
+            from_rot, from_y = self._local_pose(self.clip, float(last), self.tau_offset_at(last))
+            to_rot, to_y = self._local_pose(clip, 0.0, None)
+            self._off_rot = quat_mul(from_rot, quat_conj(to_rot))
+            self._off_y = from_y - to_y
+            self._has_offset = True
+        else:
+            self._has_offset = False
+        if blend_frames is not None:
+            self.blend_frames = float(blend_frames)
+        self.clip = int(clip)
+        self.pose = np.array(pose, dtype=np.float64).reshape(3)
+        self.tau = float(tau)
+        self.held = False
+
+    def tau_offset_at(self, tau: float) -> float | None:
+        """Blend weight at clip time ``tau`` (None: no offset left in the drawn pose)."""
+        if not self._has_offset:
+            return None
+        w = smoothstep(tau / self.blend_frames) if self.blend_frames > 0 else 1.0
+        return None if w >= 1.0 else w
+
+    def advance(self, frames: float) -> float:
+        """Move the clock ``frames`` clip frames on; returns how far past the end it went (>= 0
+        means the clip is over and the caller must start the next one; negative: still playing).
+
+        While held (``hold``), the clock does not move.
+        """
+        if self.held:
+            return 0.0
+        self.tau += frames
+        return self.tau - self.n_frames
+
+    def hold(self) -> None:
+        """Freeze on the last frame (nothing feasible to play next)."""
+        self.tau = float(self.n_frames - 1)
+        self.held = True
+
+    def sample(self) -> PoseSample:
+        """The pose at the current clock (see the module glossary)."""
+        tab = self._tab
+        c = self.clip
+        n = self.n_frames
+        tau = min(max(self.tau, 0.0), n - 1e-9)
+        i = int(math.floor(tau))
+        a = tau - i
+        track = tab.track[c]
+        local = track[i] + (track[i + 1] - track[i]) * a
+        ground = pose_compose(self.pose, local)
+        w = self.tau_offset_at(tau)
+        y_new = _lerp_frames(tab.root_y[c], i, a)
+        root_y = y_new if w is None else y_new + self._off_y * (1.0 - w)
+        joints = None
+        if self.draw_joints:
+            rot, _ = self._local_pose(c, tau, w)
+            trans = _lerp_frames(tab.trans[c], i, a)
+            trans[0] = (ground[0], root_y, ground[1])
+            rot[0] = quat_mul(quat_about_axis("Y", ground[2]), rot[0])
+            pos, _ = forward_kinematics(tab.parents, rot[None], trans[None])
+            joints = pos[0]
+        return PoseSample(ground=ground, root_y=float(root_y), frame=i, joints=joints)
+
+    def _local_pose(self, clip: int, tau: float, w: float | None) -> tuple[np.ndarray, float]:
+        """Local rotations ``(J, 4)`` (root-relative at 0) and root height at ``tau``, blended
+        with the current offset at weight ``w`` (None: no offset)."""
+        tab = self._tab
+        n = int(self.clipset.n_frames[clip])
+        tau = min(max(tau, 0.0), n - 1e-9)
+        i = int(math.floor(tau))
+        a = tau - i
+        frames = tab.local[clip]
+        rot = frames[i] if i + 1 >= n or a == 0.0 else quat_slerp(frames[i], frames[i + 1], a)
+        y = _lerp_frames(tab.root_y[clip], i, a)
+        if w is not None:
+            fade = quat_slerp(self._off_rot, quat_identity(self._off_rot.shape[:1]), w)
+            rot = quat_mul(fade, rot)
+            y = y + self._off_y * (1.0 - w)
+        return np.array(rot), float(y)
+
+
+def _lerp_frames(values: np.ndarray, i: int, a: float) -> np.ndarray:
+    """Per-frame ``values`` at ``i + a``, holding the last frame."""
+    if i + 1 >= len(values) or a == 0.0:
+        return np.array(values[i], dtype=np.float64)
+    return values[i] + (values[i + 1] - values[i]) * a
+

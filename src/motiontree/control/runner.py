@@ -1,0 +1,371 @@
+"""Headless runs: the frame loop without a window, driven by the autopilot or a command log.
+
+Glossary:
+- Axes: +Y up, ground y = 0, metres, radians (degrees only in files meant for people: none
+  here; headings in the trajectory are radians).
+- A run steps the controller at a fixed frame interval ``dt`` (the budget spec's interval) for
+  at most ``seconds`` of simulation time, stopping early when the root reaches the goal (with
+  the autopilot; a replay stops at the goal or where its log ends).
+- Trajectory: one row per frame (``TRAJECTORY_COLUMNS``), world space; the AABB is the
+  avatar's collision box for the clip frame shown.
+- Collisions are counted from the trajectory rows alone, against the scene's boxes and floor
+  bounds (touching is free), independently of the planner's bookkeeping.
+- A run with a test-count budget is deterministic: replaying its command log gives the same
+  trajectory to the bit. With a time budget the tree, and so the clips, depend on the machine.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motiontree.control.autopilot import Autopilot
+from motiontree.control.budget import BudgetSpec
+from motiontree.control.config import (
+    AUTOPILOT_DEFAULTS,
+    CONTROL_DEFAULTS,
+    AutopilotConfig,
+    ControlConfig,
+)
+from motiontree.control.controller import Controller
+from motiontree.control.input import keys_to_command
+from motiontree.control.recording import CommandLog, CommandRecord, write_commands
+from motiontree.errors import InputError
+
+TRAJECTORY_COLUMNS: tuple[str, ...] = (
+    "frame", "t", "clip",
+    "root_x", "root_y", "root_z", "heading",
+    "aabb_min_x", "aabb_min_y", "aabb_min_z", "aabb_max_x", "aabb_max_y", "aabb_max_z",
+    "tree_size", "camera",
+    "command_x", "command_z", "tests", "forced_stop", "hold",
+)
+_INT_COLUMNS = ("frame", "tree_size", "tests", "forced_stop", "hold")
+_STR_COLUMNS = ("clip", "camera")
+OUTPUT_FILES = ("trajectory.csv", "commands.jsonl", "summary.json")
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """Everything a headless run produced (see the module glossary)."""
+
+    trajectory: dict[str, np.ndarray]  # column name -> (N,) array, TRAJECTORY_COLUMNS order
+    commands: list[CommandRecord]
+    summary: dict[str, Any]
+    clips_played: list[str]  # every clip started, in order, the start clip first
+    # One per clip end with a new clip: (x, z) where it started, the clip before, the clip
+    # chosen; what ``ChoiceStats.from_choices`` reads.
+    choices: list[tuple[float, float, str, str]]
+
+    @property
+    def clip_path(self) -> list[str]:
+        """The clips chosen at clip ends: pass as ``run_headless(clip_path=...)`` to replay
+        the same path of clips."""
+        return self.clips_played[1:]
+
+    @property
+    def frames(self) -> int:
+        return int(len(self.trajectory["frame"]))
+
+
+def trajectory_collisions(
+    trajectory: dict[str, np.ndarray], boxes: np.ndarray, bounds: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rows whose avatar box overlaps an obstacle, and rows whose box leaves the floor.
+
+    ``boxes (B, 6)`` and ``bounds (4,)`` in metres; returns two ``(N,)`` bool arrays. Overlap
+    needs positive volume (strict inequalities), as in the collision query.
+    """
+    lo = np.stack([trajectory[f"aabb_min_{a}"] for a in "xyz"], axis=1).astype(np.float64)
+    hi = np.stack([trajectory[f"aabb_max_{a}"] for a in "xyz"], axis=1).astype(np.float64)
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
+    hit = np.zeros(len(lo), dtype=bool)
+    step = max(1, 2_000_000 // max(1, len(boxes)))
+    for r in range(0, len(lo), step):
+        a, b = lo[r : r + step, None, :], hi[r : r + step, None, :]
+        overlap = np.all((a < boxes[None, :, 3:]) & (boxes[None, :, :3] < b), axis=2)
+        hit[r : r + step] = overlap.any(axis=1)
+    bd = np.asarray(bounds, dtype=np.float64)
+    out = (lo[:, 0] < bd[0]) | (lo[:, 2] < bd[1]) | (hi[:, 0] > bd[2]) | (hi[:, 2] > bd[3])
+    return hit, out
+
+
+def _load(scene: Any, graph: Any) -> tuple[Any, Any]:
+    if isinstance(scene, str):
+        from motiontree.scene import load_scene
+
+        scene = load_scene(scene)
+    if isinstance(graph, str):
+        from motiontree.graph import load_graph
+
+        graph = load_graph(graph)
+    return scene, graph
+
+
+def _clip_indices(graph: Any, names: Sequence[str | int]) -> list[int]:
+    out = []
+    for n in names:
+        if isinstance(n, int | np.integer):
+            out.append(int(n))
+            continue
+        try:
+            out.append(graph.clipset.index(str(n)))
+        except KeyError:
+            raise InputError(f"clip path names clip {n!r}, which the graph does not have") from None
+    return out
+
+
+def run_headless(
+    scene: Any,
+    graph: Any = "builtin:default",
+    strategy: int | str = 1,
+    budget: BudgetSpec | None = None,
+    *,
+    commands: Sequence[CommandRecord] | None = None,
+    autopilot: bool = False,
+    seconds: float = 60.0,
+    seed: int = 0,
+    stats: Any = None,
+    planner_config: Any = None,
+    control_config: ControlConfig = CONTROL_DEFAULTS,
+    autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+    clip_path: Sequence[str | int] | None = None,
+    stop_at_goal: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Run the frame loop without a window and return the trajectory, commands and summary.
+
+    ``scene``: a ``Scene`` or a scene spec (``builtin:maze``, a file); ``graph``: a
+    ``MotionGraph`` or a graph spec. ``strategy``: 0-4 or a name. ``budget``: how each frame's
+    planner budget is sized (default: 200 tests per frame at 30 fps). Exactly one driver:
+    ``autopilot=True`` or ``commands`` (records of a log, replayed by time). ``seconds``: the
+    simulation time limit. ``seed`` seeds the autopilot's reaction times. ``stats``: a
+    ``ChoiceStats`` (or its JSON path) for strategies 3 and 4. ``clip_path``: clip names (or
+    indices) forced at successive clip ends (path replay). ``progress(frame, max_frames)`` is
+    called now and then. Nothing is printed or written.
+    """
+    from motiontree.planner import ChoiceStats, Planner
+    from motiontree.scene.collision import CollisionWorld
+
+    if (commands is None) == (not autopilot):
+        raise ValueError("drive the run with the autopilot or with commands (exactly one)")
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be a positive number, got {seconds}")
+    spec = budget if budget is not None else BudgetSpec(interval_s=1.0 / 30.0, tests=200)
+    scene, graph = _load(scene, graph)
+    if isinstance(stats, str | Path):
+        stats = ChoiceStats.load(stats)
+    world = CollisionWorld(scene.boxes, scene.bounds)
+    planner = Planner(graph, world, planner_config, strategy=strategy, stats=stats)
+    path = _clip_indices(graph, clip_path) if clip_path is not None else None
+    ctrl = Controller(graph, scene, planner, control_config, clip_path=path)
+    dt = spec.interval_s
+    max_frames = int(math.floor(seconds / dt + 1e-9)) + 1
+    log = CommandLog(commands) if commands is not None else None
+    if log is not None:
+        max_frames = min(max_frames, int(math.floor(log.end_s / dt + 1e-9)) + 1)
+    pilot = (
+        Autopilot(scene, autopilot_config, np.random.default_rng(seed)) if autopilot else None
+    )
+
+    cols: dict[str, list[Any]] = {c: [] for c in TRAJECTORY_COLUMNS}
+    records: list[CommandRecord] = []
+    played = [ctrl.clipset.names[ctrl.playback.clip]]
+    choices: list[tuple[float, float, str, str]] = []
+    grow_s = overrun_max = 0.0
+    reached_t: float | None = None
+    switches = 0
+    names = ctrl.clipset.names
+    wall0 = time.perf_counter()
+    every = max(1, max_frames // 200)
+    for k in range(max_frames):
+        frame_t0 = time.perf_counter()
+        t = k * dt
+        if pilot is not None:
+            ground = ctrl.ground_pose
+            dec = pilot.decide(t, ground[:2], ctrl.rig.active_yaw)
+            keys = dec.keys
+            cmd = keys_to_command(keys)
+        else:
+            assert log is not None
+            rec = log.at(t)
+            keys = rec.keys
+            cmd = np.array(rec.command, dtype=np.float64)
+        camera_name = ctrl.rig.active_name
+        other = time.perf_counter() - frame_t0
+        st = ctrl.step(cmd, spec.budget(other), dt)
+        records.append(
+            CommandRecord(k, t, (float(cmd[0]), float(cmd[1])), tuple(keys), camera_name)
+        )
+        if st.started:
+            sel = st.selection
+            assert sel is not None
+            prev = played[-1]
+            for c in st.started:
+                choices.append((float(sel.pose[0]), float(sel.pose[1]), prev, names[c]))
+                prev = names[c]
+            played.extend(names[c] for c in st.started)
+        switches += int(st.camera_switched)
+        grow_s += st.report.time_s
+        overrun_max = max(overrun_max, st.report.overrun_s)
+        r, b = st.root, st.aabb
+        row = (
+            st.frame, st.t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3], b[4],
+            b[5], st.tree_size, st.camera, st.command_world[0], st.command_world[1],
+            st.report.tests + st.select_tests, int(st.forced_stop), int(st.hold),
+        )
+        for c, v in zip(TRAJECTORY_COLUMNS, row, strict=True):
+            cols[c].append(v)
+        if progress is not None and k % every == 0:
+            progress(k, max_frames)
+        if scene.goal_reached(float(r[0]), float(r[2])) and reached_t is None:
+            reached_t = st.t
+            if stop_at_goal:
+                break
+    wall_s = time.perf_counter() - wall0
+    if progress is not None:
+        progress(max_frames, max_frames)
+
+    traj = _columns_to_arrays(cols)
+    hit, out = trajectory_collisions(traj, scene.boxes, scene.bounds)
+    n = len(traj["frame"])
+    xz = np.stack((traj["root_x"], traj["root_z"]), axis=1)
+    from motiontree.planner import get_strategy
+
+    strat = get_strategy(strategy)
+    summary: dict[str, Any] = {
+        "scene": getattr(scene, "source", "") or getattr(scene, "name", ""),
+        "graph": getattr(graph, "source", "") or getattr(graph, "name", ""),
+        "mode": "autopilot" if autopilot else "replay",
+        "strategy": strat.number,
+        "strategy_name": strat.name,
+        "budget": spec.describe(),
+        "seed": seed,
+        "seconds_limit": seconds,
+        "frames": n,
+        "sim_seconds": float(traj["t"][-1]) if n else 0.0,
+        "reached_goal": reached_t is not None,
+        "time_to_goal_s": reached_t,
+        "mean_tree_size": float(np.mean(traj["tree_size"])) if n else 0.0,
+        "max_tree_size": int(np.max(traj["tree_size"])) if n else 0,
+        "forced_stops": int(ctrl.forced_stops),
+        "hold_frames": int(np.sum(traj["hold"])),
+        "collisions": int(hit.sum()),
+        "out_of_bounds": int(out.sum()),
+        "clips_used": dict(sorted(Counter(played).items())),
+        "clip_changes": len(played) - 1,
+        "tests_total": int(np.sum(traj["tests"])),
+        "mean_tests_per_frame": float(np.mean(traj["tests"])) if n else 0.0,
+        "mean_grow_ms": 1e3 * grow_s / max(1, n),
+        "max_overrun_ms": 1e3 * overrun_max,
+        "camera_switches": switches,
+        "path_length_m": float(np.hypot(*np.diff(xz, axis=0).T).sum()) if n > 1 else 0.0,
+        "wall_s": wall_s,
+        "sim_fps": n / wall_s if wall_s > 0 else None,
+        "autopilot_replans": pilot.replans if pilot is not None else None,
+        "clip_names": list(names),
+    }
+    return RunResult(traj, records, summary, played, choices)
+
+
+def _columns_to_arrays(cols: dict[str, list[Any]]) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for c, vals in cols.items():
+        if c in _STR_COLUMNS:
+            out[c] = np.array(vals, dtype=object)
+        elif c in _INT_COLUMNS:
+            out[c] = np.array(vals, dtype=np.int64)
+        else:
+            out[c] = np.array(vals, dtype=np.float64)
+    return out
+
+
+def write_trajectory(path: str | Path, trajectory: dict[str, np.ndarray]) -> None:
+    """Write the trajectory columns as CSV with round-trip float precision."""
+    cols = [trajectory[c] for c in TRAJECTORY_COLUMNS]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(TRAJECTORY_COLUMNS)
+        for row in zip(*cols, strict=True):
+            w.writerow([repr(float(v)) if isinstance(v, float | np.floating) else v for v in row])
+
+
+def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of a trajectory CSV written by ``write_trajectory``; ``InputError`` if malformed."""
+    p = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except OSError as exc:
+        raise InputError(f"cannot read the trajectory ({exc})", p) from None
+    if not rows:
+        raise InputError("the trajectory is empty", p)
+    header = rows[0]
+    missing = [c for c in TRAJECTORY_COLUMNS[:15] if c not in header]
+    if missing:
+        raise InputError(f"missing columns: {', '.join(missing)}", p, 1)
+    cols: dict[str, list[Any]] = {c: [] for c in header}
+    for ln, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise InputError(f"expected {len(header)} fields, got {len(row)}", p, ln)
+        for c, v in zip(header, row, strict=True):
+            cols[c].append(v)
+    out: dict[str, np.ndarray] = {}
+    for c, vals in cols.items():
+        try:
+            if c in _STR_COLUMNS:
+                out[c] = np.array(vals, dtype=object)
+            elif c in _INT_COLUMNS:
+                out[c] = np.array([int(v) for v in vals], dtype=np.int64)
+            else:
+                out[c] = np.array([float(v) for v in vals], dtype=np.float64)
+        except ValueError:
+            raise InputError(f"column {c!r} has a value that is not a number", p) from None
+    return out
+
+
+def check_output_dir(out_dir: str | Path, force: bool = False,
+                     protect: Sequence[str | Path] = ()) -> list[Path]:
+    """The three output paths in ``out_dir`` if a run may write them, else ``InputError``.
+
+    Refuses a path that is not a folder, output files already there (unless ``force``), and
+    any output that would overwrite one of ``protect`` (e.g. the log being replayed).
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("is not a folder", str(out))
+    targets = [out / name for name in OUTPUT_FILES]
+    guarded = {Path(p).resolve() for p in protect}
+    for t in targets:
+        if t.resolve() in guarded:
+            raise InputError(f"writing the run here would overwrite {t.name}, which it reads; "
+                             "choose another output folder", str(out))
+    existing = [t.name for t in targets if t.exists()]
+    if existing and not force:
+        raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
+                         str(out))
+    return targets
+
+
+def write_run(result: RunResult, out_dir: str | Path, force: bool = False,
+              protect: Sequence[str | Path] = ()) -> list[Path]:
+    """Write ``trajectory.csv``, ``commands.jsonl`` and ``summary.json`` into ``out_dir``.
+
+    Creates the folder if needed. Without ``force`` an existing output file is an
+    ``InputError``; with it only these three files are replaced, nothing else in the folder
+    is touched. ``protect``: see ``check_output_dir``. Returns the paths written.
+    """
+    targets = check_output_dir(out_dir, force, protect)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    write_trajectory(targets[0], result.trajectory)
+    write_commands(targets[1], result.commands)
+    targets[2].write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
+    return targets
