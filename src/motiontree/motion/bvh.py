@@ -358,7 +358,7 @@ def parse_bvh(data: bytes | str, source: str = "<bvh>", drop_tpose: bool = False
                 f"not UTF-8 text (byte 0x{data[exc.start]:02x})", path=source, line=line
             ) from None
     else:
-        text = data
+        text = data.removeprefix("\ufeff")
     parser = _Parser(text, source)
     nodes, motion_line = parser.parse_hierarchy()
     n_frames, frame_time, first = parser.parse_header(motion_line)
