@@ -270,7 +270,7 @@ def test_command_log_lookup_holds_the_last_record_in_force():
 def _play(dt: float, seconds: float, script: list[int], blend: float = 6.0):
     ctrl, _ = toy_controller(script, ControlConfig(blend_frames=blend))
     out = []
-    for k in range(int(round(seconds / dt)) + 1):
+    for _ in range(int(round(seconds / dt)) + 1):
         out.append(ctrl.step(np.zeros(2), TestBudget(0), dt))
     return out
 

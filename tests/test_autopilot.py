@@ -1,0 +1,269 @@
+"""The autopilot: grid A*, what it thinks passable, path smoothing, and how it presses keys."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from motiontree.control import AutopilotConfig, NavGrid, astar, plan_route
+from motiontree.control.autopilot import Autopilot, segments_clear, smooth_path, step_costs
+
+
+def _dijkstra_cost(cost: np.ndarray, start, goal) -> float:
+    """Oracle: the same 8-connected, no-corner-cutting graph solved by scipy's Dijkstra."""
+    nx, nz = cost.shape
+    rows, cols, w = [], [], []
+    for i in range(nx):
+        for j in range(nz):
+            if not np.isfinite(cost[i, j]):
+                continue
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    vi, vj = i + di, j + dj
+                    if (di, dj) == (0, 0) or not (0 <= vi < nx and 0 <= vj < nz):
+                        continue
+                    if not np.isfinite(cost[vi, vj]):
+                        continue
+                    if di and dj and not (np.isfinite(cost[i, vj]) and np.isfinite(cost[vi, j])):
+                        continue
+                    rows.append(i * nz + j)
+                    cols.append(vi * nz + vj)
+                    w.append(cost[vi, vj] * (math.sqrt(2) if di and dj else 1.0))
+    g = coo_matrix((w, (rows, cols)), shape=(nx * nz, nx * nz)).tocsr()
+    d = dijkstra(g, indices=start[0] * nz + start[1])
+    return float(d[goal[0] * nz + goal[1]])
+
+
+def _path_cost(cost: np.ndarray, path) -> float:
+    total = 0.0
+    for (ai, aj), (bi, bj) in zip(path, path[1:], strict=False):
+        diag = ai != bi and aj != bj
+        total += cost[bi, bj] * (math.sqrt(2) if diag else 1.0)
+    return total
+
+
+@st.composite
+def cost_grids(draw):
+    nx = draw(st.integers(3, 14))
+    nz = draw(st.integers(3, 14))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    cost = 1.0 + rng.random((nx, nz)) * draw(st.floats(0, 3))
+    cost[rng.random((nx, nz)) < draw(st.floats(0, 0.45))] = np.inf
+    start = (draw(st.integers(0, nx - 1)), draw(st.integers(0, nz - 1)))
+    goal = (draw(st.integers(0, nx - 1)), draw(st.integers(0, nz - 1)))
+    cost[start] = cost[goal] = 1.0
+    return cost, start, goal
+
+
+@settings(max_examples=80)
+@given(cost_grids())
+def test_astar_is_optimal_and_valid(case):
+    """A* finds a path exactly as cheap as Dijkstra's, of adjacent enterable cells, never
+    cutting a blocked corner; it returns [] exactly when Dijkstra finds no way."""
+    cost, start, goal = case
+    path = astar(cost, start, goal)
+    best = _dijkstra_cost(cost, start, goal)
+    if not np.isfinite(best):
+        assert path == []
+        return
+    assert path[0] == start and path[-1] == goal
+    for (ai, aj), (bi, bj) in zip(path, path[1:], strict=False):
+        assert max(abs(ai - bi), abs(aj - bj)) == 1
+        assert np.isfinite(cost[bi, bj])
+        if ai != bi and aj != bj:
+            assert np.isfinite(cost[ai, bj]) and np.isfinite(cost[bi, aj])
+    assert math.isclose(_path_cost(cost, path), best, rel_tol=1e-9)
+
+
+def test_astar_blocked_ends_give_no_path():
+    """A blocked start or goal, or a wall across the grid, means no path."""
+    cost = np.ones((5, 5))
+    cost[2, :] = np.inf
+    assert astar(cost, (0, 0), (4, 4)) == []
+    cost = np.ones((5, 5))
+    cost[4, 4] = np.inf
+    assert astar(cost, (0, 0), (4, 4)) == []
+
+
+def _room(boxes, bounds=(0, 0, 10, 10)):
+    return np.array(boxes, dtype=np.float64).reshape(-1, 6), np.array(bounds, dtype=np.float64)
+
+
+def test_boxes_one_can_duck_under_are_passable():
+    """A beam at 1.25 m (bottom >= 1 m) does not block; a 0.9 m high bottom or a low box does."""
+    boxes, bounds = _room([
+        [2, 1.25, 0, 3, 1.45, 10],   # beam across the room
+        [5, 0.9, 0, 6, 2.0, 10],     # hangs too low to duck under
+        [8, 0.0, 0, 9, 0.5, 10],     # knee-high block
+    ])
+    g = NavGrid.from_boxes(boxes, bounds, cell_m=0.1)
+    i_beam, _ = g.cell_of(2.5, 5)
+    i_low_hang, _ = g.cell_of(5.5, 5)
+    i_knee, _ = g.cell_of(8.5, 5)
+    assert not g.blocked[i_beam].any()
+    assert g.blocked[i_low_hang].all()
+    assert g.blocked[i_knee].all()
+
+
+def test_clearance_measures_the_distance_to_walls_and_floor_edge():
+    """Clearance grows away from a wall and the floor's edge counts as a wall."""
+    boxes, bounds = _room([[4, 0, 0, 5, 2.5, 10]])
+    g = NavGrid.from_boxes(boxes, bounds, cell_m=0.1)
+    i, j = g.cell_of(6.05, 5.05)
+    assert math.isclose(g.clearance[i, j], 1.0, abs_tol=0.06)
+    i, j = g.cell_of(0.05, 5.05)
+    assert g.clearance[i, j] < 0.1
+    assert (g.clearance[g.blocked] == 0).all()
+
+
+def test_route_keeps_the_inflation_from_walls_and_passes_a_gap():
+    """Through a 1.6 m gap in a wall, every route cell keeps more than 0.35 m clearance."""
+    boxes, bounds = _room([[0, 0, 4.9, 4.2, 2.5, 5.1], [5.8, 0, 4.9, 10, 2.5, 5.1]])
+    g = NavGrid.from_boxes(boxes, bounds, cell_m=0.1)
+    route = plan_route(g, (1.0, 1.0), (9.0, 9.0))
+    assert len(route) > 10
+    cells = [g.cell_of(x, z) for x, z in route]
+    assert all(g.clearance[c] > 0.35 for c in cells)
+    crossing = route[np.argmin(np.abs(route[:, 1] - 5.0))]
+    assert 4.2 + 0.35 < crossing[0] < 5.8 - 0.35
+
+
+def test_route_ducks_under_a_beam_rather_than_go_round():
+    """A beam one can duck under is on the route when it is the short way."""
+    boxes, bounds = _room([[0, 1.25, 4.5, 10, 1.45, 5.5], [0, 0, 7, 9, 2.5, 7.2]], (0, 0, 10, 10))
+    g = NavGrid.from_boxes(boxes, bounds, cell_m=0.1)
+    route = plan_route(g, (5.0, 1.0), (5.0, 6.2))
+    assert len(route) and route[:, 1].max() <= 6.3
+    assert np.max(np.abs(route[:, 0] - 5.0)) < 0.5
+
+
+def test_smoothed_waypoints_see_each_other():
+    """Each smoothed waypoint has a clear straight line to the next, and fewer points remain."""
+    boxes, bounds = _room([[3, 0, 0, 4, 2.5, 7], [6, 0, 3, 7, 2.5, 10]])
+    g = NavGrid.from_boxes(boxes, bounds, cell_m=0.1)
+    free = g.free(0.35)
+    route = plan_route(g, (1.0, 1.0), (9.0, 1.0))
+    wps = smooth_path(g, free, route)
+    assert 3 <= len(wps) < len(route) / 5
+    assert np.allclose(wps[0], route[0]) and np.allclose(wps[-1], route[-1])
+    for a, b in zip(wps, wps[1:], strict=False):
+        assert segments_clear(g, free, a, b[None])[0]
+
+
+def test_step_costs_prefer_the_middle_of_corridors():
+    """Cells near walls cost more than cells far from them; blocked cells are infinite."""
+    boxes, bounds = _room([[4, 0, 0, 5, 2.5, 10]])
+    g = NavGrid.from_boxes(boxes, bounds, cell_m=0.1)
+    c = step_costs(g, g.free(0.35), 0.9, 3.0)
+    assert np.isinf(c[g.cell_of(4.5, 5)])
+    assert c[g.cell_of(5.5, 5)] > c[g.cell_of(7.5, 5)] == 1.0
+
+
+# -- key pressing ---------------------------------------------------------------------------
+
+def _open_scene(start=(5.0, 1.0, 0.0), goal=(5.0, 9.0, 1.0)):
+    return SimpleNamespace(boxes=np.zeros((0, 6)), bounds=np.array([0, 0, 10, 10.0]),
+                           start=np.array(start), goal=np.array(goal))
+
+
+def _drive(pilot, positions, yaw, dt=1 / 30, t0=0.0):
+    out = []
+    for k, p in enumerate(positions):
+        out.append((t0 + k * dt, pilot.decide(t0 + k * dt, np.array(p), yaw)))
+    return out
+
+
+def test_first_key_comes_after_a_reaction_time():
+    """The goal is straight up the screen: "up" is pressed 0.2-0.3 s after the start."""
+    pilot = Autopilot(_open_scene(), rng=np.random.default_rng(1))
+    seq = _drive(pilot, [(5.0, 1.0)] * 15, yaw=0.0)
+    first = next(t for t, d in seq if d.keys)
+    assert 0.2 <= first <= 0.3 + 1 / 30
+    assert seq[-1][1].keys == ("up",)
+
+
+def test_keys_are_camera_relative():
+    """Seen by a camera looking along +X, a goal toward +Z is to the right of the screen."""
+    pilot = Autopilot(_open_scene(), rng=np.random.default_rng(2))
+    seq = _drive(pilot, [(5.0, 1.0)] * 15, yaw=math.pi / 2)
+    assert seq[-1][1].keys == ("right",)
+
+
+def test_diagonal_goal_holds_a_diagonal_key():
+    """A goal up and to the left on screen is steered with up+left."""
+    scene = _open_scene(start=(8.0, 1.0, 0.0), goal=(2.0, 7.0, 0.5))
+    pilot = Autopilot(scene, rng=np.random.default_rng(3))
+    seq = _drive(pilot, [(8.0, 1.0)] * 15, yaw=0.0)
+    # Camera along +Z: +X is screen left, so the goal toward -X and +Z is up and right.
+    assert set(seq[-1][1].keys) == {"up", "right"}
+
+
+def test_a_change_of_direction_waits_for_the_reaction_time():
+    """When the way to go turns, the new key follows 0.2-0.3 s later, not at once."""
+    pilot = Autopilot(_open_scene(), rng=np.random.default_rng(4))
+    seq = _drive(pilot, [(5.0, 1.0)] * 15, yaw=0.0)
+    assert seq[-1][1].keys == ("up",)
+    t0 = seq[-1][0] + 1 / 30
+    # The avatar now stands level with the goal, 4 m toward +X: the goal is screen right.
+    seq2 = _drive(pilot, [(9.0, 9.0)] * 15, yaw=0.0, t0=t0)
+    change = next(t for t, d in seq2 if d.keys != ("up",))
+    assert 0.2 - 1e-9 <= change - t0 <= 0.3 + 1 / 30
+    assert seq2[-1][1].keys == ("right",)
+
+
+def test_keys_are_released_inside_the_goal():
+    """Once the avatar is well inside the goal circle, no key is held."""
+    pilot = Autopilot(_open_scene(), rng=np.random.default_rng(5))
+    _drive(pilot, [(5.0, 1.0)] * 15, yaw=0.0)
+    seq = _drive(pilot, [(5.0, 9.1)] * 15, yaw=0.0, t0=1.0)
+    assert seq[0][1].at_goal
+    assert seq[-1][1].keys == ()
+
+
+def test_same_key_in_a_new_camera_is_pressed_again():
+    """After a camera switch the held key keeps the old frame (the held-key rule); when the
+    same key is right for the new camera but wrong in the old frame, it is released and
+    pressed again so that the new camera's frame applies."""
+    scene = _open_scene(start=(9.0, 1.0, 0.0), goal=(9.0, 9.0, 0.5))
+    pilot = Autopilot(scene, rng=np.random.default_rng(6))
+    seq = _drive(pilot, [(9.0, 1.0)] * 15, yaw=0.0)
+    assert seq[-1][1].keys == ("up",)
+    # Now the goal lies toward +X and the camera looks along +X: "up" again, but the held
+    # "up" still means +Z.
+    seq = _drive(pilot, [(1.0, 9.0)] * 40, yaw=math.pi / 2, t0=1.0)
+    keys = [d.keys for _, d in seq]
+    assert keys[0] == ("up",) and keys[-1] == ("up",)
+    assert () in keys
+
+
+def test_held_key_that_still_works_is_kept_after_a_switch():
+    """A key held in the old camera's frame that still points the right way is not changed."""
+    scene = _open_scene(start=(1.0, 1.0, 0.0), goal=(9.0, 1.0, 0.5))
+    pilot = Autopilot(scene, rng=np.random.default_rng(7))
+    # Camera looking +Z: the goal toward +X is screen left.
+    seq = _drive(pilot, [(1.0, 1.0)] * 15, yaw=0.0)
+    assert seq[-1][1].keys == ("left",)
+    seq = _drive(pilot, [(1.0, 1.0)] * 30, yaw=math.pi / 2, t0=1.0)
+    assert all(d.keys == ("left",) for _, d in seq)
+
+
+def test_autopilot_knows_nothing_of_motion_or_planner():
+    """The simulated user reads the scene only: no motion library, graph or planner imports."""
+    src = (Path(__file__).resolve().parents[1] / "src" / "motiontree" / "control"
+           / "autopilot.py").read_text()
+    for mod in ("motiontree.motion", "motiontree.graph", "motiontree.planner"):
+        assert mod not in src
+
+
+def test_config_defaults_are_human_like():
+    """Reaction time and path inflation defaults match a person at a keyboard."""
+    cfg = AutopilotConfig()
+    assert cfg.reaction_s == (0.2, 0.3)
+    assert cfg.inflate_m == 0.35 and cfg.duck_clearance_m == 1.0
