@@ -269,7 +269,8 @@ def person_hits(boxes: np.ndarray, x: float, z: float,
         return np.zeros(0, dtype=np.int64)
     dx = np.maximum(np.maximum(boxes[:, 0] - x, x - boxes[:, 3]), 0.0)
     dz = np.maximum(np.maximum(boxes[:, 2] - z, z - boxes[:, 5]), 0.0)
-    near = dx * dx + dz * dz < defaults.person_radius_m**2
+    # Touching is free; the nanometre of slack keeps decimal coordinates (2.3 - 2.0) touching.
+    near = dx * dx + dz * dz < (defaults.person_radius_m - 1e-9) ** 2
     tall = (boxes[:, 1] < defaults.person_height_m) & (boxes[:, 4] > 0.0)
     return np.flatnonzero(near & tall)
 
