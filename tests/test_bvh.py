@@ -389,6 +389,8 @@ def test_missing_file_and_directory(tmp_path: Path) -> None:
 
 
 _NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+# Words that are not BVH numbers, though some pass for one with float() or numpy.
+WORDS = [b"oops", b"nan", b"inf", b"1e999", b"1_0", b"0x10", b"1.2.3", b"--1", "\u00b2".encode()]
 
 
 @pytest.fixture(scope="module")
@@ -406,15 +408,19 @@ def _motion_start(data: bytes) -> int:
 @settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_corrupted_real_files_fail_cleanly(small_files: list[bytes], data: st.DataObject) -> None:
-    """Truncating a real file, putting a word for a number or dropping a number from a motion
-    line gives InputError (with the damaged line where there is one) or a clean parse, never
-    another exception."""
+    """Truncating a real file, inserting a random byte, putting a word for a number or dropping
+    a number from a motion line gives InputError (with the damaged line where there is one) or
+    a clean parse, never another exception."""
     raw = data.draw(st.sampled_from(small_files), label="file")
-    kind = data.draw(st.sampled_from(["truncate", "word", "drop"]), label="kind")
-    if kind == "truncate":
-        cut = data.draw(st.integers(0, len(raw) - 1), label="cut")
+    kind = data.draw(st.sampled_from(["truncate", "byte", "word", "drop"]), label="kind")
+    if kind in ("truncate", "byte"):
+        at = data.draw(st.integers(0, len(raw) - 1), label="at")
+        if kind == "truncate":
+            bad = raw[:at]
+        else:
+            bad = raw[:at] + bytes([data.draw(st.integers(0, 255), label="byte")]) + raw[at:]
         try:
-            parse_bvh(raw[:cut], source="cut.bvh")
+            parse_bvh(bad, source="cut.bvh")
         except InputError as exc:
             assert exc.path == "cut.bvh" and exc.line is not None
         return
@@ -423,7 +429,8 @@ def test_corrupted_real_files_fail_cleanly(small_files: list[bytes], data: st.Da
     numbers = [n for n in numbers if raw[n.start() - 1 : n.start()] in (b" ", b"\t", b"")]
     hit = numbers[data.draw(st.integers(0, len(numbers) - 1), label="number")]
     if kind == "word":
-        bad = raw[: hit.start()] + b"oops" + raw[hit.end() :]
+        word = data.draw(st.sampled_from(WORDS), label="word")
+        bad = raw[: hit.start()] + word + raw[hit.end() :]
     else:
         bad = raw[: hit.start()] + raw[hit.end() :]
     line = raw.count(b"\n", 0, hit.start()) + 1

@@ -57,7 +57,8 @@ _CANONICAL = {name.lower(): name for name in CHANNEL_NAMES}
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 # Same grammar as the numbers BVH writers print; stricter than float(), which also takes
 # "1_000", "nan" and "infinity".
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+_WHOLE = re.compile(r"\d+", re.ASCII)
 _FPS_SNAP_REL = 1e-4
 # Frames compared with frame 0 when looking for a synthetic T-pose (about a second at 120 fps).
 _TPOSE_WINDOW = 120
@@ -219,7 +220,7 @@ class _Parser:
         return nodes[stack[-1]]
 
     def _channels(self, rest: list[str], lineno: int) -> tuple[str, ...]:
-        if not rest or not rest[0].isdigit():
+        if not rest or not _WHOLE.fullmatch(rest[0]):
             got = repr(rest[0]) if rest else "nothing"
             raise self.fail(f"CHANNELS needs a count, got {got}", lineno)
         n = int(rest[0])
@@ -255,7 +256,7 @@ class _Parser:
         if not line.startswith("Frames:"):
             raise self.fail(f"expected 'Frames: N' after MOTION, got {line[:40]!r}", i + 1)
         value = line[len("Frames:") :].strip()
-        if not value.isdigit():
+        if not _WHOLE.fullmatch(value):
             raise self.fail(f"bad Frames: line: {value!r} is not a whole number", i + 1)
         n_frames = int(value)
         j = self._next_nonblank(i + 1)
@@ -266,9 +267,10 @@ class _Parser:
             got = self.lines[j].strip()[:40]
             raise self.fail(f"expected 'Frame Time: seconds', got {got!r}", j + 1)
         value = " ".join([parts[1][len("Time:") :]] + parts[2:]).strip()
-        if not _NUMBER.fullmatch(value) or not float(value) > 0.0 or not np.isfinite(float(value)):
-            raise self.fail(f"bad Frame Time: {value!r} is not a positive number", j + 1)
-        return n_frames, float(value), j + 1
+        seconds = float(value) if _NUMBER.fullmatch(value) else 0.0
+        if not (0.0 < seconds < np.inf and 1.0 / seconds < np.inf):
+            raise self.fail(f"bad Frame Time: {value!r} (need a positive number of seconds)", j + 1)
+        return n_frames, seconds, j + 1
 
     def _next_nonblank(self, i: int) -> int | None:
         while i < len(self.lines):
