@@ -47,7 +47,8 @@ def make_clip_from_positions(
 def random_walk_clip(
     rng: np.random.Generator, name: str, n_frames: int, n_joints: int, quantum: float = 0.0
 ) -> Clip:
-    """A plausible clip: joints scattered around a body that walks forward while turning.
+    """A plausible clip: joints scattered around a body that walks forward while turning and
+    crouches down or stands up (so the vertical extent changes from frame to frame).
 
     The root (joint 0) starts over the origin facing +Z. ``quantum > 0`` snaps positions to
     multiples of it so that boxes on the same lattice can touch the avatar exactly.
@@ -75,11 +76,12 @@ def random_walk_clip(
     rx = np.concatenate(([0.0], np.cumsum(vx[:-1]) * dt))
     rz = np.concatenate(([0.0], np.cumsum(vz[:-1]) * dt))
     phase = np.sin(2 * math.pi * t[:n_frames] / 0.5)
+    squat = np.linspace(rng.uniform(0.55, 1.0), rng.uniform(0.55, 1.0), n_frames)
     bz = body[None, :, 2] + swing[None, :] * phase[:, None]
     bx = np.broadcast_to(body[None, :, 0], bz.shape)
     pos = np.empty((n_frames, n_joints, 3))
     pos[..., 0] = rx[:n_frames, None] + bx * c[:n_frames, None] + bz * s[:n_frames, None]
-    pos[..., 1] = body[None, :, 1]
+    pos[..., 1] = body[None, :, 1] * squat[:, None]
     pos[..., 2] = rz[:n_frames, None] - bx * s[:n_frames, None] + bz * c[:n_frames, None]
     if quantum > 0:
         pos = np.round(pos / quantum) * quantum
@@ -89,12 +91,18 @@ def random_walk_clip(
 
 @st.composite
 def clip_sets(
-    draw: st.DrawFn, max_clips: int = 4, max_frames: int = 12, max_joints: int = 8
+    draw: st.DrawFn,
+    max_clips: int = 4,
+    max_frames: int = 12,
+    max_joints: int = 8,
+    lattice: bool | None = None,
 ) -> ClipSet:
-    """Small random clip sets, sometimes on a 1/8 m lattice (exact touching cases)."""
+    """Small random clip sets, on a 1/8 m lattice (exact touching cases) when ``lattice`` is
+    True, off it when False, either when None."""
     seed = draw(st.integers(0, 2**32 - 1))
     n_clips = draw(st.integers(1, max_clips))
-    quantum = draw(st.sampled_from([0.0, 0.125]))
+    on_lattice = draw(st.booleans()) if lattice is None else lattice
+    quantum = 0.125 if on_lattice else 0.0
     rng = np.random.default_rng(seed)
     clips = [
         random_walk_clip(
@@ -110,11 +118,15 @@ def clip_sets(
 
 
 @st.composite
-def obstacle_boxes(draw: st.DrawFn, half_extent_m: float = 4.0, max_boxes: int = 12) -> np.ndarray:
+def obstacle_boxes(
+    draw: st.DrawFn, half_extent_m: float = 4.0, max_boxes: int = 12, lattice: bool | None = None
+) -> np.ndarray:
     """``(B, 6)`` boxes around the origin: walls and pillars on the ground, low beams and
-    table tops above it, and boxes high overhead; corners on a 1/8 m lattice or free."""
+    table tops above it, and boxes high overhead; corners on a 1/8 m lattice (``lattice``
+    True), free (False) or either (None)."""
     n = draw(st.integers(0, max_boxes))
-    lattice = draw(st.booleans())
+    if lattice is None:
+        lattice = draw(st.booleans())
     rows = []
     for _ in range(n):
         if lattice:

@@ -42,6 +42,7 @@ __all__ = [
     "benchmark_kernel",
     "boxes_overlap",
     "clip_is_free",
+    "clip_octagons",
     "clipset_kernel_args",
     "feasible_batch",
     "feasible_batch_kernel",
@@ -217,13 +218,36 @@ def _register_boxes(
     return cells, items
 
 
+def clip_octagons(clip_hull: np.ndarray) -> np.ndarray:
+    """Octagons ``(C, 8, 2)`` float64 (clip frame, metres) enclosing each clip's hull.
+
+    ``clip_hull (C, K2, 2)``. The octagon's edges have normals every 45 degrees and touch the
+    hull (support values, padded by ``BROAD_PAD_M``), so the AABB of a rotated octagon is at
+    most ~8 % wider than that of the rotated hull but costs 8 vertex rotations, not ``K2``.
+    """
+    hull = np.asarray(clip_hull, dtype=np.float64)
+    ang = np.arange(8) * (math.pi / 4)
+    normal = np.column_stack((np.cos(ang), np.sin(ang)))  # (8, 2)
+    support = np.einsum("ckj,dj->cdk", hull, normal).max(axis=2) + BROAD_PAD_M  # (C, 8)
+    out = np.empty((hull.shape[0], 8, 2), dtype=np.float64)
+    for k in range(8):
+        k1 = (k + 1) % 8
+        # Vertex k is where the supporting lines of normals k and k + 1 meet.
+        inv = np.linalg.inv(np.stack((normal[k], normal[k1])))
+        out[:, k] = np.column_stack((support[:, k], support[:, k1])) @ inv.T
+    return out
+
+
 def clipset_kernel_args(clipset: ClipSet) -> tuple[Any, ...]:
-    """Kernel arguments ``(frame_offset, hull, y_range, clip_hull, clip_y, margin)``."""
+    """Kernel arguments ``(frame_offset, hull, y_range, clip_poly, clip_y, margin)``.
+
+    ``clip_poly`` is ``clip_octagons(clipset.clip_hull)``; the rest are the clip set's arrays.
+    """
     return (
         np.ascontiguousarray(clipset.frame_offset, dtype=np.int64),
         np.ascontiguousarray(clipset.hull, dtype=np.float64),
         np.ascontiguousarray(clipset.y_range, dtype=np.float64),
-        np.ascontiguousarray(clipset.clip_hull, dtype=np.float64),
+        clip_octagons(clipset.clip_hull),
         np.ascontiguousarray(clipset.clip_y, dtype=np.float64),
         float(clipset.margin_xz),
     )
@@ -246,7 +270,7 @@ def clip_is_free(
     frame_offset: np.ndarray,
     hull: np.ndarray,
     y_range: np.ndarray,
-    clip_hull: np.ndarray,
+    clip_poly: np.ndarray,
     clip_y: np.ndarray,
     margin: float,
     boxes: np.ndarray,
@@ -264,7 +288,9 @@ def clip_is_free(
     - ``c``: int, clip index in ``[0, C)`` (not checked).
     - ``x, z``: float, metres; ``heading``: float, radians. The pose of the clip's frame 0 root.
     - ``frame_offset``: ``(C + 1,)`` int64; ``hull``: ``(T, K, 2)`` float64 clip-frame (x, z);
-      ``y_range``: ``(T, 2)`` float64; ``clip_hull``: ``(C, K2, 2)`` float64;
+      ``y_range``: ``(T, 2)`` float64; ``clip_poly``: ``(C, P, 2)`` float64 clip-frame (x, z),
+      any polygon containing every frame hull of the clip (``clip_octagons``, or the raw
+      ``ClipSet.clip_hull``, which is exact but has more vertices);
       ``clip_y``: ``(C, 2)`` float64; ``margin``: float, metres (``ClipSet.margin_xz``).
     - ``boxes``: ``(B, 6)`` float64; ``bounds``: ``(4,)`` float64 ``(minx, minz, maxx, maxz)``.
     - ``grid_origin``: ``(2,)`` float64; ``grid_cell``: float, metres; ``grid_shape``: ``(2,)``
@@ -273,10 +299,12 @@ def clip_is_free(
       a generation counter, ``scratch[1:1 + B]`` per-box stamps, ``scratch[1 + B:]`` the
       candidate list. Modified in place; one buffer per thread; never reset it between calls.
 
-    Allocates nothing. Two early exits: the clip's whole-motion box (its rotated ``clip_hull``)
+    Allocates nothing. Two early exits: the clip's whole-motion box (its rotated ``clip_poly``)
     gathers the boxes it overlaps from the grid; none and inside the bounds means free at once.
     Otherwise each frame is tested only against those candidates, a frame whose y range meets
     none of them is skipped without rotating its hull, and the first colliding frame returns.
+    Frames go last to first: the start pose is usually free (the planner expands from feasible
+    nodes), so a collision, if any, tends to lie near the end and is found sooner.
     """
     cs = math.cos(heading)
     sn = math.sin(heading)
@@ -287,9 +315,9 @@ def clip_is_free(
     cminz = inf
     cmaxx = -inf
     cmaxz = -inf
-    for k in range(clip_hull.shape[1]):
-        hx = clip_hull[c, k, 0]
-        hz = clip_hull[c, k, 1]
+    for k in range(clip_poly.shape[1]):
+        hx = clip_poly[c, k, 0]
+        hz = clip_poly[c, k, 1]
         wx = x + hx * cs + hz * sn
         wz = z - hx * sn + hz * cs
         cminx = min(cminx, wx)
@@ -342,7 +370,7 @@ def clip_is_free(
 
     # Narrow phase, frame by frame.
     cand0 = 1 + nb
-    for f in range(frame_offset[c], frame_offset[c + 1]):
+    for f in range(frame_offset[c + 1] - 1, frame_offset[c] - 1, -1):
         y0 = y_range[f, 0]
         y1 = y_range[f, 1]
         if inside:
@@ -397,7 +425,7 @@ def feasible_batch_kernel(
     frame_offset: np.ndarray,
     hull: np.ndarray,
     y_range: np.ndarray,
-    clip_hull: np.ndarray,
+    clip_poly: np.ndarray,
     clip_y: np.ndarray,
     margin: float,
     boxes: np.ndarray,
@@ -420,7 +448,7 @@ def feasible_batch_kernel(
             frame_offset,
             hull,
             y_range,
-            clip_hull,
+            clip_poly,
             clip_y,
             margin,
             boxes,
@@ -671,8 +699,9 @@ def _broad_free_fraction(
 ) -> float:
     """Share of candidates whose padded whole-clip box overlaps no obstacle (numpy, chunked)."""
     cs, sn = _cos_sin(poses[:, 2])
-    hx = clipset.clip_hull[clips, :, 0]
-    hz = clipset.clip_hull[clips, :, 1]
+    poly = clip_octagons(clipset.clip_hull)
+    hx = poly[clips, :, 0]
+    hz = poly[clips, :, 1]
     wx = poses[:, 0, None] + hx * cs[:, None] + hz * sn[:, None]
     wz = poses[:, 1, None] - hx * sn[:, None] + hz * cs[:, None]
     m = clipset.margin_xz
