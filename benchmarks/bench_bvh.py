@@ -4,7 +4,7 @@ Two files of the same motion: the CMU MotionBuilder conversion of trial 01_01 (3
 channels, 120 fps, numbers printed with 4 decimals) from the shared test data with its motion
 lines repeated to 5000 frames, and that motion as ``write_bvh`` prints it (10 significant
 digits, so a longer file). Without the data only the second is timed, on a random motion of a
-31-joint chain. Prints the median of several runs.
+31-joint chain. Prints the median CPU time of several runs.
 
 Run: ``.venv/bin/python benchmarks/bench_bvh.py [--frames N] [--runs R]``
 """
@@ -65,11 +65,13 @@ def real_format_copy(n_frames: int, path: Path) -> bool:
 
 
 def median_s(fn, runs: int) -> float:
+    """Median CPU time of ``fn`` in seconds (CPU, not wall time, so that other work on a busy
+    machine does not count; the code is single-threaded)."""
     times = []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return float(np.median(times))
 
 
