@@ -28,10 +28,11 @@ from motiontree.control import (
     stick_to_command,
     write_commands,
 )
+from motiontree.control.playback import pose_positions
 from motiontree.errors import InputError
 from motiontree.motion.clip import ClipSet, clip_from_motion, pose_compose
 from motiontree.motion.quat import quat_about_axis, quat_identity
-from motiontree.motion.skeleton import Motion
+from motiontree.motion.skeleton import Motion, forward_kinematics
 from motiontree.planner import Deadline, GrowReport, Selection, SelectStatus, TestBudget
 
 # -- hand-made clips -----------------------------------------------------------------------
@@ -335,6 +336,20 @@ def test_ground_pose_is_continuous_across_clip_changes():
         d = math.hypot(b.root[0] - a.root[0], b.root[2] - a.root[2])
         assert d <= step * 1.05 + 1e-9
         assert abs(b.root[3] - a.root[3]) < 0.05
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 2**32 - 1))
+def test_single_pose_kinematics_kernel_matches_the_numpy_oracle(seed):
+    """The compiled one-pose FK gives the positions of ``forward_kinematics``."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 30))
+    parents = np.array([-1] + [int(rng.integers(0, j)) for j in range(1, n)], dtype=np.int64)
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    t = rng.normal(size=(n, 3))
+    want, _ = forward_kinematics(parents, q[None], t[None])
+    assert np.allclose(pose_positions(parents, q, t), want[0], atol=1e-12)
 
 
 def test_drawn_pose_interpolates_between_clip_frames():

@@ -322,7 +322,8 @@ class Autopilot:
         self._progress += k
         reach = self._cum[self._progress] + cfg.lookahead_m
         end = max(int(np.searchsorted(self._cum, reach, side="right")), self._progress + 1)
-        ahead = route[self._progress : end]
+        # Every other route cell is enough to find the furthest visible one (and half the work).
+        ahead = route[self._progress : end][::-1][::2][::-1]
         ok = segments_clear(self.grid, self._sight, p, ahead)
         if ok.any():
             return ahead[int(np.flatnonzero(ok)[-1])]

@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from motiontree.motion.clip import ClipSet, pose_compose
 from motiontree.motion.quat import (
@@ -37,7 +38,6 @@ from motiontree.motion.quat import (
     quat_mul,
     quat_slerp,
 )
-from motiontree.motion.skeleton import forward_kinematics
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,42 @@ class PoseSample:
     root_y: float  # root height, metres
     frame: int  # shown clip frame, floor(tau)
     joints: np.ndarray | None  # (J, 3) float64 world positions, metres; None when not drawn
+
+
+@njit(cache=True)
+def pose_positions(
+    parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray
+) -> np.ndarray:
+    """World joint positions ``(J, 3)`` of one pose: forward kinematics for a single frame.
+
+    ``parents (J,)`` int64 (parents first), ``rotations (J, 4)`` local unit quaternions
+    (w, x, y, z), ``translations (J, 3)`` local offsets, metres. The numpy oracle is
+    ``motiontree.motion.skeleton.forward_kinematics`` on a batch of one frame.
+    """
+    n = parents.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.empty((n, 4))
+    for j in range(n):
+        p = parents[j]
+        lw, lx, ly, lz = rotations[j, 0], rotations[j, 1], rotations[j, 2], rotations[j, 3]
+        tx, ty, tz = translations[j, 0], translations[j, 1], translations[j, 2]
+        if p < 0:
+            rot[j, 0], rot[j, 1], rot[j, 2], rot[j, 3] = lw, lx, ly, lz
+            pos[j, 0], pos[j, 1], pos[j, 2] = tx, ty, tz
+            continue
+        w, x, y, z = rot[p, 0], rot[p, 1], rot[p, 2], rot[p, 3]
+        # v' = v + w t + u x t with t = 2 u x v (unit quaternion rotation).
+        cx = 2.0 * (y * tz - z * ty)
+        cy = 2.0 * (z * tx - x * tz)
+        cz = 2.0 * (x * ty - y * tx)
+        pos[j, 0] = pos[p, 0] + tx + w * cx + (y * cz - z * cy)
+        pos[j, 1] = pos[p, 1] + ty + w * cy + (z * cx - x * cz)
+        pos[j, 2] = pos[p, 2] + tz + w * cz + (x * cy - y * cx)
+        rot[j, 0] = w * lw - x * lx - y * ly - z * lz
+        rot[j, 1] = w * lx + x * lw + y * lz - z * ly
+        rot[j, 2] = w * ly - x * lz + y * lw + z * lx
+        rot[j, 3] = w * lz + x * ly - y * lx + z * lw
+    return pos
 
 
 def smoothstep(u: float) -> float:
@@ -178,8 +214,7 @@ class Playback:
             trans = _lerp_frames(tab.trans[c], i, a)
             trans[0] = (ground[0], root_y, ground[1])
             rot[0] = quat_mul(quat_about_axis("Y", ground[2]), rot[0])
-            pos, _ = forward_kinematics(tab.parents, rot[None], trans[None])
-            joints = pos[0]
+            joints = pose_positions(tab.parents, rot, trans)
         return PoseSample(ground=ground, root_y=float(root_y), frame=i, joints=joints)
 
     def _local_pose(self, clip: int, tau: float, w: float | None) -> tuple[np.ndarray, float]:
