@@ -314,3 +314,54 @@ def ascii_maze_texts(draw: st.DrawFn, max_rows: int = 8, max_cols: int = 10) -> 
     rows[s[0]][s[1]] = "S"
     rows[g[0]][g[1]] = "G"
     return "\n".join("".join(r) for r in rows) + "\n"
+
+
+# control
+
+
+@st.composite
+def room_scenes(draw: st.DrawFn, size_m: float = 9.0, max_boxes: int = 6):
+    """Scenes of one ``size_m`` square room: random walls, pillars, knee-high blocks, beams one
+    can duck under and high shelves, a start a standing person fits at, and a goal."""
+    from motiontree.scene import Scene
+    from motiontree.scene.model import SceneDefaults, person_hits
+
+    rows, kinds = [], []
+    for _ in range(draw(st.integers(0, max_boxes))):
+        kind = draw(st.sampled_from(["wall", "pillar", "low", "beam", "high"]))
+        x0 = draw(st.floats(0.0, size_m - 0.2))
+        z0 = draw(st.floats(0.0, size_m - 0.2))
+        long_side = draw(st.floats(0.5, size_m / 2))
+        short_side = draw(st.floats(0.1, 0.6))
+        w, d = (long_side, short_side) if draw(st.booleans()) else (short_side, long_side)
+        y0, y1 = {
+            "wall": (0.0, 2.5), "pillar": (0.0, 2.5), "low": (0.0, 0.5),
+            "beam": (draw(st.sampled_from([1.0, 1.25, 1.4])), 1.6), "high": (1.9, 2.3),
+        }[kind]
+        rows.append((x0, y0, z0, min(size_m, x0 + w), y1, min(size_m, z0 + d)))
+        kinds.append(kind)
+    boxes = np.array(rows, dtype=np.float64).reshape(-1, 6)
+    roomy = SceneDefaults(person_radius_m=0.6)
+    coord = st.floats(0.8, size_m - 0.8)
+    for _ in range(30):
+        sx, sz = draw(coord), draw(coord)
+        if len(person_hits(boxes, sx, sz, roomy)) == 0:
+            break
+    else:
+        boxes, kinds = boxes[:0], []
+    heading = draw(st.sampled_from([0.0, math.pi / 2, math.pi, -math.pi / 2, 0.4]))
+    return Scene(
+        name="room", boxes=boxes, kinds=tuple(kinds), start=np.array([sx, sz, heading]),
+        goal=np.array([draw(coord), draw(coord), 0.5]), cameras=(),
+        bounds=np.array([0.0, 0.0, size_m, size_m]),
+    )
+
+
+@st.composite
+def key_sequences(draw: st.DrawFn, max_segments: int = 6):
+    """Held keys over time: a list of ``(frames, keys)`` segments, no key among the choices."""
+    from motiontree.control.input import DIRECTION_KEYS
+
+    keys = st.sampled_from([(), *DIRECTION_KEYS])
+    return draw(st.lists(st.tuples(st.integers(5, 60), keys), min_size=1,
+                         max_size=max_segments))
