@@ -140,6 +140,21 @@ def test_ascii_header_and_arguments_set_cell_wall_height_heading():
     np.testing.assert_allclose(s2.bounds, [0, 0, 7.5, 4.5])
 
 
+def test_ascii_block_of_s_and_g_marks_its_centre_and_heading_needs_its_width():
+    """A 2 x 2 block of S puts the start on the corner between its cells; the heading follows
+    the longest run that is floor across the block's whole width."""
+    text = "#######\n#SS...#\n#SS.#.#\n#.....#\n#...GG#\n#######\n"
+    s = parse_ascii_maze(text, "b.txt", cell_m=1.0)
+    # Row 1 alone is free for 3 cells toward +X, but both rows only for 1; +Z is free for 2.
+    np.testing.assert_allclose(s.start, [2.0, 2.0, 0.0])
+    np.testing.assert_allclose(s.goal[:2], [5.0, 4.5])
+    assert (s.lines.start, s.lines.goal) == (2, 5)
+    assert top_view(s) == text.rstrip("\n")
+    back = parse_ascii_maze(scene_to_ascii(s), "back.txt")
+    np.testing.assert_allclose(back.start, s.start)
+    np.testing.assert_allclose(back.goal, s.goal)
+
+
 def test_ascii_short_rows_are_floor_and_spaces_are_floor():
     """Rows shorter than the longest are padded with floor; a space is floor."""
     s = parse_ascii_maze("#####\n#S G\n###\n", "p.txt")
@@ -152,7 +167,8 @@ def test_ascii_short_rows_are_floor_and_spaces_are_floor():
     ("text", "line", "words"),
     [
         ("#####\n#S.G#\n#.x.#\n", 3, "column 3: unknown character 'x'"),
-        ("#####\n#S.S#\n#..G#\n", 2, "a second 'S'"),
+        ("#####\n#S.S#\n#..G#\n", 2, "the 'S' cells must fill one rectangle"),
+        ("#####\n#.GG#\n#SG.#\n", 2, "the 'G' cells must fill one rectangle"),
         ("#####\n#S..#\n", None, "no goal 'G'"),
         ("#####\n#G..#\n", None, "no start 'S'"),
         ("# colour: red\n#S.G#\n", 1, "unknown header option 'colour'"),
@@ -410,6 +426,18 @@ def test_documented_toml_example_loads_and_is_valid():
     assert s.start[2] == pytest.approx(math.pi / 2)
 
 
+def test_documented_ascii_example_loads_and_is_valid():
+    """The ASCII maze example in docs/FORMATS.md reads with its header and validates."""
+    text = DOCS.read_text(encoding="utf-8")
+    block = re.search(r"### ASCII mazes.*?```\n(.*?)```", text, re.S)
+    assert block is not None
+    s = parse_ascii_maze(block.group(1), "courtyard.txt")
+    assert validate_scene(s) == []
+    assert s.name == "courtyard" and s.cell_m == 1.0
+    assert s.start[2] == pytest.approx(math.pi / 2)
+    assert set(s.kinds) == {"wall", "beam", "pillar", "low", "table", "leg"}
+
+
 def test_toml_defaults_bounds_and_automatic_cameras():
     """Without bounds the floor is everything grown by 1 m; without cameras they are automatic."""
     s = parse_toml_scene("[start]\nx = 0\nz = 0\n[goal]\nx = 4\nz = 2\nradius = 0.5\n"
@@ -639,7 +667,7 @@ def test_cli_show_prints_tables_and_top_view():
     result = runner.invoke(app, ["scene", "show", "builtin:obstacles"])
     assert result.exit_code == 0, result.output
     out = result.output
-    for word in ("Boxes by kind", "beam", "table", "leg", "Cameras (5)", "hall", "(1.50, 1.50)"):
+    for word in ("Boxes by kind", "beam", "table", "leg", "Cameras (5)", "hall", "(2.00, 2.00)"):
         assert word in out
     from motiontree.scene.builtin import OBSTACLES
     for row in OBSTACLES.splitlines()[2:]:

@@ -2,8 +2,9 @@
 
 Glossary:
 - Each scene is an ASCII maze (see ``formats.parse_ascii_maze``) with a 1 m cell: rows run
-  along +Z (down the text), columns along +X; corridors are two cells (2 m) wide so that a
-  walking turn of about 1 m radius fits.
+  along +Z (down the text), columns along +X; corridors are two cells (2 m) wide so that
+  walking turns fit, and start and goal are 2 x 2 blocks of ``S`` / ``G``, which puts them on
+  their corridor's centre line.
 - Designer cameras are given in cells as a region ``(col0, row0, col1, row1)`` and a view
   heading in degrees; they scale with the cell size, are placed by
   ``cameras.camera_for_region`` and tile the floor (neighbours share borders).
@@ -28,8 +29,8 @@ MAZE = """\
 # name: maze
 # cell: 1.0
 ###################
-#S....#...........#
-#.....#...........#
+#SS...#...........#
+#SS...#...........#
 ####..#######..####
 #.....#.....#.....#
 #.....#.....#.....#
@@ -43,8 +44,8 @@ MAZE = """\
 #..#..#..#.....#..#
 #..#..#..#.....#..#
 #..#..####..#..#..#
-#...........#...G.#
-#...........#.....#
+#...........#...GG#
+#...........#...GG#
 ###################
 """
 
@@ -56,8 +57,8 @@ OBSTACLES = """\
 # name: obstacles
 # cell: 1.0
 ####################
-#S.....b...........#
-#......b...........#
+#SS....b...........#
+#SS....b...........#
 ###..############..#
 ###..############..#
 ###..########......#
@@ -69,17 +70,17 @@ OBSTACLES = """\
 ###..########......#
 ###..########..#####
 ###..########..#####
-#.G....tt......#####
-#......tt......#####
+#GG....tt......#####
+#GG....tt......#####
 ####################
 """
 
-# An empty 20 m x 20 m floor (no boxes; the floor's edge is the only limit), start facing the
-# goal 7 m ahead.
-OPEN = "# name: open\n# cell: 1.0\n# heading: 0\n" + "\n".join(
-    "." * 20 if r not in (10, 17) else "." * 10 + ("S" if r == 10 else "G") + "." * 9
+# An empty 20 m x 20 m floor (no boxes; the floor's edge is the only limit), start in the middle
+# facing the goal 7 m ahead.
+OPEN = "# name: open\n# cell: 1.0\n# heading: 0\n" + "".join(
+    "." * 9 + {9: "SS", 10: "SS", 16: "GG", 17: "GG"}.get(r, "..") + "." * 9 + "\n"
     for r in range(20)
-) + "\n"
+)
 
 
 @dataclass(frozen=True)

@@ -133,20 +133,46 @@ def _cell_boxes(codes: np.ndarray, cell_m: float, wall_height_m: float, first_li
     return boxes, tuple(kinds), tuple(lines)
 
 
-def _open_heading(free: np.ndarray, r: int, c: int) -> float:
-    """Heading (radians) from cell ``(r, c)`` along its longest straight run of free cells.
+def _open_heading(free: np.ndarray, rect: tuple[int, int, int, int]) -> float:
+    """Heading (radians) from the cell rectangle ``rect = (row0, col0, row1, col1)`` (inclusive)
+    along the longest straight run of rows or columns that are floor across its whole width.
 
     Ties go to +Z, then +X, -Z, -X.
     """
     h, w = free.shape
+    r0, c0, r1, c1 = rect
     best, best_len = 0.0, -1
     for dr, dc in ((1, 0), (0, 1), (-1, 0), (0, -1)):
-        n, rr, cc = 0, r + dr, c + dc
-        while 0 <= rr < h and 0 <= cc < w and free[rr, cc]:
-            n, rr, cc = n + 1, rr + dr, cc + dc
+        n = 0
+        while True:
+            if dr:
+                r = r1 + 1 + n if dr > 0 else r0 - 1 - n
+                ok = 0 <= r < h and bool(free[r, c0 : c1 + 1].all())
+            else:
+                c = c1 + 1 + n if dc > 0 else c0 - 1 - n
+                ok = 0 <= c < w and bool(free[r0 : r1 + 1, c].all())
+            if not ok:
+                break
+            n += 1
         if n > best_len:
             best, best_len = math.atan2(dc, dr), n
     return best
+
+
+def _marked_rect(cells: list[tuple[int, int, int]], ch: str,
+                 source: str) -> tuple[tuple[int, int, int, int], int] | None:
+    """The rectangle ``(row0, col0, row1, col1)`` of the cells marked ``ch`` and the line of the
+    first one; ``InputError`` when the marks do not fill one rectangle."""
+    if not cells:
+        return None
+    rows = [r for r, _, _ in cells]
+    cols = [c for _, c, _ in cells]
+    rect = (min(rows), min(cols), max(rows), max(cols))
+    area = (rect[2] - rect[0] + 1) * (rect[3] - rect[1] + 1)
+    if area != len(cells):
+        raise InputError(f"the {ch!r} cells must fill one rectangle (several cells mark their "
+                         "centre)", source, cells[0][2])
+    return rect, cells[0][2]
 
 
 def movingai_cell_to_world(col: Any, row: Any, cell_m: float) -> tuple[Any, Any]:
@@ -168,8 +194,8 @@ def _grid_scene(
     cell_m: float,
     wall_height_m: float,
     first_line: int,
-    start_rc: tuple[int, int] | None,
-    goal_rc: tuple[int, int] | None,
+    start_rect: tuple[int, int, int, int] | None,
+    goal_rect: tuple[int, int, int, int] | None,
     start_line: int | None,
     goal_line: int | None,
     heading_rad: float | None,
@@ -178,14 +204,17 @@ def _grid_scene(
 ) -> Scene:
     boxes, kinds, lines = _cell_boxes(codes, cell_m, wall_height_m, first_line, d)
     free = codes == FREE
-    if start_rc is None or goal_rc is None:
-        auto_s, auto_g = _far_apart_cells(free)
-        start_rc = start_rc or auto_s
-        goal_rc = goal_rc or auto_g
+    if start_rect is None or goal_rect is None:
+        (sr, sc), (gr, gc) = _far_apart_cells(free)
+        start_rect = start_rect or (sr, sc, sr, sc)
+        goal_rect = goal_rect or (gr, gc, gr, gc)
     if heading_rad is None:
-        heading_rad = _open_heading(free, *start_rc)
-    sx, sz = movingai_cell_to_world(start_rc[1], start_rc[0], cell_m)
-    gx, gz = movingai_cell_to_world(goal_rc[1], goal_rc[0], cell_m)
+        heading_rad = _open_heading(free, start_rect)
+    # The centre of a rectangle of cells is the centre of its middle (possibly half) cell.
+    sx, sz = movingai_cell_to_world((start_rect[1] + start_rect[3]) / 2,
+                                    (start_rect[0] + start_rect[2]) / 2, cell_m)
+    gx, gz = movingai_cell_to_world((goal_rect[1] + goal_rect[3]) / 2,
+                                    (goal_rect[0] + goal_rect[2]) / 2, cell_m)
     h, w = codes.shape
     bounds = (0.0, 0.0, w * cell_m, h * cell_m)
     return Scene(
@@ -253,12 +282,14 @@ def parse_ascii_maze(
     defaults: SceneDefaults = DEFAULTS,
 ) -> Scene:
     """Read an ASCII maze (see docs/FORMATS.md): ``#`` wall, ``.`` or space floor, ``S`` start,
-    ``G`` goal, ``b`` beam, ``t`` table, ``l`` low block, ``p`` pillar.
+    ``G`` goal, ``b`` beam, ``t`` table, ``l`` low block, ``p`` pillar. Several ``S`` (or
+    ``G``) cells filling a rectangle put the start (goal) at the rectangle's centre.
 
     Optional header lines at the top: ``# name: ...``, ``# cell: M``, ``# wall_height: M``,
     ``# heading: DEG``, ``# goal_radius: M``. ``cell_m`` and ``wall_height_m`` override the
     header, which overrides ``defaults``. Short rows are padded with floor. Without a heading
-    the start faces along its longest straight run of floor. The scene is not validated.
+    the start faces along its longest straight run of floor (as wide as the start's rectangle).
+    The scene is not validated.
     """
     lines = text.splitlines()
     opts: dict[str, tuple[str, int]] = {}
@@ -284,23 +315,17 @@ def parse_ascii_maze(
         raise InputError("no maze rows", source)
     width = max(len(row) for row in grid_lines)
     codes = np.zeros((len(grid_lines), width), dtype=np.int8)
-    start: tuple[int, int] | None = None
-    goal: tuple[int, int] | None = None
-    start_line = goal_line = None
+    marks: dict[str, list[tuple[int, int, int]]] = {"S": [], "G": []}
     for r, row in enumerate(grid_lines):
         for c, ch in enumerate(row):
             if ch not in ASCII_CELLS:
                 raise InputError(f"column {c + 1}: unknown character {ch!r} (expected one of "
                                  f"'# . S G b t l p' or space)", source, first + r + 1)
             codes[r, c] = ASCII_CELLS[ch]
-            if ch in "SG":
-                if (start if ch == "S" else goal) is not None:
-                    raise InputError(f"column {c + 1}: a second {ch!r}; a maze has one start "
-                                     "and one goal", source, first + r + 1)
-                if ch == "S":
-                    start, start_line = (r, c), first + r + 1
-                else:
-                    goal, goal_line = (r, c), first + r + 1
+            if ch in marks:
+                marks[ch].append((r, c, first + r + 1))
+    start = _marked_rect(marks["S"], "S", source)
+    goal = _marked_rect(marks["G"], "G", source)
     if start is None:
         raise InputError("no start 'S' in the maze", source)
     if goal is None:
@@ -324,8 +349,8 @@ def parse_ascii_maze(
     name = opts["name"][0] if "name" in opts else Path(source).stem
     return _grid_scene(
         codes, name=name, source=source, cell_m=cell, wall_height_m=wall,
-        first_line=first + 1, start_rc=start, goal_rc=goal, start_line=start_line,
-        goal_line=goal_line, heading_rad=opt("heading"),
+        first_line=first + 1, start_rect=start[0], goal_rect=goal[0], start_line=start[1],
+        goal_line=goal[1], heading_rad=opt("heading"),
         goal_radius_m=opt("goal_radius") or defaults.goal_radius_m, d=defaults,
     )
 
@@ -451,7 +476,7 @@ def read_movingai_map(
     wall = wall_height_m if wall_height_m is not None else defaults.wall_height_m
     return _grid_scene(
         codes, name=p.stem, source=str(p), cell_m=cell, wall_height_m=wall,
-        first_line=first_line, start_rc=None, goal_rc=None, start_line=None, goal_line=None,
+        first_line=first_line, start_rect=None, goal_rect=None, start_line=None, goal_line=None,
         heading_rad=None, goal_radius_m=defaults.goal_radius_m, d=defaults,
     )
 

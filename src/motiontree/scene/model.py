@@ -450,10 +450,19 @@ def scene_chars(scene: Scene, cell_m: float) -> np.ndarray:
     for px, pz, ch in ((scene.start[0], scene.start[1], "S"), (scene.goal[0], scene.goal[1], "G")):
         if not (math.isfinite(px) and math.isfinite(pz)):
             continue
-        r, c = math.floor((pz - b[1]) / cell_m), math.floor((px - b[0]) / cell_m)
-        if 0 <= r < n_rows and 0 <= c < n_cols:
-            chars[r, c] = ch
+        # A point on a cell border marks the cells on both sides, as a maze's block of S does.
+        cols = _cells_at(px - b[0], cell_m, n_cols)
+        rows = _cells_at(pz - b[1], cell_m, n_rows)
+        if cols and rows:
+            chars[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1] = ch
     return chars
+
+
+def _cells_at(v: float, cell_m: float, n: int) -> list[int]:
+    """Indices of the cells (of ``n``) whose centre is at most half a cell from offset ``v``."""
+    k = math.floor(v / cell_m)
+    return [i for i in (k - 1, k, k + 1)
+            if 0 <= i < n and abs((i + 0.5) * cell_m - v) <= 0.5 * cell_m + 1e-9]
 
 
 def top_view(scene: Scene, cell_m: float | None = None,
