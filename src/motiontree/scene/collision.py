@@ -10,13 +10,18 @@ Glossary:
   grown by ``margin_xz`` on x and z, with y extent ``y_range[f]``. Rotating the hull of the
   joints' ground projections gives the same extremes as rotating the joints, so the box is the
   tight AABB of the placed joints plus the body margin.
-- Collision: a frame box overlaps an obstacle with positive volume (strict inequalities on all
-  three axes, so touching is free), or leaves the bounds (``min >= bounds min`` and
-  ``max <= bounds max`` is inside). A candidate ``(clip, pose)`` is feasible iff no frame
-  collides.
-- Broad phase: a uniform grid over x/z. Cell ``(ix, iz)`` of ``grid_shape = (nx, nz)`` covers
-  ``[ox + ix cell, ox + (ix + 1) cell) x [oz + iz cell, oz + (iz + 1) cell)`` and has flat id
-  ``ix * nz + iz``; its boxes are ``cell_items[cell_start[id]:cell_start[id + 1]]`` (CSR).
+- Overlap: the open intervals of two boxes meet on all three axes (``a.min < b.max`` and
+  ``b.min < a.max``). For boxes of positive size that is a shared positive volume, and
+  touching faces are free; a zero-thickness obstacle (a sheet) still blocks when it cuts
+  through the frame box's interior.
+- Collision: a frame box overlaps an obstacle, or leaves the bounds (``min >= bounds min``
+  and ``max <= bounds max`` is inside). A candidate ``(clip, pose)`` is feasible iff no
+  frame collides.
+- Broad phase: a uniform grid over x/z from ``origin = (ox, oz)`` with ``grid_shape = (nx, nz)``
+  square cells. Coordinate ``x`` falls in column ``floor((x - ox) * (1 / cell))`` clamped to
+  ``[0, nx - 1]`` (so about ``[ox + ix cell, ox + (ix + 1) cell)``), likewise for z. Cell
+  ``(ix, iz)`` has flat id ``ix * nz + iz``; its boxes are
+  ``cell_items[cell_start[id]:cell_start[id + 1]]`` (CSR).
 
 The numba kernels (``clip_is_free``, ``feasible_batch_kernel``) take plain arrays so that the
 planner's own compiled growth loop can call them; ``feasible_batch_numpy`` is the brute-force
@@ -222,8 +227,8 @@ def clip_octagons(clip_hull: np.ndarray) -> np.ndarray:
     """Octagons ``(C, 8, 2)`` float64 (clip frame, metres) enclosing each clip's hull.
 
     ``clip_hull (C, K2, 2)``. The octagon's edges have normals every 45 degrees and touch the
-    hull (support values, padded by ``BROAD_PAD_M``), so the AABB of a rotated octagon is at
-    most ~8 % wider than that of the rotated hull but costs 8 vertex rotations, not ``K2``.
+    hull (support values, padded by ``BROAD_PAD_M``), so the AABB of a rotated octagon is only
+    slightly looser than that of the rotated hull but costs 8 vertex rotations, not ``K2``.
     """
     hull = np.asarray(clip_hull, dtype=np.float64)
     ang = np.arange(8) * (math.pi / 4)
@@ -534,7 +539,8 @@ def frame_aabbs_world(clipset: ClipSet, clip: int, pose: np.ndarray) -> np.ndarr
 
 
 def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(N, M)`` bool: box ``a[i]`` and ``b[j]`` share positive volume (touching is False).
+    """``(N, M)`` bool: boxes ``a[i]`` and ``b[j]`` overlap (open intervals meet on all axes;
+    touching is False, see the module glossary).
 
     ``a (N, 6)``, ``b (M, 6)`` float64 ``[minx, miny, minz, maxx, maxy, maxz]``.
     """
