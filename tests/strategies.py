@@ -365,3 +365,18 @@ def key_sequences(draw: st.DrawFn, max_segments: int = 6):
     keys = st.sampled_from([(), *DIRECTION_KEYS])
     return draw(st.lists(st.tuples(st.integers(5, 60), keys), min_size=1,
                          max_size=max_segments))
+
+
+# library
+@st.composite
+def builtin_clip_chains(draw: st.DrawFn, max_len: int = 6) -> list[str]:
+    """Names of built-in clips in an order the boundary classes allow (each ends where the
+    next starts), beginning with any clip."""
+    from motiontree.motion.library import CLIP_TABLE
+
+    chain = [draw(st.sampled_from([c.name for c in CLIP_TABLE]))]
+    by_name = {c.name: c for c in CLIP_TABLE}
+    for _ in range(draw(st.integers(1, max_len - 1))):
+        end = by_name[chain[-1]].end
+        chain.append(draw(st.sampled_from([c.name for c in CLIP_TABLE if c.start == end])))
+    return chain

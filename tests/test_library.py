@@ -1,0 +1,323 @@
+"""The built-in procedural motion library: contract, boundary poses, contacts, export."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from motiontree.cli import main
+from motiontree.motion import library
+from motiontree.motion.bvh import read_bvh
+from motiontree.motion.clip import pose_compose, to_world
+from motiontree.motion.skeleton import forward_kinematics
+from strategies import builtin_clip_chains, ground_poses
+
+# The contract (library_contract.md): name -> (start class, end class, tags).
+CONTRACT = {
+    "idle": ("STAND", "STAND", {"idle", "stay"}),
+    "turn_left_90": ("STAND", "STAND", {"turn", "stay"}),
+    "turn_right_90": ("STAND", "STAND", {"turn", "stay"}),
+    "step_back": ("STAND", "STAND", {"back"}),
+    "walk_start": ("STAND", "WALK", {"start", "walk"}),
+    "walk": ("WALK", "WALK", {"walk"}),
+    "walk_left_30": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_left_90": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_right_30": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_right_90": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_stop": ("WALK", "STAND", {"stop"}),
+    "crouch_down": ("STAND", "CROUCH", {"crouch"}),
+    "crouch_idle": ("CROUCH", "CROUCH", {"crouch", "idle", "stay"}),
+    "crouch_walk": ("CROUCH", "CROUCH", {"crouch", "walk"}),
+    "crouch_left": ("CROUCH", "CROUCH", {"crouch", "walk", "turn"}),
+    "crouch_right": ("CROUCH", "CROUCH", {"crouch", "walk", "turn"}),
+    "stand_up": ("CROUCH", "STAND", {"crouch"}),
+}
+CROUCHED = ("crouch_idle", "crouch_walk", "crouch_left", "crouch_right")
+STEPPING = [n for n in CONTRACT if n not in ("idle", "crouch_idle", "crouch_down", "stand_up")]
+
+
+@pytest.fixture(scope="module")
+def clips() -> dict[str, library.Clip]:
+    return {c.name: c for c in library.builtin_clips()}
+
+
+@pytest.fixture(scope="module")
+def motions() -> dict[str, library.Motion]:
+    return library.builtin_motions()
+
+
+@pytest.fixture(scope="module")
+def world(motions) -> dict[str, np.ndarray]:
+    """Joint positions (F + 1, J, 3) of every motion, float64, in its clip's start frame."""
+    return {n: m.world_positions() for n, m in motions.items()}
+
+
+def _to_local(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    dx, dz = points[..., 0] - pose[0], points[..., 2] - pose[1]
+    return np.stack((dx * c - dz * s, points[..., 1], dx * s + dz * c), axis=-1)
+
+
+def test_every_contract_clip_exists_with_its_tags_and_classes(clips) -> None:
+    """All 17 clips are there, in no other names, with the contract's tags and classes."""
+    assert sorted(clips) == sorted(CONTRACT)
+    for name, (start, end, tags) in CONTRACT.items():
+        assert clips[name].tags == frozenset(tags), name
+        assert library.boundary_class(name, "start") == start
+        assert library.boundary_class(name, "end") == end
+        assert clips[name].source == "builtin"
+        assert clips[name].fps == 30.0
+
+
+def test_motion_has_one_frame_more_than_its_clip(clips, motions) -> None:
+    """A clip's Motion holds the successor's first frame as an extra last frame."""
+    for name, clip in clips.items():
+        assert motions[name].n_frames == clip.n_frames + 1
+        assert np.allclose(motions[name].world_positions()[:-1], clip.positions, atol=1e-5)
+
+
+def test_clips_start_over_the_origin_facing_z(clips) -> None:
+    """Frame 0 of every clip has the root over the origin with heading 0."""
+    for clip in clips.values():
+        assert np.allclose(clip.root_track[0], 0.0, atol=1e-12), clip.name
+
+
+def test_boundary_poses_match_between_connected_clips(clips, world) -> None:
+    """The extra frame of a clip, seen from its end pose, is each successor's first frame."""
+    pairs = 0
+    for a, (_, a_end, _) in CONTRACT.items():
+        end_pos = _to_local(world[a][-1], clips[a].end_pose)
+        for b, (b_start, _, _) in CONTRACT.items():
+            if b_start != a_end:
+                continue
+            pairs += 1
+            np.testing.assert_allclose(end_pos, world[b][0], atol=1e-6, err_msg=f"{a} -> {b}")
+            np.testing.assert_allclose(end_pos, clips[b].positions[0], atol=1e-5)
+    assert pairs == 6 * 6 + 6 * 6 + 5 * 5  # STAND, WALK and CROUCH ends times starts
+
+
+def test_boundary_classes_are_distinct_poses(world) -> None:
+    """STAND, WALK and CROUCH differ by far more than a matching tolerance (mean > 4 cm)."""
+    first = {"STAND": world["idle"][0], "WALK": world["walk"][0], "CROUCH": world["crouch_idle"][0]}
+    names = list(first)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            assert np.linalg.norm(first[a] - first[b], axis=-1).mean() > 0.04, (a, b)
+
+
+@given(chain=builtin_clip_chains(), start=ground_poses(1, 3.0))
+@settings(max_examples=40)
+def test_chained_clips_meet_in_the_world(chain, start) -> None:
+    """Played one after another from any pose, consecutive clips join without a jump."""
+    clips = {c.name: c for c in library.builtin_clips()}
+    motions = library.builtin_motions()
+    pose = start[0]
+    for a, b in zip(chain[:-1], chain[1:], strict=True):
+        last = to_world(motions[a].world_positions()[-1], pose)
+        pose = pose_compose(pose, clips[a].end_pose)
+        first = to_world(clips[b].positions[0].astype(np.float64), pose)
+        assert np.abs(last - first).max() < 1e-5, (a, b)
+
+
+def _slides(pos: np.ndarray, names: tuple[str, ...], height_m: float) -> list[float]:
+    """Independent oracle: horizontal travel of each ToeBase run below ``height_m``."""
+    out = []
+    for side in ("Left", "Right"):
+        p = pos[:, names.index(f"{side}ToeBase")].astype(np.float64)
+        low = np.concatenate(([False], p[:, 1] < height_m, [False]))
+        starts = np.flatnonzero(~low[:-1] & low[1:])
+        stops = np.flatnonzero(low[:-1] & ~low[1:])
+        for s, e in zip(starts, stops, strict=True):
+            d = np.linalg.norm(p[s:e, [0, 2]] - p[s, [0, 2]], axis=1)
+            out.append(float(d.max()))
+    return out
+
+
+@pytest.mark.parametrize("name", STEPPING)
+def test_planted_feet_slide_less_than_2_cm_per_step(clips, name) -> None:
+    """While a ball of the foot is within 3 cm of the floor it travels under 2 cm."""
+    clip = clips[name]
+    slides = _slides(clip.positions, clip.joint_names, 0.03)
+    assert len(slides) >= 3, "the clip should put feet down"
+    assert max(slides) < 0.02
+    np.testing.assert_allclose(
+        sorted(slides), sorted(library.foot_slides(clip.positions, clip.joint_names))
+    )
+
+
+@pytest.mark.parametrize("name", STEPPING)
+def test_feet_stay_above_the_floor_and_lift_in_swing(clips, name) -> None:
+    """No joint sinks below the floor; every swing lifts the ankle at least 5 cm."""
+    clip = clips[name]
+    assert clip.positions[..., 1].min() > -0.005
+    for side in ("Left", "Right"):
+        ankle = clip.positions[:, clip.joint_names.index(f"{side}Foot")].astype(np.float64)
+        assert ankle[:, 1].max() - ankle[:, 1].min() > 0.05 or name.startswith("walk_stop")
+
+
+def test_crouched_clips_fit_under_a_1_2_m_beam(clips) -> None:
+    """Crouched clips keep the skull top (and so the collision box) below 1.2 m throughout."""
+    for name in CROUCHED:
+        clip = clips[name]
+        head = clip.positions[:, clip.joint_names.index("Head_End"), 1]
+        assert head.max() + library.DEFAULT_GAIT.top_margin_m < 1.2, name
+        assert clip.aabb[:, 4].max() < 1.2, name
+
+
+def test_standing_height_is_about_1_75_m(clips) -> None:
+    """Standing still, the skull top is 1.70-1.80 m above the floor."""
+    top = clips["idle"].aabb[:, 4]
+    assert 1.70 < top.min() and top.max() < 1.80
+
+
+def test_walks_travel_and_turn_as_named(clips) -> None:
+    """Displacements point the right way and turns have the right sign and size."""
+    deg = np.rad2deg
+    walk = clips["walk"]
+    assert 1.3 < walk.end_pose[1] < 1.7 and abs(walk.end_pose[0]) < 0.05
+    assert abs(walk.end_pose[2]) < 1e-9
+    assert 1.25 < walk.end_pose[1] / walk.duration_s < 1.45  # m/s
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        for angle in (30, 90):
+            c = clips[f"walk_{side}_{angle}"]
+            assert sign * deg(c.end_pose[2]) == pytest.approx(angle, abs=5), c.name
+            assert sign * c.end_pose[0] > 0.2 and c.end_pose[1] > 0.8, c.name
+        t = clips[f"turn_{side}_90"]
+        assert sign * deg(t.end_pose[2]) == pytest.approx(90, abs=5)
+        assert np.hypot(*t.end_pose[:2]) < 0.1
+        cr = clips[f"crouch_{side}"]
+        assert sign * deg(cr.end_pose[2]) == pytest.approx(45, abs=5)
+        assert sign * cr.end_pose[0] > 0.1
+    back = clips["step_back"]
+    assert -0.6 < back.end_pose[1] < -0.4 and abs(back.end_pose[2]) < 1e-9
+    assert clips["walk_start"].end_pose[1] > 0.8 and clips["walk_stop"].end_pose[1] > 0.3
+    for name in ("idle", "crouch_idle"):
+        assert np.abs(clips[name].end_pose).max() < 1e-9
+
+
+def test_crouch_walk_moves_at_crouching_speed(clips) -> None:
+    """Crouched steps cover ground at 0.6-0.8 m/s in their middle and stop at both ends."""
+    track = clips["crouch_walk"].root_track
+    fps = clips["crouch_walk"].fps
+    speed = np.linalg.norm(np.diff(track[:, :2], axis=0), axis=1) * fps
+    mid = speed[len(speed) // 3 : 2 * len(speed) // 3]
+    assert 0.55 < np.median(mid) < 0.85
+    assert speed[0] < 0.1 and speed[-1] < 0.1
+
+
+def test_bone_lengths_never_change(world, motions) -> None:
+    """Every joint stays at its offset's distance from its parent in every frame."""
+    for name, m in motions.items():
+        pos = world[name]
+        for j, p in enumerate(m.parents):
+            if p < 0:
+                continue
+            d = np.linalg.norm(pos[:, j] - pos[:, p], axis=-1)
+            np.testing.assert_allclose(
+                d, np.linalg.norm(m.offsets[j]), atol=1e-9, err_msg=f"{name}:{m.joint_names[j]}"
+            )
+
+
+def test_knees_bend_forward_only(motions) -> None:
+    """The knee is a hinge about its local +X with a non-negative (forward) bend."""
+    for name, m in motions.items():
+        for side in ("Left", "Right"):
+            q = m.rotations[:, m.joint_index(f"{side}Leg")]
+            q = q * np.sign(q[:, :1])
+            assert np.abs(q[:, 2:]).max() < 1e-6, name
+            bend = 2 * np.arctan2(q[:, 1], q[:, 0])
+            assert bend.min() > 0.0 and bend.max() < np.deg2rad(150), name
+
+
+def test_library_is_deterministic() -> None:
+    """Building a clip again gives the same numbers."""
+    a = library._build("walk_left_30", library.DEFAULT_GAIT)
+    b = library.builtin_motions()["walk_left_30"]
+    assert np.array_equal(a.rotations, b.rotations)
+    assert np.array_equal(a.translations, b.translations)
+
+
+def test_skeleton_is_a_bvh_style_humanoid() -> None:
+    """The rest skeleton has the named joints, parents first, End Sites without channels."""
+    sk = library.builtin_skeleton()
+    for name in (
+        "Hips",
+        "Spine",
+        "Spine1",
+        "Neck",
+        "Head",
+        "LeftShoulder",
+        "LeftArm",
+        "LeftForeArm",
+        "LeftHand",
+        "RightUpLeg",
+        "RightLeg",
+        "RightFoot",
+        "RightToeBase",
+    ):
+        assert name in sk.joint_names
+    assert all(p < j for j, p in enumerate(sk.parents))
+    assert sk.channels[0][:3] == ("Xposition", "Yposition", "Zposition")
+    for j in np.flatnonzero(sk.is_end_site):
+        assert sk.channels[j] == ()
+    top = sk.world_positions()[0, sk.joint_index("Head_End"), 1] + 0.12
+    assert 1.7 < top < 1.8
+    assert 20 <= sk.n_joints <= 26
+
+
+# ------------------------------------------------------------------------------------------ CLI
+
+
+def run_cli(monkeypatch: pytest.MonkeyPatch, capsys, *args: str) -> tuple[int, str, str]:
+    monkeypatch.setattr(sys, "argv", ["motiontree", *args])
+    with pytest.raises(SystemExit) as info:
+        main()
+    out = capsys.readouterr()
+    return int(info.value.code or 0), out.out, out.err
+
+
+def test_export_writes_bvh_files_that_read_back(monkeypatch, capsys, tmp_path: Path, clips) -> None:
+    """``library export`` writes one BVH per clip whose forward kinematics gives the clip."""
+    code, out, err = run_cli(monkeypatch, capsys, "library", "export", str(tmp_path / "bvh"))
+    assert code == 0, err
+    files = sorted((tmp_path / "bvh").glob("*.bvh"))
+    assert [f.stem for f in files] == sorted(CONTRACT)
+    for f in files:
+        m = read_bvh(f)
+        clip = clips[f.stem]
+        assert m.n_frames == clip.n_frames and m.fps == pytest.approx(30.0)
+        assert tuple(m.joint_names) == clip.joint_names
+        pos, _ = forward_kinematics(m.parents, m.rotations, m.translations)
+        np.testing.assert_allclose(pos, clip.positions, atol=1e-5, err_msg=f.stem)
+
+
+def test_show_lists_every_clip(monkeypatch, capsys) -> None:
+    """``library show`` prints a row per clip."""
+    monkeypatch.setenv("COLUMNS", "200")
+    code, out, _ = run_cli(monkeypatch, capsys, "library", "show")
+    assert code == 0
+    for name in CONTRACT:
+        assert name in out
+
+
+def test_render_writes_a_png(monkeypatch, capsys, tmp_path: Path) -> None:
+    """``library render --clip walk`` writes walk.png."""
+    code, _, err = run_cli(
+        monkeypatch, capsys, "library", "render", str(tmp_path), "--clip", "walk", "--frames", "3"
+    )
+    assert code == 0, err
+    png = tmp_path / "walk.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_unknown_clip_is_one_error_line(monkeypatch, capsys, tmp_path: Path) -> None:
+    """Asking for a clip the library lacks prints ``error: ...`` and exits with 2."""
+    code, out, err = run_cli(
+        monkeypatch, capsys, "library", "export", str(tmp_path), "--clip", "moonwalk"
+    )
+    assert code == 2 and out == ""
+    assert err.startswith("error: unknown clip 'moonwalk'") and err.count("\n") == 1
