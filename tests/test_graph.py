@@ -26,10 +26,12 @@ from motiontree.graph import (
     read_take,
     validate_graph,
 )
+from motiontree.graph.model import to_local
 from motiontree.motion.bvh import read_bvh, write_bvh
 from motiontree.motion.clip import ClipSet, clip_from_motion
-from motiontree.motion.quat import quat_about_axis, quat_identity
-from motiontree.motion.skeleton import Motion
+from motiontree.motion.library import builtin_clips, builtin_motions
+from motiontree.motion.quat import quat_about_axis, quat_identity, quat_yaw
+from motiontree.motion.skeleton import Motion, forward_kinematics
 from strategies import graph_edges, tiny_clipset
 
 # ---------------------------------------------------------------------------- hand-made motions
@@ -372,6 +374,7 @@ frames = [50, 60]
 [transitions]
 auto = true
 threshold = 1e-6
+velocity_weight_s = 0
 """)
     reads: list[Path] = []
 
@@ -562,7 +565,8 @@ _CLIP = "[[clip]]\nname = 'walk'\nfile = 'takes/walk.bvh'\n"
         ("[graph]\nname = 'x'\nfps = \n", ":3: "),
         ("[graph]\nfps = 'fast'\n" + _CLIP, "[graph]: 'fps' must be a number, got the string"),
         ("[graph]\nfps = 0\n" + _CLIP, "[graph]: 'fps' must be greater than 0, got 0"),
-        ("[graph]\nscale = 'big'\n" + _CLIP, "[graph]: 'scale' must be a number, got the string"),
+        ("[graph]\nscale = 'big'\n" + _CLIP, "[graph]: 'scale' must be \"auto\" or a number"),
+        ("[graph]\nscale = -2\n" + _CLIP, "[graph]: 'scale' must be greater than 0, got -2"),
         ("[graph]\nblend = 0.2\n" + _CLIP, "[graph]: unknown key 'blend' (expected one of: b"),
         ("[graph]\nname = 'x'\n", "spec: no clips: add at least one [[clip]] table"),
         ("[[clip]]\nfile = 'takes/walk.bvh'\n", "[[clip]] #1: missing key 'name'"),
@@ -746,3 +750,157 @@ def test_cli_main_turns_a_bad_spec_into_one_error_line_and_exit_2(
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"error: {spec}: [[transition]] #1: 'to' names unknown clip 'nope'"]
+
+
+# ---------------------------------------------------------------------------- built-in graph
+
+# The boundary classes of the built-in clips, as the library contract states them.
+_CONTRACT = {
+    "idle": ("STAND", "STAND"),
+    "turn_left_90": ("STAND", "STAND"),
+    "turn_right_90": ("STAND", "STAND"),
+    "step_back": ("STAND", "STAND"),
+    "walk_start": ("STAND", "WALK"),
+    "walk": ("WALK", "WALK"),
+    "walk_left_30": ("WALK", "WALK"),
+    "walk_left_90": ("WALK", "WALK"),
+    "walk_right_30": ("WALK", "WALK"),
+    "walk_right_90": ("WALK", "WALK"),
+    "walk_stop": ("WALK", "STAND"),
+    "crouch_down": ("STAND", "CROUCH"),
+    "crouch_idle": ("CROUCH", "CROUCH"),
+    "crouch_walk": ("CROUCH", "CROUCH"),
+    "crouch_left": ("CROUCH", "CROUCH"),
+    "crouch_right": ("CROUCH", "CROUCH"),
+    "stand_up": ("CROUCH", "STAND"),
+}
+
+
+def test_builtin_graph_is_valid_strongly_connected_and_follows_the_classes() -> None:
+    """builtin:default has every built-in clip, no problems, one strong component, and an
+    edge a -> b exactly when a's end class is b's start class."""
+    g = load_graph("builtin:default")
+    assert set(g.names) == set(_CONTRACT)
+    assert validate_graph("builtin:default") == []
+    assert g.is_strongly_connected()
+    expected = {(a, b) for a in _CONTRACT for b in _CONTRACT if _CONTRACT[a][1] == _CONTRACT[b][0]}
+    assert edge_names(g) == expected
+    assert g.blend_frames is None
+    assert load_graph("builtin:default") is g  # built once
+
+
+def _world_ground(parents: np.ndarray, rot: np.ndarray, trans: np.ndarray) -> tuple:
+    """Joint positions (J, 3) of one frame and its root's ground pose (x, z, heading)."""
+    pos, _ = forward_kinematics(parents, rot[None], trans[None])
+    return pos[0], np.array([trans[0, 0], trans[0, 2], quat_yaw(rot[0])])
+
+
+def test_every_builtin_edge_joins_matching_boundary_poses() -> None:
+    """Recomputed from the library's motions by forward kinematics: for every edge, the
+    source's end frame and the target's first frame, each seen from its own root ground
+    pose, put every joint within a millimetre; every non-edge differs by centimetres."""
+    g = load_graph("builtin:default")
+    motions = builtin_motions()
+    ends, starts = {}, {}
+    for name, m in motions.items():
+        p, pose = _world_ground(m.parents, m.rotations[-1], m.translations[-1])
+        ends[name] = to_local(p, pose)
+        p, pose = _world_ground(m.parents, m.rotations[0], m.translations[0])
+        starts[name] = to_local(p, pose)
+    edges = edge_names(g)
+    for a in g.names:
+        for b in g.names:
+            gap = np.linalg.norm(ends[a] - starts[b], axis=1)
+            if (a, b) in edges:
+                assert gap.max() < 1e-3, (a, b)
+            else:
+                assert gap.mean() > 0.02, (a, b)
+
+
+def test_cli_check_accepts_the_builtin_graph() -> None:
+    """graph check builtin:default exits 0 with its summary."""
+    result = runner.invoke(app, ["graph", "check", "builtin:default"])
+    assert result.exit_code == 0
+    assert result.output.startswith("ok: built-in default graph: 17 clips, 97 transitions, ")
+    assert result.output.strip().endswith(", strongly connected")
+
+
+def test_spec_with_builtin_clips_keeps_their_tags_and_resamples_them(tmp_path: Path) -> None:
+    """Built-in clips in a spec: renamed, retagged when asked, resampled to the spec's fps,
+    and auto transitions between them follow the boundary classes."""
+    spec = write_spec(tmp_path, """
+[graph]
+fps = 60
+[[clip]]
+builtin = "walk"
+[[clip]]
+name = "go"
+builtin = "walk_start"
+tags = ["begin"]
+[[clip]]
+builtin = "idle"
+[transitions]
+auto = true
+""", header="")
+    g = load_graph(spec)
+    by_name = {c.name: c for c in builtin_clips()}
+    assert g.names == ("walk", "go", "idle")
+    assert g.clipset.fps == 60.0
+    assert g.clipset.clips[0].tags == by_name["walk"].tags
+    assert g.clipset.clips[1].tags == {"begin"}
+    for clip, base in zip(g.clipset.clips, ("walk", "walk_start", "idle"), strict=True):
+        assert clip.n_frames == 2 * by_name[base].n_frames
+        np.testing.assert_allclose(clip.end_pose, by_name[base].end_pose, atol=1e-6)
+    assert edge_names(g) == {("walk", "walk"), ("go", "walk"), ("idle", "idle"), ("idle", "go")}
+    assert set(g.blend_frames.tolist()) == {12}
+
+
+def test_unknown_builtin_clip_is_an_error_listing_the_library(tmp_path: Path) -> None:
+    """A misspelt built-in name gets a suggestion and the list of built-in clips."""
+    spec = write_spec(tmp_path, "[[clip]]\nname = 'w'\nbuiltin = 'wlak'\n", header="")
+    (p,) = validate_graph(spec)
+    assert p.kind == "unknown-builtin" and p.severity == "error"
+    assert p.message.startswith("clip 'w': no built-in clip named 'wlak' (did you mean 'walk'?)")
+    assert p.message.endswith(", ".join(sorted(_CONTRACT)))
+
+
+def test_spec_mixing_builtin_clips_and_a_real_cmu_take_loads(
+    shared_data: Path, tmp_path: Path
+) -> None:
+    """A CMU walk beside built-in clips: it loads at 30 fps in metres with its own skeleton
+    (reported as a mismatch), listed transitions join it, auto ones never cross skeletons."""
+    bvh = shared_data / "cmu_bvh" / "16_15_walk_snu30.bvh"
+    text = f"""
+[graph]
+name = "mixed"
+[[clip]]
+builtin = "walk"
+[[clip]]
+builtin = "walk_stop"
+[[clip]]
+name = "cmu_walk"
+file = "{bvh}"
+frames = [0, 58]
+tags = ["walk", "mocap"]
+[[transition]]
+from = ["walk", "cmu_walk"]
+to = "cmu_walk"
+[transitions]
+auto = true
+"""
+    path = tmp_path / "mixed.toml"
+    path.write_text(text, encoding="utf-8")
+    g = load_graph(path)
+    problems = validate_graph(path)
+    assert g.names == ("walk", "walk_stop", "cmu_walk")
+    cmu = g.clipset.clips[2]
+    assert cmu.n_frames == 58 and cmu.fps == 30.0 and cmu.tags == {"walk", "mocap"}
+    assert 1.0 < float(np.max(cmu.positions[..., 1])) < 2.0  # metres, +Y up
+    assert cmu.joint_names != g.clipset.clips[0].joint_names
+    assert edge_names(g) == {
+        ("walk", "walk"), ("walk", "walk_stop"), ("walk", "cmu_walk"), ("cmu_walk", "cmu_walk"),
+    }
+    assert set(g.blend_frames.tolist()) == {6}
+    kinds = [p.kind for p in problems]
+    assert "skeleton-mismatch" in kinds and "dead-end" in kinds
+    assert all(p.severity == "warning" for p in problems)

@@ -45,9 +45,11 @@ class GraphDefaults:
     # Auto transitions: largest mean joint distance, metres. Within one recorded walk, frames
     # half a gait cycle apart are about 0.25 m apart, frames 1/30 s apart about 0.02 m.
     threshold_m: float = 0.05
-    # Auto transitions may also weigh how differently the joints move at the boundary
-    # (mean joint velocity difference in m/s times this many seconds); 0 compares poses only.
-    velocity_weight_s: float = 0.0
+    # Auto transitions also weigh how differently the joints move at the boundary: the mean
+    # joint velocity difference (m/s) times this many seconds is added to the pose distance.
+    # Without it a mid-stride walking pose passes for a standing one (built-in walk and stand
+    # boundaries are 0.04 m apart in pose but 1.3 m/s apart in root speed).
+    velocity_weight_s: float = 0.05
     # Built-in clips are authored to share boundary poses exactly; this absorbs float error.
     builtin_match_m: float = 0.01
 
@@ -226,6 +228,8 @@ def parse_spec(path: str | Path, defaults: GraphDefaults = DEFAULTS) -> GraphSpe
         value = graph.table["scale"]
         if value == "auto":
             scale = "auto"
+        elif isinstance(value, str):
+            graph.fail(f"'scale' must be \"auto\" or a number (metres per unit), got {value!r}")
         else:
             scale = graph.number("scale", 1.0, strict=True)
     blend_s = graph.number("blend_s", defaults.blend_s)
