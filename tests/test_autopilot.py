@@ -7,6 +7,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
@@ -267,3 +268,52 @@ def test_config_defaults_are_human_like():
     cfg = AutopilotConfig()
     assert cfg.reaction_s == (0.2, 0.3)
     assert cfg.inflate_m == 0.35 and cfg.duck_clearance_m == 1.0
+
+
+# -- whole runs on the built-in scenes ----------------------------------------------------
+
+_PLANNER_SELECTION = (
+    "the planner's next-clip selection prefers stop/idle branches (bushy subtrees of clips "
+    "that stay put) over walking on, so the avatar does not get through a maze yet"
+)
+
+
+def _autopilot_run(scene_name: str, seconds: float = 150.0):
+    from motiontree.control import BudgetSpec, run_headless
+    from motiontree.scene import load_scene
+
+    scene = load_scene(scene_name)
+    result = run_headless(scene, "builtin:default", 1, BudgetSpec(tests=200), autopilot=True,
+                          seconds=seconds)
+    return scene, result
+
+
+@pytest.mark.xfail(strict=True, reason=_PLANNER_SELECTION)
+def test_autopilot_reaches_the_maze_goal_without_collisions():
+    """On builtin:maze the simulated player gets the avatar to the goal in time, touching
+    nothing (collisions counted from the trajectory rows)."""
+    _, result = _autopilot_run("builtin:maze")
+    s = result.summary
+    assert s["reached_goal"] and s["time_to_goal_s"] < 150.0
+    assert s["collisions"] == 0 and s["out_of_bounds"] == 0
+
+
+@pytest.mark.xfail(strict=True, reason=_PLANNER_SELECTION)
+def test_autopilot_crosses_the_obstacle_course_crouching_under_a_low_obstacle():
+    """On builtin:obstacles the avatar reaches the goal without collisions, and at some frame
+    it plays a crouched clip with its root under a box one can duck under."""
+    scene, result = _autopilot_run("builtin:obstacles")
+    s = result.summary
+    assert s["reached_goal"] and s["collisions"] == 0 and s["out_of_bounds"] == 0
+    traj = result.trajectory
+    low = scene.boxes[scene.duck_under]
+    assert len(low)
+    x, z = traj["root_x"][:, None], traj["root_z"][:, None]
+    inside = ((low[None, :, 0] <= x) & (x <= low[None, :, 3])
+              & (low[None, :, 2] <= z) & (z <= low[None, :, 5]))
+    under = inside.any(axis=1)
+    crouched = np.array([str(c).startswith("crouch") for c in traj["clip"]])
+    assert (under & crouched).any()
+    # Under a box, the top of the avatar's box stays below the box's bottom.
+    rows, boxes = np.nonzero(inside)
+    assert np.all(traj["aabb_max_y"][rows] <= low[boxes, 1])
