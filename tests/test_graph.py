@@ -688,7 +688,7 @@ to = ["left", "stnad"]
     lines = result.output.strip().splitlines()
     assert lines[0] == f"error: {spec}: clip name 'walk' is used more than once"
     assert lines[1].startswith(f"error: {spec}: [[transition]] #1: 'to' names unknown clip")
-    assert lines[-1] == f"{spec}: 2 errors, 0 warnings"
+    assert lines[-1] == f"{spec}: 2 errors, 0 warnings"  # plural forms as counted
     assert len(lines) == 3
 
 
@@ -704,7 +704,7 @@ def test_cli_check_reports_a_broken_spec_file_in_one_line(tmp_path: Path) -> Non
 def test_cli_show_tables_clips_with_their_successors(takes: Path) -> None:
     """Each clip is a row with its frame count, duration, displacement, turn and successors."""
     spec = write_spec(takes, _CYCLE)
-    result = runner.invoke(app, ["graph", "show", str(spec)])
+    result = runner.invoke(app, ["graph", "show", str(spec)], env={"COLUMNS": "200"})
     assert result.exit_code == 0, result.output
     rows = {line.split("│")[1].strip(): line for line in result.output.splitlines()
             if line.count("│") >= 7}

@@ -33,6 +33,10 @@ def summary(graph: MotionGraph) -> str:
     )
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
 @graph_app.command("check")
 def check(spec: str = typer.Argument(..., help=SPEC_HELP)) -> None:
     """Validate a graph: print a summary (exit 0) or every problem, one per line (exit 2)."""
@@ -41,7 +45,8 @@ def check(spec: str = typer.Argument(..., help=SPEC_HELP)) -> None:
         for p in problems:
             typer.echo(str(p))
         n_err = sum(p.severity == "error" for p in problems)
-        typer.echo(f"{spec}: {n_err} errors, {len(problems) - n_err} warnings")
+        n_warn = len(problems) - n_err
+        typer.echo(f"{spec}: {_count(n_err, 'error')}, {_count(n_warn, 'warning')}")
         raise typer.Exit(2)
     assert graph is not None
     typer.echo(f"ok: {summary(graph)}")
@@ -72,7 +77,7 @@ def show(spec: str = typer.Argument(..., help=SPEC_HELP)) -> None:
             ", ".join(sorted(clip.tags)),
             ", ".join(graph.names[s] for s in graph.successors(c)) or "(none)",
         )
-    Console(width=160).print(table)
+    Console().print(table)
 
 
 @graph_app.command("export")
