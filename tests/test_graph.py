@@ -688,7 +688,7 @@ to = ["left", "stnad"]
     lines = result.output.strip().splitlines()
     assert lines[0] == f"error: {spec}: clip name 'walk' is used more than once"
     assert lines[1].startswith(f"error: {spec}: [[transition]] #1: 'to' names unknown clip")
-    assert lines[-1] == f"{spec}: 2 errors, 0 warnings"  # plural forms as counted
+    assert lines[-1] == f"{spec}: 2 errors, 0 warnings"
     assert len(lines) == 3
 
 
