@@ -37,40 +37,46 @@ def show() -> None:
 
     from motiontree.motion.library import CLIP_INFO, builtin_clips, clip_stats
 
-    table = Table(title="built-in motion library (30 fps, metres)")
-    for col in (
+    table = Table(title="built-in motion library (30 fps; metres, degrees, cm)")
+    headers = (
         "clip",
-        "from -> to",
-        "tags",
+        "from",
+        "to",
         "frames",
         "s",
         "dx",
         "dz",
-        "turn deg",
-        "head top min",
-        "head top max",
-        "slide max cm",
-        "slide mean cm",
-    ):
-        table.add_column(col, justify="left" if col in ("clip", "from -> to", "tags") else "right")
+        "turn",
+        "head top",
+        "slide max",
+        "slide mean",
+        "tags",
+    )
+    for col in headers:
+        left = col in ("clip", "from", "to", "tags")
+        table.add_column(col, justify="left" if left else "right", no_wrap=True)
     for clip in builtin_clips():
         s = clip_stats(clip)
         info = CLIP_INFO[clip.name]
         table.add_row(
             clip.name,
-            f"{info.start} -> {info.end}",
-            ",".join(info.tags),
+            info.start,
+            info.end,
             str(s.frames),
             f"{s.duration_s:.2f}",
             f"{s.displacement_m[0]:+.2f}",
             f"{s.displacement_m[1]:+.2f}",
             f"{s.turn_deg:+.1f}",
-            f"{s.head_top_min_m:.2f}",
-            f"{s.head_top_max_m:.2f}",
+            f"{s.head_top_min_m:.2f}-{s.head_top_max_m:.2f}",
             f"{100 * s.slide_max_m:.2f}",
             f"{100 * s.slide_mean_m:.2f}",
+            ",".join(info.tags),
         )
-    Console().print(table)
+    console = Console()
+    if not console.is_terminal:
+        # Piped output has no width to fit; keep every row on one line.
+        console = Console(width=160)
+    console.print(table)
 
 
 @library_app.command("export")

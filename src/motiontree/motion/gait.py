@@ -94,7 +94,7 @@ class GaitConfig:
     walk_twist_rad: float = 0.09
     walk_list_rad: float = 0.05
     walk_lean_rad: float = 0.07
-    arm_swing_rad: float = 0.32
+    arm_swing_rad: float = 0.26
     # Crouching.
     crouch_root_m: float = 0.57
     crouch_foot_forward_m: float = 0.10
@@ -109,17 +109,17 @@ class GaitConfig:
     crouch_heel_strike_rad: float = 0.12
     crouch_toe_off_rad: float = -0.35
     crouch_arm_swing_rad: float = 0.15
-    crouch_knee_out: float = 0.35
+    crouch_knee_out: float = 0.2
     # Posture shared by all modes.
     stand_tilt_rad: float = 0.04
     stand_lean_rad: float = 0.02
     arm_bias_rad: float = 0.05
     arm_abduct_rad: float = 0.12
-    crouch_arm_bias_rad: float = 0.75
-    crouch_arm_abduct_rad: float = 0.30
-    elbow_rad: float = 0.20
-    crouch_elbow_rad: float = 0.75
-    elbow_swing_rad: float = 0.35
+    crouch_arm_bias_rad: float = 1.0
+    crouch_arm_abduct_rad: float = 0.35
+    elbow_rad: float = 0.15
+    crouch_elbow_rad: float = 0.95
+    elbow_swing_rad: float = 0.25
     spine_counter_twist: float = 1.6
     accel_lean_rad_per_mps2: float = 0.04
     turn_lean: float = 0.5  # fraction of the centripetal lean angle atan(v w / g)
