@@ -449,3 +449,32 @@ def test_package_never_imports_display_libraries():
     for f in root.glob("*.py"):
         text = f.read_text()
         assert "panda3d" not in text and "matplotlib" not in text, f.name
+
+
+def test_builtin_clip_changes_are_continuous_and_stay_in_the_checked_boxes():
+    """Playing a tour of the built-in library at 30 fps: joints move no more per frame at clip
+    changes than inside clips (plus 2 cm), and the drawn body stays inside the collision box
+    of the clip frame shown (within 3 cm of its joint extent)."""
+    from motiontree.graph import load_graph
+
+    graph = load_graph("builtin:default")
+    cs = graph.clipset
+    tour = ["walk_start", "walk", "walk_left_30", "walk_right_90", "walk", "walk_stop",
+            "crouch_down", "crouch_walk", "crouch_left", "crouch_idle", "stand_up",
+            "turn_left_90", "step_back", "idle", "walk_start", "walk_stop"]
+    planner = ScriptedPlanner(cs, [cs.index(n) for n in tour])
+    ctrl = Controller(graph, toy_scene(), planner)
+    frames = int(sum(cs.n_frames[cs.index(n)] for n in tour)) + 30
+    states = [ctrl.step(np.zeros(2), TestBudget(0), 1 / 30) for _ in range(frames)]
+    assert sum(s.clip_changed for s in states) == len(tour)
+    joints = np.array([s.joints for s in states])
+    step = np.linalg.norm(np.diff(joints, axis=0), axis=2).max(axis=1)
+    at_change = np.array([states[i + 1].clip_changed for i in range(len(step))])
+    assert step[at_change].max() <= step[~at_change].max() + 0.02
+    m = cs.margin_xz
+    worst = 0.0
+    for s in states:
+        lo, hi = s.aabb[[0, 2]] + m, s.aabb[[3, 5]] - m
+        xz = s.joints[:, [0, 2]]
+        worst = max(worst, float(np.max(np.maximum(lo - xz, xz - hi))))
+    assert worst <= 0.03

@@ -10,16 +10,19 @@ Glossary:
 - Shown frame: ``floor(tau)``, the clip frame whose time has come; its collision box is the
   avatar's box for the render frame.
 - Drawn pose: between frames ``i`` and ``i + 1`` the ground pose is interpolated linearly and
-  joint rotations by slerp. In the last frame interval the ground pose moves on toward the
-  clip's end pose and the joints hold the last frame (the successor is not known yet).
+  joint rotations by slerp. In the last frame interval the pose moves on toward the frame
+  after the last: the end pose on the ground, and the clip's last step of joint motion
+  repeated once (the successor is not known yet).
 - Root-relative rotation: the root's rotation with the ground heading taken out,
   ``yaw(-heading) * q_root``, so that blending never fights the heading of the ground pose.
 - Blending at a clip change: at the boundary (the new clip's ``tau = 0``) the offset between
-  the old clip's last drawn pose and the new clip's frame 0 (root height, root-relative
-  rotation, every joint's local rotation) is taken; the drawn pose is the new clip plus that
-  offset faded out by a smoothstep over ``blend_frames`` clip frames. The ground pose needs no
-  blending: the new clip starts where the old one ends. The offset is fixed at the boundary,
-  not at the render frame that noticed it, so the drawn pose depends only on the timeline.
+  the pose the old clip ends in (its ``tau = F``) and the new clip's frame 0 (root height,
+  root-relative rotation, every joint's local rotation) is taken; the drawn pose is the new
+  clip plus that offset faded out by a smoothstep over ``blend_frames`` clip frames. Clips
+  whose boundary poses match give a near-zero offset, so blending only hides mismatches. The
+  ground pose needs no blending: the new clip starts where the old one ends. The offset is
+  fixed at the boundary, not at the render frame that noticed it, so the drawn pose depends
+  only on the timeline.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from motiontree.motion.quat import (
     quat_conj,
     quat_identity,
     quat_mul,
+    quat_normalize,
     quat_slerp,
 )
 
@@ -93,21 +97,35 @@ def smoothstep(u: float) -> float:
 
 
 class _ClipTables:
-    """Per-clip arrays playback reads every frame, precomputed once."""
+    """Per-clip arrays playback reads every frame, precomputed once.
+
+    Each table has one frame more than its clip: the frame after the last, where the
+    successor starts. The ground track has it exactly (the end pose); rotations and the root
+    height are extrapolated by one frame of the clip's own motion, which is what a successor
+    with a matching boundary pose starts from.
+    """
 
     def __init__(self, clipset: ClipSet) -> None:
         self.track: list[np.ndarray] = []  # (F + 1, 3): root track, then the end pose
-        self.local: list[np.ndarray] = []  # (F, J, 4): joint 0 holds the root-relative rotation
-        self.root_y: list[np.ndarray] = []  # (F,)
-        self.trans: list[np.ndarray] = []  # (F, J, 3)
+        self.local: list[np.ndarray] = []  # (F + 1, J, 4): joint 0 root-relative
+        self.root_y: list[np.ndarray] = []  # (F + 1,)
+        self.trans: list[np.ndarray] = []  # (F + 1, J, 3)
         for clip in clipset.clips:
             self.track.append(np.vstack((clip.root_track, clip.end_pose[None])))
             rot = np.array(clip.rotations, dtype=np.float64)
             unyaw = quat_about_axis("Y", -clip.root_track[:, 2])
             rot[:, 0] = quat_mul(unyaw, rot[:, 0])
-            self.local.append(rot)
-            self.root_y.append(np.asarray(clip.translations[:, 0, 1], dtype=np.float64))
-            self.trans.append(np.asarray(clip.translations, dtype=np.float64))
+            y = np.asarray(clip.translations[:, 0, 1], dtype=np.float64)
+            if len(rot) >= 2:
+                step = quat_mul(quat_conj(rot[-2]), rot[-1])
+                after = quat_normalize(quat_mul(rot[-1], step))
+                y_after = 2.0 * y[-1] - y[-2]
+            else:
+                after, y_after = rot[-1], y[-1]
+            self.local.append(np.concatenate((rot, after[None])))
+            self.root_y.append(np.append(y, y_after))
+            trans = np.asarray(clip.translations, dtype=np.float64)
+            self.trans.append(np.concatenate((trans, trans[-1:])))
         self.parents = np.asarray(clipset.clips[0].parents, dtype=np.int64)
 
 
@@ -152,12 +170,13 @@ class Playback:
     ) -> None:
         """Play ``clip`` from world ground pose ``pose (3,)``, already ``tau`` frames in.
 
-        With ``blend`` and a clip already on, the joints ease out of the old clip's last frame
-        over ``blend_frames`` clip frames (default: the length set at construction).
+        With ``blend`` and a clip already on, the joints ease from where the old clip ends into
+        the new clip over ``blend_frames`` clip frames (default: the length set at
+        construction).
         """
         if blend and self.clip >= 0 and self.blend_frames > 0:
-            last = self.n_frames - 1
-            from_rot, from_y = self._local_pose(self.clip, float(last), self.tau_offset_at(last))
+            end = float(self.n_frames)
+            from_rot, from_y = self._local_pose(self.clip, end, self.tau_offset_at(end))
             to_rot, to_y = self._local_pose(clip, 0.0, None)
             self._off_rot = quat_mul(from_rot, quat_conj(to_rot))
             self._off_y = from_y - to_y
@@ -199,45 +218,50 @@ class Playback:
         tab = self._tab
         c = self.clip
         n = self.n_frames
-        tau = min(max(self.tau, 0.0), n - 1e-9)
-        i = int(math.floor(tau))
+        tau = min(max(self.tau, 0.0), float(n))
+        i = min(int(math.floor(tau)), n - 1)
         a = tau - i
         track = tab.track[c]
-        local = track[i] + (track[i + 1] - track[i]) * a
-        ground = pose_compose(self.pose, local)
+        ground = pose_compose(self.pose, track[i] + (track[i + 1] - track[i]) * a)
         w = self.tau_offset_at(tau)
-        y_new = _lerp_frames(tab.root_y[c], i, a)
-        root_y = y_new if w is None else y_new + self._off_y * (1.0 - w)
         joints = None
         if self.draw_joints:
-            rot, _ = self._local_pose(c, tau, w)
+            rot, root_y = self._local_pose(c, tau, w)
             trans = _lerp_frames(tab.trans[c], i, a)
             trans[0] = (ground[0], root_y, ground[1])
             rot[0] = quat_mul(quat_about_axis("Y", ground[2]), rot[0])
             joints = pose_positions(tab.parents, rot, trans)
+        else:
+            root_y = float(_lerp_frames(tab.root_y[c], i, a))
+            if w is not None:
+                root_y += self._off_y * (1.0 - w)
         return PoseSample(ground=ground, root_y=float(root_y), frame=i, joints=joints)
 
     def _local_pose(self, clip: int, tau: float, w: float | None) -> tuple[np.ndarray, float]:
-        """Local rotations ``(J, 4)`` (root-relative at 0) and root height at ``tau``, blended
-        with the current offset at weight ``w`` (None: no offset)."""
+        """Local rotations ``(J, 4)`` (root-relative at 0) and root height at ``tau`` in
+        ``[0, F]``, blended with the current offset at weight ``w`` (None: no offset)."""
         tab = self._tab
         n = int(self.clipset.n_frames[clip])
-        tau = min(max(tau, 0.0), n - 1e-9)
-        i = int(math.floor(tau))
+        tau = min(max(tau, 0.0), float(n))
+        i = min(int(math.floor(tau)), n - 1)
         a = tau - i
         frames = tab.local[clip]
-        rot = frames[i] if i + 1 >= n or a == 0.0 else quat_slerp(frames[i], frames[i + 1], a)
-        y = _lerp_frames(tab.root_y[clip], i, a)
+        if a == 0.0:
+            rot = frames[i]
+        elif a == 1.0:
+            rot = frames[i + 1]
+        else:
+            rot = quat_slerp(frames[i], frames[i + 1], a)
+        y = float(_lerp_frames(tab.root_y[clip], i, a))
         if w is not None:
             fade = quat_slerp(self._off_rot, quat_identity(self._off_rot.shape[:1]), w)
             rot = quat_mul(fade, rot)
             y = y + self._off_y * (1.0 - w)
-        return np.array(rot), float(y)
+        return np.array(rot), y
 
 
 def _lerp_frames(values: np.ndarray, i: int, a: float) -> np.ndarray:
-    """Per-frame ``values`` at ``i + a``, holding the last frame."""
-    if i + 1 >= len(values) or a == 0.0:
+    """Per-frame ``values`` at ``i + a`` (``values`` has a row ``i + 1`` when ``a > 0``)."""
+    if a == 0.0:
         return np.array(values[i], dtype=np.float64)
     return values[i] + (values[i + 1] - values[i]) * a
-

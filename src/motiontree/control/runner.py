@@ -218,7 +218,7 @@ def run_headless(
         overrun_max = max(overrun_max, st.report.overrun_s)
         r, b = st.root, st.aabb
         row = (
-            st.frame, st.t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3], b[4],
+            st.frame, t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3], b[4],
             b[5], st.tree_size, st.camera, st.command_world[0], st.command_world[1],
             st.report.tests + st.select_tests, int(st.forced_stop), int(st.hold),
         )
@@ -227,7 +227,7 @@ def run_headless(
         if progress is not None and k % every == 0:
             progress(k, max_frames)
         if scene.goal_reached(float(r[0]), float(r[2])) and reached_t is None:
-            reached_t = st.t
+            reached_t = t
             if stop_at_goal:
                 break
     wall_s = time.perf_counter() - wall0
