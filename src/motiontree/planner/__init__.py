@@ -1,0 +1,31 @@
+"""The planner: the feasible motion tree, its budgets, strategies and choice statistics."""
+
+from motiontree.planner.budget import Budget, Deadline, TestBudget
+from motiontree.planner.config import PlannerConfig
+from motiontree.planner.fmt import (
+    BYTES_PER_NODE,
+    GrowReport,
+    Planner,
+    Selection,
+    SelectStatus,
+    TreeSnapshot,
+)
+from motiontree.planner.stats import ChoiceStats
+from motiontree.planner.strategies import STRATEGIES, Strategy, get_strategy
+
+__all__ = [
+    "BYTES_PER_NODE",
+    "STRATEGIES",
+    "Budget",
+    "ChoiceStats",
+    "Deadline",
+    "GrowReport",
+    "Planner",
+    "PlannerConfig",
+    "SelectStatus",
+    "Selection",
+    "Strategy",
+    "TestBudget",
+    "TreeSnapshot",
+    "get_strategy",
+]

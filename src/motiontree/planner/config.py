@@ -1,0 +1,30 @@
+"""Planner defaults, all in one frozen dataclass.
+
+Glossary:
+- ``g(alpha) = lo + (hi - lo) * ((1 + cos alpha) / 2) ** power``: the command-matching map
+  from the angle ``alpha`` (radians) between the world command and a node's accumulated
+  displacement ``v_k`` to its base priority, strictly inside (0, 1) for 0 < lo < hi < 1.
+- "stay" (zero command): the base priority is ``lo + (hi - lo) * exp(-(d / stay_scale_m) ** 2)``
+  where ``d`` is how far the node's clip ends from where the root clip ends, so clips that
+  stay put (idle, turning in place) are grown and chosen first.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """How the feasible motion tree is grown, bounded and read."""
+
+    max_nodes: int = 65536  # capacity cap; memory is allocated once at this size
+    max_depth: int = 6  # cut-off: nodes deeper than this below the root are not expanded
+    g_lo: float = 0.02  # base priority of a clip moving against the command
+    g_hi: float = 0.98  # base priority of a clip moving exactly along the command
+    g_power: float = 2.0  # sharpness of the fall-off with the angle
+    stay_scale_m: float = 0.75  # distance at which a "stay" priority has fallen to 1/e
+    depth_weight: float = 0.5  # next-clip selection weighs depth d by depth_weight ** (d - 1)
+    hybrid_weight: float = 0.5  # type 4: w * command matching + (1 - w) * statistics
+    chunk_s: float = 5e-5  # wall-clock budgets are checked at least this often
+    min_command: float = 1e-6  # a command shorter than this means "stay"

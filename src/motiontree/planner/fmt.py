@@ -1,0 +1,454 @@
+"""The feasible motion tree (FMT): a look-ahead tree of collision-free clip sequences.
+
+Glossary:
+- The root is the clip now playing, at the world pose where it started. A child is a
+  successor clip (by the motion graph) placed where its parent ends. A node exists only if
+  its clip is free of collision in every frame from its pose.
+- Poses are ``(x, z, heading)`` in metres and radians, world frame, +Y up (ARCHITECTURE.md).
+- Growth runs in the spare time of each frame (``grow(budget)``); when the root clip has
+  played out, ``select_next()`` picks a child of the root, makes it the root and frees the
+  other branches.
+- Memory: every array is allocated once at ``PlannerConfig.max_nodes``; ``BYTES_PER_NODE``
+  bytes per node of capacity (node fields, heap entry and cut-off queue together).
+
+The kernels doing the work are in ``kernels``; this class keeps the arrays and the budget.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from motiontree.planner import kernels as K
+from motiontree.planner.budget import Budget, Deadline, TestBudget
+from motiontree.planner.config import PlannerConfig
+from motiontree.planner.stats import ChoiceStats
+from motiontree.planner.strategies import Strategy, get_strategy
+from motiontree.scene.collision import (
+    CollisionWorld,
+    clip_is_free,
+    clipset_kernel_args,
+)
+
+_NODE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
+    "clip": ((), np.int32),
+    "parent": ((), np.int32),
+    "child": ((), np.int32),
+    "sib": ((), np.int32),
+    "depth": ((), np.int32),
+    "flags": ((), np.uint8),
+    "pose": ((3,), np.float32),
+    "end": ((2,), np.float32),
+    "base": ((), np.float32),
+    "logp": ((), np.float32),
+    "hkey": ((), np.float32),
+    "hnode": ((), np.int32),
+    "defer": ((), np.int32),
+}
+BYTES_PER_NODE = sum(
+    int(np.prod(shape, dtype=np.int64)) * np.dtype(dt).itemsize for shape, dt in _NODE_FIELDS.values()
+)
+
+_REASONS = {K.R_BUDGET: "budget", K.R_EMPTY: "empty", K.R_FULL: "full"}
+
+
+class SelectStatus(enum.Enum):
+    """How ``select_next`` found the next clip."""
+
+    OK = "ok"  # a child of the root
+    FALLBACK = "fallback"  # no feasible child: a feasible idle/stop clip instead (a forced stop)
+    HOLD = "hold"  # nothing feasible at all: hold the last pose and ask again next frame
+
+
+@dataclass(frozen=True)
+class GrowReport:
+    """What one ``grow`` call did."""
+
+    tests: int  # feasibility tests done
+    nodes_added: int
+    time_s: float  # by the budget's clock (0 for a test budget's clock-free run)
+    overrun_s: float  # past the deadline; 0 for a test budget
+    reason: str  # "budget", "empty" (nothing left to expand) or "full" (capacity)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The next clip to play and where."""
+
+    clip: int
+    pose: np.ndarray  # (3,) float64 world start pose
+    status: SelectStatus
+    tests: int  # tests done at selection time (expanding an unexpanded root, fallbacks)
+
+
+@dataclass(frozen=True)
+class TreeSnapshot:
+    """The alive nodes in pre-order (the root first), for drawing and tests."""
+
+    node: np.ndarray  # (n,) int32 slot indices
+    clip: np.ndarray  # (n,) int32
+    pose: np.ndarray  # (n, 3) float64
+    end: np.ndarray  # (n, 2) float64 world (x, z) where each clip ends
+    depth: np.ndarray  # (n,) int32 relative to the root
+    parent: np.ndarray  # (n,) int32 index into these arrays, -1 for the root
+    priority: np.ndarray  # (n,) float64 command-matching path priority
+    growth_priority: np.ndarray  # (n,) float64 the strategy's own path priority
+    expanded: np.ndarray  # (n,) bool
+    on_best_branch: np.ndarray  # (n,) bool: the branch select_next would choose now
+
+    @property
+    def size(self) -> int:
+        return int(self.node.shape[0])
+
+
+class Planner:
+    """Grows and reads a feasible motion tree over a motion graph in a scene.
+
+    ``graph`` is a ``motiontree.graph.MotionGraph`` (its ``clipset`` and successor lists),
+    ``world`` the scene's ``CollisionWorld``. ``strategy`` is a number 0-4 or a name from
+    ``STRATEGIES``; the statistics strategies (3, 4) need ``stats``.
+    """
+
+    def __init__(
+        self,
+        graph,  # noqa: ANN001  (MotionGraph; the graph layer is imported by callers)
+        world: CollisionWorld,
+        config: PlannerConfig | None = None,
+        strategy: int | str | Strategy = 1,
+        stats: ChoiceStats | None = None,
+    ) -> None:
+        self.config = config or PlannerConfig()
+        self.strategy = get_strategy(strategy)
+        self.graph = graph
+        self.clipset = graph.clipset
+        self.world = world
+        cs = self.clipset
+        if self.strategy.needs_stats and stats is None:
+            from motiontree.errors import InputError
+
+            raise InputError(f"strategy {self.strategy.number} ({self.strategy.name}) needs a statistics file")
+        self._succ_offset = np.ascontiguousarray(graph.succ_offset, dtype=np.int64)
+        self._succ = np.ascontiguousarray(graph.succ, dtype=np.int64)
+        self._end_pose = np.ascontiguousarray(cs.end_pose, dtype=np.float64)
+        self._clip_args = clipset_kernel_args(cs)
+        self._world_args = world.kernel_args()
+        self._scratch = world.new_scratch()
+        n = self.config.max_nodes
+        self._a = {name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()}
+        self.meta = np.zeros(8, dtype=np.int64)
+        self.fpar = np.zeros(16, dtype=np.float64)
+        c = self.config
+        self.fpar[K.P_LO], self.fpar[K.P_HI], self.fpar[K.P_POW] = c.g_lo, c.g_hi, c.g_power
+        self.fpar[K.P_STAY_SCALE] = c.stay_scale_m
+        self.fpar[K.P_HYBRID_W] = c.hybrid_weight
+        self.fpar[K.P_DEPTH_W] = c.depth_weight
+        self.fpar[K.P_STAY] = 1.0
+        self.meta[K.M_STRATEGY] = self.strategy.base
+        self.meta[K.M_MAXDEPTH] = c.max_depth
+        if stats is not None:
+            st = stats.for_clips(cs.names)
+            cell_p, trans_p = st.tables()
+            self._stat_shape = np.ascontiguousarray(st.shape, dtype=np.int64)
+            self.fpar[K.P_STAT_OX], self.fpar[K.P_STAT_OZ] = st.origin
+            self.fpar[K.P_STAT_CELL] = st.cell_m
+        else:
+            cell_p = np.zeros((1, cs.n_clips), dtype=np.float32)
+            trans_p = np.full((cs.n_clips, cs.n_clips), 1.0 / cs.n_clips, dtype=np.float32)
+            self._stat_shape = np.zeros(2, dtype=np.int64)
+            self.fpar[K.P_STAT_CELL] = 1.0
+        self._cell_p = np.ascontiguousarray(cell_p)
+        self._trans_p = np.ascontiguousarray(trans_p)
+        self._counts = np.zeros(2, dtype=np.int64)
+        self._stale = True  # priorities need a refresh before the next growth (types 1, 4)
+        self._rate_tests_per_s = 1e6  # first guess; measured as growth runs
+        self._fallback = self._fallback_clips()
+        self._started = False
+
+    # -- state ---------------------------------------------------------------------------
+
+    @property
+    def size(self) -> int:
+        """Alive nodes in the tree, the root included."""
+        return int(self.meta[K.M_ALIVE])
+
+    @property
+    def root(self) -> int:
+        return int(self.meta[K.M_ROOT])
+
+    @property
+    def root_clip(self) -> int:
+        return int(self._a["clip"][self.root])
+
+    @property
+    def root_pose(self) -> np.ndarray:
+        return self._a["pose"][self.root].astype(np.float64)
+
+    @property
+    def root_end_pose(self) -> np.ndarray:
+        """World pose ``(3,)`` where the root clip ends (a child's start pose)."""
+        return self._compose(self.root_pose, self._end_pose[self.root_clip])
+
+    @property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The node arrays by field name (read-only use: tests and the overlay)."""
+        return self._a
+
+    # -- commands ------------------------------------------------------------------------
+
+    def reset(self, clip: int, pose: np.ndarray) -> None:
+        """Drop the tree; the root is ``clip`` playing from world ``pose (3,)``.
+
+        ``ValueError`` if that clip collides from that pose.
+        """
+        pose = np.asarray(pose, dtype=np.float64)
+        if not self.is_free(clip, pose):
+            raise ValueError(
+                f"clip {self.clipset.names[clip]!r} collides from pose "
+                f"({pose[0]:.2f}, {pose[1]:.2f}, {np.degrees(pose[2]):.0f} deg)"
+            )
+        a = self._a
+        self.meta[[K.M_ROOT, K.M_HEAP, K.M_ALIVE, K.M_HWM, K.M_DEFER]] = 0
+        self.meta[K.M_FREE] = -1
+        k = K.alloc_node(self.meta, a["sib"])
+        a["clip"][k] = clip
+        a["parent"][k] = -1
+        a["child"][k] = -1
+        a["sib"][k] = -1
+        a["depth"][k] = 0
+        a["flags"][k] = K.ALIVE
+        a["pose"][k] = pose
+        a["end"][k] = self._compose(pose, self._end_pose[clip])[:2]
+        a["base"][k] = 1.0
+        a["logp"][k] = 0.0
+        self._root_moved()
+        K._queue(k, self.meta, a["flags"], a["depth"], a["logp"], a["hkey"], a["hnode"], a["defer"])
+        self._started = True
+
+    def set_command(self, u_world: np.ndarray) -> None:
+        """The player's wish as a world direction ``(2,)`` (x, z); its length does not matter,
+        a zero vector means "stay". Strategies that re-sort do so at the next ``grow``."""
+        u = np.asarray(u_world, dtype=np.float64)
+        stay = 1.0 if float(np.hypot(u[0], u[1])) < self.config.min_command else 0.0
+        new = (float(u[0]), float(u[1]), stay)
+        old = (self.fpar[K.P_UX], self.fpar[K.P_UZ], self.fpar[K.P_STAY])
+        if new != old:
+            self.fpar[K.P_UX], self.fpar[K.P_UZ], self.fpar[K.P_STAY] = new
+            self._stale = True
+
+    def grow(self, budget: Budget) -> GrowReport:
+        """Grow the tree within ``budget``; see ``budget`` for the two kinds."""
+        self._require_started()
+        self._counts[:] = 0
+        if isinstance(budget, TestBudget):
+            self._refresh_if_needed()
+            reason = self._grow_tests(budget.tests)
+            return GrowReport(int(self._counts[0]), int(self._counts[1]), 0.0, 0.0, _REASONS[reason])
+        if not isinstance(budget, Deadline):
+            raise TypeError(f"not a budget: {budget!r}")
+        clock = budget.clock
+        t0 = clock()
+        deadline = t0 + budget.seconds
+        self._refresh_if_needed()
+        reason = K.R_BUDGET
+        now = clock()
+        while now < deadline:
+            step_s = min(deadline - now, self.config.chunk_s)
+            chunk = max(1, int(self._rate_tests_per_s * step_s))
+            before = int(self._counts[0])
+            reason = self._grow_tests(chunk)
+            after = clock()
+            done = int(self._counts[0]) - before
+            if after > now and done > 0:
+                # Smoothed so that one slow chunk (a cache miss, another process) does not
+                # make the next chunk overshoot.
+                self._rate_tests_per_s = 0.7 * self._rate_tests_per_s + 0.3 * done / (after - now)
+            now = after
+            if reason != K.R_BUDGET:
+                break
+        return GrowReport(
+            int(self._counts[0]),
+            int(self._counts[1]),
+            now - t0,
+            max(0.0, now - deadline),
+            _REASONS[reason],
+        )
+
+    def select_next(self, force_clip: int | None = None) -> Selection:
+        """Choose the clip to play when the root clip has ended, and re-root there.
+
+        The root's children are scored by the weighted sum of command-matching priorities
+        over their subtrees (``PlannerConfig.depth_weight``), with the current command. An
+        unexpanded root is expanded first, whatever the budget. ``force_clip`` replays a
+        recorded choice: that child if the tree has it, else a new tree from that clip.
+        """
+        self._require_started()
+        tests = 0
+        a = self._a
+        r = self.root
+        if not a["flags"][r] & K.EXPANDED:
+            tests += self._expand_root()
+        best = -1
+        if force_clip is not None:
+            c = a["child"][r]
+            while c >= 0:
+                if a["clip"][c] == force_clip:
+                    best = int(c)
+                    break
+                c = a["sib"][c]
+            if best < 0:
+                pose = self.root_end_pose
+                tests += 1
+                if self.is_free(force_clip, pose):
+                    self.reset(force_clip, pose)
+                    return Selection(force_clip, pose, SelectStatus.OK, tests)
+        else:
+            nodes, scores = self.branch_scores()
+            if len(nodes):
+                best = int(nodes[int(np.argmax(scores))])
+        if best >= 0:
+            clip = int(a["clip"][best])
+            pose = a["pose"][best].astype(np.float64)
+            K.reroot(
+                best, self.meta, a["parent"], a["child"], a["sib"], a["flags"], a["depth"],
+                a["logp"], a["hkey"], a["hnode"], a["defer"],
+            )
+            self._root_moved()
+            return Selection(clip, pose, SelectStatus.OK, tests)
+        pose = self.root_end_pose
+        for c in self._fallback:
+            tests += 1
+            if self.is_free(int(c), pose):
+                self.reset(int(c), pose)
+                return Selection(int(c), pose, SelectStatus.FALLBACK, tests)
+        return Selection(self.root_clip, self.root_pose, SelectStatus.HOLD, tests)
+
+    # -- reading the tree ----------------------------------------------------------------
+
+    def branch_scores(self) -> tuple[np.ndarray, np.ndarray]:
+        """Children of the root ``(m,)`` int and their selection scores ``(m,)`` float64."""
+        a = self._a
+        cap = self.config.max_nodes
+        out_child = np.empty(min(cap, max(1, self.clipset.n_clips * 4)), dtype=np.int64)
+        out_score = np.empty(out_child.shape[0], dtype=np.float64)
+        m = K.branch_scores(
+            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["end"], self.fpar,
+            self.config.max_depth, out_child, out_score,
+        )
+        return out_child[:m], out_score[:m]
+
+    def snapshot(self) -> TreeSnapshot:
+        """Copies of the alive nodes' data in pre-order (allocates; not for the hot path)."""
+        self._require_started()
+        a = self._a
+        cap = self.config.max_nodes
+        prio = np.zeros(cap, dtype=np.float64)
+        order = np.empty(self.size, dtype=np.int64)
+        m = K.command_priorities(
+            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["end"], self.fpar, prio, order
+        )
+        order = order[:m]
+        pos = np.full(cap, -1, dtype=np.int64)
+        pos[order] = np.arange(m)
+        parent_slots = a["parent"][order]
+        parent_idx = np.where(parent_slots >= 0, pos[np.maximum(parent_slots, 0)], -1)
+        depth = a["depth"][order] - a["depth"][self.root]
+        best_branch = np.zeros(m, dtype=bool)
+        nodes, scores = self.branch_scores()
+        if len(nodes):
+            best = pos[int(nodes[int(np.argmax(scores))])]
+            # Pre-order: a subtree is the run of nodes after it until depth returns to its own.
+            end_i = best + 1
+            while end_i < m and depth[end_i] > depth[best]:
+                end_i += 1
+            best_branch[best:end_i] = True
+        return TreeSnapshot(
+            node=order.astype(np.int32),
+            clip=a["clip"][order].copy(),
+            pose=a["pose"][order].astype(np.float64),
+            end=a["end"][order].astype(np.float64),
+            depth=depth.astype(np.int32),
+            parent=parent_idx.astype(np.int32),
+            priority=prio[order],
+            growth_priority=np.exp(a["logp"][order].astype(np.float64) - float(a["logp"][self.root])),
+            expanded=(a["flags"][order] & K.EXPANDED) > 0,
+            on_best_branch=best_branch,
+        )
+
+    def is_free(self, clip: int, pose: np.ndarray) -> bool:
+        """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test)."""
+        return bool(
+            clip_is_free(
+                int(clip), float(pose[0]), float(pose[1]), float(pose[2]),
+                *self._clip_args, *self._world_args, self._scratch,
+            )
+        )
+
+    # -- internals -----------------------------------------------------------------------
+
+    def _require_started(self) -> None:
+        if not self._started:
+            raise RuntimeError("call Planner.reset(clip, pose) before growing the tree")
+
+    @staticmethod
+    def _compose(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        return np.array(
+            [pose[0] + delta[0] * c + delta[1] * s, pose[1] - delta[0] * s + delta[1] * c, pose[2] + delta[2]]
+        )
+
+    def _root_moved(self) -> None:
+        a = self._a
+        r = self.root
+        self.fpar[K.P_ROOT_SX], self.fpar[K.P_ROOT_SZ] = a["pose"][r, :2]
+        self.fpar[K.P_ROOT_EX], self.fpar[K.P_ROOT_EZ] = a["end"][r]
+        self._stale = True
+
+    def _refresh_if_needed(self) -> None:
+        if self.strategy.refresh and self._stale:
+            a = self._a
+            K.refresh(
+                self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
+                a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"], a["defer"],
+                self.fpar, self._stat_shape, self._cell_p, self._trans_p,
+            )
+        self._stale = False
+
+    def _grow_tests(self, max_tests: int) -> int:
+        a = self._a
+        return int(
+            K.grow(
+                max_tests, self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"],
+                a["flags"], a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"],
+                a["defer"], self.fpar, self._stat_shape, self._cell_p, self._trans_p,
+                self._succ_offset, self._succ, self._end_pose,
+                *self._clip_args, *self._world_args, self._scratch, self._counts,
+            )
+        )
+
+    def _expand_root(self) -> int:
+        a = self._a
+        r = self.root
+        c = int(a["clip"][r])
+        need = int(self._succ_offset[c + 1] - self._succ_offset[c])
+        if self.size + need > self.config.max_nodes:
+            return 0
+        tests, _ = K.expand(
+            r, self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
+            a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"], a["defer"],
+            self.fpar, self._stat_shape, self._cell_p, self._trans_p,
+            self._succ_offset, self._succ, self._end_pose,
+            *self._clip_args, *self._world_args, self._scratch,
+        )
+        return int(tests)
+
+    def _fallback_clips(self) -> np.ndarray:
+        """Clips to try when the root has no feasible child: staying ones first, then stops."""
+        cs = self.clipset
+        order = []
+        for tag in ("idle", "stay", "stop"):
+            for c in cs.tagged(tag):
+                if int(c) not in order:
+                    order.append(int(c))
+        return np.array(order, dtype=np.int64)

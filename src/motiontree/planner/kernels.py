@@ -1,0 +1,480 @@
+"""Compiled kernels of the feasible motion tree: growth, refresh, selection, re-rooting.
+
+Node storage is a structure of arrays; a node is an index into them (see ``tree.NodeArrays``).
+Glossary of the arrays the kernels share (``N`` = capacity):
+
+- ``clip (N,) int32``; ``parent (N,) int32`` (-1 at the root); ``child (N,) int32`` first child;
+  ``sib (N,) int32`` next sibling (also the link of the free list while a slot is free);
+  ``depth (N,) int32`` absolute generation (relative depth = ``depth[k] - depth[root]``);
+  ``flags (N,) uint8`` ALIVE | EXPANDED | DEFERRED;
+  ``pose (N, 3) float32`` world start pose (x, z, heading) of the node's clip;
+  ``end (N, 2) float32`` world (x, z) where the clip ends, so the paper's accumulated
+  displacement from the root is ``v_k = end[k] - pose[root, :2]``;
+  ``base (N,) float32`` base priority in (0, 1]; ``logp (N,) float32`` log of the path
+  priority (sum of ``log base`` from the root: a log never underflows on long runs, and the
+  order of products along shared prefixes is the order of these sums).
+- Heap ``hkey (N,) float32``, ``hnode (N,) int32``: a binary max-heap of leaves to expand.
+  Entries are deleted lazily: one is stale when its node is dead, expanded, or its key no
+  longer equals the node's key.
+- ``defer (N,) int32``: leaves at the depth cut-off, re-queued when re-rooting lifts them.
+- ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (16,) float64``: see ``P_*``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from motiontree.scene.collision import clip_is_free
+
+ALIVE = np.uint8(1)
+EXPANDED = np.uint8(2)
+DEFERRED = np.uint8(4)
+
+# meta indices
+M_ROOT = 0
+M_HEAP = 1  # heap size
+M_FREE = 2  # head of the free list, -1 when empty
+M_ALIVE = 3
+M_HWM = 4  # slots [0, hwm) have been used at least once
+M_DEFER = 5  # entries in defer
+M_STRATEGY = 6  # BASE_* code of the strategy
+M_MAXDEPTH = 7
+
+# fpar indices
+P_UX = 0
+P_UZ = 1
+P_STAY = 2  # 1.0 when the command is zero
+P_LO = 3
+P_HI = 4
+P_POW = 5
+P_STAY_SCALE = 6
+P_HYBRID_W = 7
+P_ROOT_SX = 8  # root start x, z
+P_ROOT_SZ = 9
+P_ROOT_EX = 10  # root end x, z
+P_ROOT_EZ = 11
+P_DEPTH_W = 12
+P_STAT_OX = 13  # statistics grid origin and cell
+P_STAT_OZ = 14
+P_STAT_CELL = 15
+
+# grow() stop reasons
+R_BUDGET = 0
+R_EMPTY = 1  # nothing left to expand (all leaves at the cut-off or dead ends)
+R_FULL = 2  # capacity reached
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cmd_base(k, end, fpar) -> float:
+    lo = fpar[P_LO]
+    hi = fpar[P_HI]
+    if fpar[P_STAY] > 0.5:
+        dx = end[k, 0] - fpar[P_ROOT_EX]
+        dz = end[k, 1] - fpar[P_ROOT_EZ]
+        d = math.sqrt(dx * dx + dz * dz) / fpar[P_STAY_SCALE]
+        return lo + (hi - lo) * math.exp(-d * d)
+    vx = end[k, 0] - fpar[P_ROOT_SX]
+    vz = end[k, 1] - fpar[P_ROOT_SZ]
+    nv = math.sqrt(vx * vx + vz * vz)
+    ux = fpar[P_UX]
+    uz = fpar[P_UZ]
+    nu = math.sqrt(ux * ux + uz * uz)
+    cos_a = 0.0
+    if nv > 1e-9 and nu > 1e-12:
+        cos_a = (vx * ux + vz * uz) / (nv * nu)
+    return lo + (hi - lo) * (0.5 * (1.0 + cos_a)) ** fpar[P_POW]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> float:
+    c = clip[k]
+    p = parent[k]
+    pt = trans_p[clip[p], c] if p >= 0 else 1.0 / trans_p.shape[1]
+    ix = int(math.floor((pose[k, 0] - fpar[P_STAT_OX]) / fpar[P_STAT_CELL]))
+    iz = int(math.floor((pose[k, 1] - fpar[P_STAT_OZ]) / fpar[P_STAT_CELL]))
+    prob = pt
+    if 0 <= ix < stat_shape[0] and 0 <= iz < stat_shape[1]:
+        row = ix * stat_shape[1] + iz
+        pc = cell_p[row, c]
+        if pc > 0.0:
+            prob = 0.5 * (pc + pt)
+    lo = fpar[P_LO]
+    hi = fpar[P_HI]
+    return lo + (hi - lo) * prob
+
+
+@njit(cache=True, nogil=True)
+def node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p) -> float:
+    """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes)."""
+    s = meta[M_STRATEGY]
+    if s == 2:
+        return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
+    cm = _cmd_base(k, end, fpar)
+    if s == 3:
+        w = fpar[P_HYBRID_W]
+        return w * cm + (1.0 - w) * _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
+    return cm  # breadth-first keeps command matching for display and selection
+
+
+@njit(cache=True, nogil=True, inline="always")
+def node_key(k, meta, depth, logp) -> float:
+    if meta[M_STRATEGY] == 0:
+        return -float(depth[k])
+    return float(logp[k])
+
+
+@njit(cache=True, nogil=True)
+def heap_push(meta, hkey, hnode, key, node) -> bool:
+    """Push; False when the heap is full (the caller compacts and retries)."""
+    i = meta[M_HEAP]
+    if i >= hkey.shape[0]:
+        return False
+    meta[M_HEAP] = i + 1
+    while i > 0:
+        p = (i - 1) >> 1
+        if hkey[p] >= key:
+            break
+        hkey[i] = hkey[p]
+        hnode[i] = hnode[p]
+        i = p
+    hkey[i] = key
+    hnode[i] = node
+    return True
+
+
+@njit(cache=True, nogil=True)
+def heap_pop(meta, hkey, hnode) -> tuple[int, float]:
+    """Pop the entry with the largest key: ``(node, key)``, node -1 when empty."""
+    n = meta[M_HEAP]
+    if n == 0:
+        return -1, 0.0
+    top = hnode[0]
+    top_key = float(hkey[0])
+    n -= 1
+    meta[M_HEAP] = n
+    if n > 0:
+        key = hkey[n]
+        node = hnode[n]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= n:
+                break
+            if c + 1 < n and hkey[c + 1] > hkey[c]:
+                c += 1
+            if hkey[c] <= key:
+                break
+            hkey[i] = hkey[c]
+            hnode[i] = hnode[c]
+            i = c
+        hkey[i] = key
+        hnode[i] = node
+    return top, top_key
+
+
+@njit(cache=True, nogil=True)
+def _queue(k, meta, flags, depth, logp, hkey, hnode, defer) -> None:
+    """Put leaf ``k`` in the heap, or in ``defer`` when it sits at the depth cut-off."""
+    rel = depth[k] - depth[meta[M_ROOT]]
+    if rel >= meta[M_MAXDEPTH]:
+        if flags[k] & DEFERRED == 0:
+            flags[k] |= DEFERRED
+            defer[meta[M_DEFER]] = k
+            meta[M_DEFER] += 1
+        return
+    if not heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k):
+        _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer)
+        heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
+
+
+@njit(cache=True, nogil=True)
+def _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer) -> None:
+    """Drop stale heap and defer entries: re-queue every alive unexpanded leaf (O(used slots))."""
+    meta[M_HEAP] = 0
+    meta[M_DEFER] = 0
+    for k in range(meta[M_HWM]):
+        flags[k] &= ~DEFERRED
+    for k in range(meta[M_HWM]):
+        if flags[k] & ALIVE and not flags[k] & EXPANDED:
+            rel = depth[k] - depth[meta[M_ROOT]]
+            if rel >= meta[M_MAXDEPTH]:
+                flags[k] |= DEFERRED
+                defer[meta[M_DEFER]] = k
+                meta[M_DEFER] += 1
+            else:
+                heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
+
+
+@njit(cache=True, nogil=True)
+def alloc_node(meta, sib) -> int:
+    k = meta[M_FREE]
+    if k >= 0:
+        meta[M_FREE] = sib[k]
+    else:
+        k = meta[M_HWM]
+        meta[M_HWM] = k + 1
+    meta[M_ALIVE] += 1
+    return k
+
+
+@njit(cache=True, nogil=True)
+def free_subtree(r, meta, parent, child, sib, flags) -> int:
+    """Free node ``r`` and everything below it, post-order, in time proportional to their count.
+
+    ``r`` must already be unlinked from its parent's child list (or be the old root). Returns
+    the number of nodes freed.
+    """
+    freed = 0
+    n = np.int64(r)
+    done = False
+    while not done:
+        while child[n] >= 0:
+            n = np.int64(child[n])
+        # n is a leaf: the subtree root itself (last), or the first child of its parent.
+        p = np.int64(parent[n])
+        s = np.int64(sib[n])
+        done = n == r
+        if not done:
+            child[p] = s
+        flags[n] = 0
+        sib[n] = meta[M_FREE]
+        meta[M_FREE] = n
+        freed += 1
+        n = s if s >= 0 else p
+    meta[M_ALIVE] -= freed
+    return freed
+
+
+@njit(cache=True, nogil=True)
+def expand(
+    leaf, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
+    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+    succ_offset, succ, end_pose,
+    frame_offset, hull, y_range, clip_hull, clip_y, margin,
+    boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+) -> tuple[int, int]:
+    """Test every successor of ``leaf``'s clip at the pose where it ends; feasible ones become
+    its children (in successor order) and are queued. Returns ``(tests, nodes added)``."""
+    c = clip[leaf]
+    h0 = float(pose[leaf, 2])
+    cs = math.cos(h0)
+    sn = math.sin(h0)
+    dx = end_pose[c, 0]
+    dz = end_pose[c, 1]
+    px = float(pose[leaf, 0]) + dx * cs + dz * sn
+    pz = float(pose[leaf, 1]) - dx * sn + dz * cs
+    ph = h0 + end_pose[c, 2]
+    # Keep headings small so float32 storage stays precise on long runs.
+    ph -= 2.0 * math.pi * math.floor((ph + math.pi) / (2.0 * math.pi))
+    cs2 = math.cos(ph)
+    sn2 = math.sin(ph)
+    tests = 0
+    added = 0
+    for e in range(succ_offset[c + 1] - 1, succ_offset[c] - 1, -1):
+        s = succ[e]
+        tests += 1
+        if not clip_is_free(
+            s, px, pz, ph, frame_offset, hull, y_range, clip_hull, clip_y, margin,
+            boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+        ):
+            continue
+        k = alloc_node(meta, sib)
+        clip[k] = s
+        parent[k] = leaf
+        child[k] = -1
+        sib[k] = child[leaf]
+        child[leaf] = k
+        depth[k] = depth[leaf] + 1
+        flags[k] = ALIVE
+        pose[k, 0] = px
+        pose[k, 1] = pz
+        pose[k, 2] = ph
+        ex = end_pose[s, 0]
+        ez = end_pose[s, 1]
+        end[k, 0] = px + ex * cs2 + ez * sn2
+        end[k, 1] = pz - ex * sn2 + ez * cs2
+        b = node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p)
+        base[k] = b
+        logp[k] = logp[leaf] + math.log(b)
+        _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
+        added += 1
+    flags[leaf] |= EXPANDED
+    return tests, added
+
+
+@njit(cache=True, nogil=True)
+def grow(
+    max_tests, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
+    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+    succ_offset, succ, end_pose,
+    frame_offset, hull, y_range, clip_hull, clip_y, margin,
+    boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+    counts,
+) -> int:
+    """Expand the best leaves until ``max_tests`` tests are done (an expansion is never split).
+
+    Adds the tests done and nodes added to ``counts[0]`` and ``counts[1]``; returns the stop
+    reason (R_BUDGET, R_EMPTY or R_FULL).
+    """
+    cap = clip.shape[0]
+    tests = 0
+    while tests < max_tests:
+        k, key = heap_pop(meta, hkey, hnode)
+        if k < 0:
+            counts[0] += tests
+            return R_EMPTY
+        f = flags[k]
+        if f & ALIVE == 0 or f & EXPANDED or f & DEFERRED:
+            continue
+        if key != np.float32(node_key(k, meta, depth, logp)):
+            continue  # stale entry left by an earlier occupant of this slot
+        rel = depth[k] - depth[meta[M_ROOT]]
+        if rel >= meta[M_MAXDEPTH]:
+            _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
+            continue
+        c = clip[k]
+        if meta[M_ALIVE] + succ_offset[c + 1] - succ_offset[c] > cap:
+            heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
+            counts[0] += tests
+            return R_FULL
+        t, a = expand(
+            k, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
+            hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+            succ_offset, succ, end_pose,
+            frame_offset, hull, y_range, clip_hull, clip_y, margin,
+            boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+        )
+        tests += t
+        counts[1] += a
+    counts[0] += tests
+    return R_BUDGET
+
+
+@njit(cache=True, nogil=True)
+def refresh(
+    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
+    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+) -> None:
+    """Recompute every alive node's base and path priority with the current command (pre-order,
+    so a parent is done before its children), then rebuild the queue of leaves."""
+    r = meta[M_ROOT]
+    base[r] = 1.0
+    logp[r] = 0.0
+    n = r
+    while True:
+        if n != r:
+            b = node_base(n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p)
+            base[n] = b
+            logp[n] = logp[parent[n]] + math.log(b)
+        if child[n] >= 0:
+            n = child[n]
+            continue
+        while n != r and sib[n] < 0:
+            n = parent[n]
+        if n == r:
+            break
+        n = sib[n]
+    meta[M_HEAP] = 0
+    meta[M_DEFER] = 0
+    n = r
+    while True:
+        flags[n] &= ~DEFERRED
+        if not flags[n] & EXPANDED:
+            _queue(n, meta, flags, depth, logp, hkey, hnode, defer)
+        if child[n] >= 0:
+            n = child[n]
+            continue
+        while n != r and sib[n] < 0:
+            n = parent[n]
+        if n == r:
+            break
+        n = sib[n]
+
+
+@njit(cache=True, nogil=True)
+def command_priorities(meta, parent, child, sib, depth, end, fpar, out_p, out_order) -> int:
+    """Path priorities under command matching with the current command, for display and
+    selection whatever the strategy. Fills ``out_p[k]`` for every alive node and lists the
+    nodes in pre-order in ``out_order``; returns how many."""
+    r = meta[M_ROOT]
+    out_p[r] = 1.0
+    m = 0
+    n = r
+    while True:
+        out_order[m] = n
+        m += 1
+        if n != r:
+            out_p[n] = out_p[parent[n]] * _cmd_base(n, end, fpar)
+        if child[n] >= 0:
+            n = child[n]
+            continue
+        while n != r and sib[n] < 0:
+            n = parent[n]
+        if n == r:
+            break
+        n = sib[n]
+    return m
+
+
+@njit(cache=True, nogil=True)
+def branch_scores(meta, parent, child, sib, depth, end, fpar, max_depth, out_child, out_score) -> int:
+    """For each child of the root, the weighted sum of command-matching path priorities over its
+    subtree, depth ``d`` weighted ``depth_weight ** (d - 1)``. Returns the number of children."""
+    r = meta[M_ROOT]
+    w = fpar[P_DEPTH_W]
+    lp = np.empty(max_depth + 2)
+    lp[0] = 1.0
+    m = 0
+    c = child[r]
+    while c >= 0:
+        total = 0.0
+        n = c
+        while True:
+            d = depth[n] - depth[r]
+            lp[d] = lp[d - 1] * _cmd_base(n, end, fpar)
+            total += w ** (d - 1) * lp[d]
+            if child[n] >= 0:
+                n = child[n]
+                continue
+            while n != c and sib[n] < 0:
+                n = parent[n]
+            if n == c:
+                break
+            n = sib[n]
+        out_child[m] = c
+        out_score[m] = total
+        m += 1
+        c = sib[c]
+    return m
+
+
+@njit(cache=True, nogil=True)
+def reroot(new_root, meta, parent, child, sib, flags, depth, logp, hkey, hnode, defer) -> int:
+    """Make child ``new_root`` of the root the root; free the old root and the other branches in
+    time proportional to what is freed; re-queue deferred leaves the move lifts above the cut-off.
+    Returns the number of nodes freed."""
+    old = meta[M_ROOT]
+    freed = 0
+    c = child[old]
+    while c >= 0:
+        nxt = sib[c]
+        if c != new_root:
+            freed += free_subtree(c, meta, parent, child, sib, flags)
+        c = nxt
+    child[old] = -1
+    freed += free_subtree(old, meta, parent, child, sib, flags)
+    parent[new_root] = -1
+    sib[new_root] = -1
+    meta[M_ROOT] = new_root
+    # Deferred leaves are one level shallower now; stale entries (freed slots) are dropped.
+    n_def = meta[M_DEFER]
+    meta[M_DEFER] = 0
+    for i in range(n_def):
+        k = defer[i]
+        if flags[k] & ALIVE and flags[k] & DEFERRED and not flags[k] & EXPANDED:
+            flags[k] &= ~DEFERRED
+            _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
+    return freed

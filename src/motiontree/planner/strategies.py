@@ -1,0 +1,60 @@
+"""Exploration strategies: which leaf of the feasible motion tree grows next.
+
+A strategy is a number and a name (the paper's types 0-4) plus two facts the growth kernel
+needs: how a node's priority is made (``base``) and whether the priorities of all nodes are
+recomputed every frame with the current command (``refresh``). The leaf with the highest
+priority is expanded first; a leaf's priority is the product of the base priorities on its
+path to the root.
+
+| number | name          | base priority of a node                         | refresh |
+|--------|---------------|-------------------------------------------------|---------|
+| 0      | breadth-first | none: shallowest leaf first                     | no      |
+| 1      | command       | command matching ``g(alpha)``                   | yes     |
+| 2      | command-fixed | command matching, with the command at creation  | no      |
+| 3      | statistics    | how often recorded runs chose that clip there   | no      |
+| 4      | hybrid        | ``w * command + (1 - w) * statistics``          | yes     |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from motiontree.errors import InputError
+
+# Codes the growth kernel understands for a node's base priority.
+BASE_DEPTH = 0
+BASE_COMMAND = 1
+BASE_STATISTICS = 2
+BASE_HYBRID = 3
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """One exploration strategy of the registry."""
+
+    number: int
+    name: str
+    base: int  # one of the BASE_* codes
+    refresh: bool  # recompute all priorities with the current command every frame
+    needs_stats: bool
+    summary: str
+
+
+STRATEGIES: tuple[Strategy, ...] = (
+    Strategy(0, "breadth-first", BASE_DEPTH, False, False, "shallowest leaf first"),
+    Strategy(1, "command", BASE_COMMAND, True, False, "command matching, re-sorted every frame"),
+    Strategy(2, "command-fixed", BASE_COMMAND, False, False, "command matching fixed at creation"),
+    Strategy(3, "statistics", BASE_STATISTICS, False, True, "choices seen in recorded runs"),
+    Strategy(4, "hybrid", BASE_HYBRID, True, True, "command matching mixed with statistics"),
+)
+
+
+def get_strategy(key: int | str | Strategy) -> Strategy:
+    """The strategy with this number or name; ``InputError`` naming the choices otherwise."""
+    if isinstance(key, Strategy):
+        return key
+    for s in STRATEGIES:
+        if key == s.number or key == s.name or (isinstance(key, str) and key == str(s.number)):
+            return s
+    choices = ", ".join(f"{s.number} ({s.name})" for s in STRATEGIES)
+    raise InputError(f"unknown strategy {key!r}; choose one of {choices}")
