@@ -202,6 +202,72 @@ def graph_edges(draw: st.DrawFn, max_clips: int = 9) -> tuple[int, list[tuple[in
     return n, draw(st.lists(pair, max_size=3 * n))
 
 
+# planner
+
+
+def arc_clip(
+    name: str, dist_m: float, turn_rad: float, n_frames: int = 10, tags: tuple[str, ...] = ()
+) -> Clip:
+    """A clip whose root travels ``dist_m`` along a circular arc turning by ``turn_rad`` (left
+    positive), carrying a five-point body (pelvis, two feet, head, a hand) 1.7 m tall."""
+    t = np.linspace(0.0, 1.0, n_frames + 1)
+    h = turn_rad * t
+    if abs(turn_rad) < 1e-9:
+        x, z = np.zeros_like(t), dist_m * t
+    else:
+        r = dist_m / turn_rad
+        x, z = r * (1.0 - np.cos(h)), r * np.sin(h)
+    body = np.array(
+        [[0, 0.9, 0], [0.15, 0.05, 0.1], [-0.15, 0.05, -0.1], [0, 1.58, 0], [0.25, 1.3, 0]]
+    )
+    c, s = np.cos(h)[:, None], np.sin(h)[:, None]
+    pos = np.empty((n_frames + 1, len(body), 3))
+    pos[..., 0] = x[:, None] + body[None, :, 0] * c + body[None, :, 2] * s
+    pos[..., 1] = body[None, :, 1]
+    pos[..., 2] = z[:, None] - body[None, :, 0] * s + body[None, :, 2] * c
+    clip = make_clip_from_positions(name, pos[:-1], np.array([x[-1], z[-1], h[-1]]))
+    return Clip(**{**clip.__dict__, "tags": frozenset(tags)})
+
+
+class ToyGraph:
+    """The two things the planner reads of a motion graph: a clip set and successor lists."""
+
+    def __init__(self, clips: list[Clip], successors: list[list[int]]) -> None:
+        self.clipset = ClipSet.from_clips(clips)
+        self.succ_offset = np.cumsum([0] + [len(s) for s in successors]).astype(np.int64)
+        self.succ = np.array([c for s in successors for c in s], dtype=np.int64)
+
+    def successors(self, c: int) -> np.ndarray:
+        return self.succ[self.succ_offset[c] : self.succ_offset[c + 1]]
+
+
+def toy_graph() -> ToyGraph:
+    """Idle, walk 1 m, and 45-degree left and right turns, every clip followed by every clip."""
+    clips = [
+        arc_clip("idle", 0.0, 0.0, tags=("idle", "stay")),
+        arc_clip("walk", 1.0, 0.0, tags=("walk",)),
+        arc_clip("left", 1.0, math.pi / 4, tags=("walk", "turn")),
+        arc_clip("right", 1.0, -math.pi / 4, tags=("walk", "turn")),
+    ]
+    return ToyGraph(clips, [[0, 1, 2, 3]] * 4)
+
+
+@st.composite
+def toy_graphs(draw: st.DrawFn, max_clips: int = 6) -> ToyGraph:
+    """Random graphs of arc clips (one of them an idle clip) with random successor lists."""
+    n = draw(st.integers(2, max_clips))
+    clips = [arc_clip("c0", 0.0, 0.0, tags=("idle",))]
+    for i in range(1, n):
+        dist = draw(st.floats(0.2, 1.5))
+        turn = draw(st.floats(-math.pi / 2, math.pi / 2))
+        frames = draw(st.integers(4, 12))
+        clips.append(arc_clip(f"c{i}", dist, turn, n_frames=frames))
+    succ = [
+        sorted(draw(st.sets(st.integers(0, n - 1), min_size=1, max_size=n))) for _ in range(n)
+    ]
+    return ToyGraph(clips, succ)
+
+
 # bvh
 _BVH_POSITIONS = ("Xposition", "Yposition", "Zposition")
 _BVH_ROTATIONS = ("Xrotation", "Yrotation", "Zrotation")
