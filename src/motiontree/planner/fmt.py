@@ -138,13 +138,15 @@ class Planner:
         n = self.config.max_nodes
         self._a = {name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()}
         self.meta = np.zeros(8, dtype=np.int64)
-        self.fpar = np.zeros(16, dtype=np.float64)
+        self.fpar = np.zeros(18, dtype=np.float64)
         c = self.config
         self.fpar[K.P_LO], self.fpar[K.P_HI], self.fpar[K.P_POW] = c.g_lo, c.g_hi, c.g_power
         self.fpar[K.P_STAY_SCALE] = c.stay_scale_m
         self.fpar[K.P_HYBRID_W] = c.hybrid_weight
         self.fpar[K.P_DEPTH_W] = c.depth_weight
         self.fpar[K.P_STAY] = 1.0
+        self.fpar[K.P_PROGRESS_W] = c.progress_weight
+        self.fpar[K.P_PROGRESS_REF] = self._progress_ref(cs)
         self.meta[K.M_STRATEGY] = self.strategy.base
         self.meta[K.M_MAXDEPTH] = c.max_depth
         if stats is not None:
@@ -333,8 +335,8 @@ class Planner:
         out_child = np.empty(min(cap, max(1, self.clipset.n_clips * 4)), dtype=np.int64)
         out_score = np.empty(out_child.shape[0], dtype=np.float64)
         m = K.branch_scores(
-            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["end"], self.fpar,
-            self.config.max_depth, out_child, out_score,
+            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["pose"], a["end"],
+            self.fpar, self.config.max_depth, out_child, out_score,
         )
         return out_child[:m], out_score[:m]
 
@@ -346,7 +348,8 @@ class Planner:
         prio = np.zeros(cap, dtype=np.float64)
         order = np.empty(self.size, dtype=np.int64)
         m = K.command_priorities(
-            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["end"], self.fpar, prio, order
+            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["pose"], a["end"], self.fpar,
+            prio, order,
         )
         order = order[:m]
         pos = np.full(cap, -1, dtype=np.int64)
@@ -442,6 +445,14 @@ class Planner:
             *self._clip_args, *self._world_args, self._scratch,
         )
         return int(tests)
+
+    @staticmethod
+    def _progress_ref(clipset) -> float:  # noqa: ANN001
+        """Metres a clip must travel to count as full progress: the median stride of the clips
+        that move at all (0.5 m when none does)."""
+        d = np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1])
+        moving = d[d > 0.2]
+        return float(np.median(moving)) if len(moving) else 0.5
 
     def _fallback_clips(self) -> np.ndarray:
         """Clips to try when the root has no feasible child: staying ones first, then stops."""

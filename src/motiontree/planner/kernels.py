@@ -17,7 +17,7 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   Entries are deleted lazily: one is stale when its node is dead, expanded, or its key no
   longer equals the node's key.
 - ``defer (N,) int32``: leaves at the depth cut-off, re-queued when re-rooting lifts them.
-- ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (16,) float64``: see ``P_*``.
+- ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (18,) float64``: see ``P_*``.
 """
 
 from __future__ import annotations
@@ -60,6 +60,8 @@ P_DEPTH_W = 12
 P_STAT_OX = 13  # statistics grid origin and cell
 P_STAT_OZ = 14
 P_STAT_CELL = 15
+P_PROGRESS_W = 16  # weight of a clip's own progress along the command
+P_PROGRESS_REF = 17  # metres of progress that count as full (a typical walking clip's stride)
 
 # grow() stop reasons
 R_BUDGET = 0
@@ -68,7 +70,7 @@ R_FULL = 2  # capacity reached
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _cmd_base(k, end, fpar) -> float:
+def _cmd_base(k, pose, end, fpar) -> float:
     lo = fpar[P_LO]
     hi = fpar[P_HI]
     if fpar[P_STAY] > 0.5:
@@ -85,7 +87,17 @@ def _cmd_base(k, end, fpar) -> float:
     cos_a = 0.0
     if nv > 1e-9 and nu > 1e-12:
         cos_a = (vx * ux + vz * uz) / (nv * nu)
-    return lo + (hi - lo) * (0.5 * (1.0 + cos_a)) ** fpar[P_POW]
+    g = lo + (hi - lo) * (0.5 * (1.0 + cos_a)) ** fpar[P_POW]
+    w = fpar[P_PROGRESS_W]
+    if w <= 0.0 or nu <= 1e-12:
+        return g
+    # v_k alone cannot tell a clip that stops from one that walks on once the root has moved
+    # along the command; weigh in how far this clip itself goes along the command.
+    rx = end[k, 0] - pose[k, 0]
+    rz = end[k, 1] - pose[k, 1]
+    prog = (rx * ux + rz * uz) / (nu * fpar[P_PROGRESS_REF])
+    prog = min(max(prog, 0.0), 1.0)
+    return g * (1.0 - w + w * prog)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -112,7 +124,7 @@ def node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_
     s = meta[M_STRATEGY]
     if s == 2:
         return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
-    cm = _cmd_base(k, end, fpar)
+    cm = _cmd_base(k, pose, end, fpar)
     if s == 3:
         w = fpar[P_HYBRID_W]
         return w * cm + (1.0 - w) * _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
@@ -395,7 +407,7 @@ def refresh(
 
 
 @njit(cache=True, nogil=True)
-def command_priorities(meta, parent, child, sib, depth, end, fpar, out_p, out_order) -> int:
+def command_priorities(meta, parent, child, sib, depth, pose, end, fpar, out_p, out_order) -> int:
     """Path priorities under command matching with the current command, for display and
     selection whatever the strategy. Fills ``out_p[k]`` for every alive node and lists the
     nodes in pre-order in ``out_order``; returns how many."""
@@ -407,7 +419,7 @@ def command_priorities(meta, parent, child, sib, depth, end, fpar, out_p, out_or
         out_order[m] = n
         m += 1
         if n != r:
-            out_p[n] = out_p[parent[n]] * _cmd_base(n, end, fpar)
+            out_p[n] = out_p[parent[n]] * _cmd_base(n, pose, end, fpar)
         if child[n] >= 0:
             n = child[n]
             continue
@@ -420,7 +432,9 @@ def command_priorities(meta, parent, child, sib, depth, end, fpar, out_p, out_or
 
 
 @njit(cache=True, nogil=True)
-def branch_scores(meta, parent, child, sib, depth, end, fpar, max_depth, out_child, out_score) -> int:
+def branch_scores(
+    meta, parent, child, sib, depth, pose, end, fpar, max_depth, out_child, out_score
+) -> int:
     """For each child of the root, the weighted sum of command-matching path priorities over its
     subtree, depth ``d`` weighted ``depth_weight ** (d - 1)``. Returns the number of children."""
     r = meta[M_ROOT]
@@ -434,7 +448,7 @@ def branch_scores(meta, parent, child, sib, depth, end, fpar, max_depth, out_chi
         n = c
         while True:
             d = depth[n] - depth[r]
-            lp[d] = lp[d - 1] * _cmd_base(n, end, fpar)
+            lp[d] = lp[d - 1] * _cmd_base(n, pose, end, fpar)
             total += w ** (d - 1) * lp[d]
             if child[n] >= 0:
                 n = child[n]
