@@ -429,7 +429,7 @@ def key_sequences(draw: st.DrawFn, max_segments: int = 6):
     from motiontree.control.input import DIRECTION_KEYS
 
     keys = st.sampled_from([(), *DIRECTION_KEYS])
-    return draw(st.lists(st.tuples(st.integers(5, 60), keys), min_size=1,
+    return draw(st.lists(st.tuples(st.integers(10, 120), keys), min_size=1,
                          max_size=max_segments))
 
 

@@ -52,7 +52,7 @@ def _records(segments, dt: float = 1 / 30) -> list[CommandRecord]:
     return out
 
 
-@settings(max_examples=12, suppress_health_check=[HealthCheck.too_slow], deadline=None)
+@settings(max_examples=15, suppress_health_check=[HealthCheck.too_slow], deadline=None)
 @given(room_scenes(), key_sequences(), st.sampled_from([(0, 200), (1, 200), (1, 0), (2, 40)]))
 def test_no_executed_frame_overlaps_an_obstacle(scene, segments, strategy_budget):
     """Whatever the room and the keys, no trajectory row's avatar box overlaps a box or
