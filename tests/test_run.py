@@ -21,6 +21,7 @@ from motiontree.control import (
     run_headless,
 )
 from motiontree.control.cameras import region_depth
+from motiontree.errors import InputError
 from motiontree.graph import load_graph
 from motiontree.scene import Camera, Scene
 from strategies import key_sequences, room_scenes
@@ -61,10 +62,9 @@ def test_no_executed_frame_overlaps_an_obstacle(scene, segments, strategy_budget
     try:
         result = run_headless(scene, GRAPH, strategy, BudgetSpec(tests=tests),
                               commands=_records(segments), seconds=8.0, stop_at_goal=False)
-    except Exception as exc:  # a start where no clip fits is the scene's problem, not a run's
-        if "no clip can start" in str(exc):
-            return
-        raise
+    except InputError as exc:  # a start where no clip fits is the scene's problem, not a run's
+        assert "no clip can start" in str(exc)
+        return
     assert _rows_colliding(result.trajectory, scene.boxes, scene.bounds) == []
     assert result.summary["collisions"] == 0 and result.summary["out_of_bounds"] == 0
 
