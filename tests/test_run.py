@@ -218,3 +218,17 @@ def test_cameras_switch_where_the_regions_change_and_held_keys_keep_their_frame(
     assert region_depth(np.asarray(east.region)[None], x[i], z[i])[0] >= 0.0
     assert np.allclose(traj["command_x"], 1.0) and np.allclose(traj["command_z"], 0.0)
     assert all(r.camera == "west" for r in result.commands[: i + 1])
+
+
+def test_path_replay_plays_the_same_clips_with_a_smaller_budget():
+    """Forcing a run's clip choices (path replay) with its commands reproduces its clips and
+    root path with another budget, while the tree sizes differ."""
+    first = run_headless("builtin:maze", GRAPH, 0, BudgetSpec(tests=300), autopilot=True,
+                         seconds=20.0)
+    again = run_headless("builtin:maze", GRAPH, 0, BudgetSpec(tests=30),
+                         commands=first.commands, clip_path=first.clip_path, seconds=20.0)
+    assert again.clips_played[: len(first.clips_played)] == first.clips_played
+    n = first.frames
+    for c in ("root_x", "root_z", "heading"):
+        assert np.allclose(again.trajectory[c][:n], first.trajectory[c], atol=1e-4)
+    assert again.summary["mean_tree_size"] < first.summary["mean_tree_size"]
