@@ -3,8 +3,9 @@
 Scenes: (a) a 20 x 20 m maze of 2 m corridors (walls and a few low beams, about 100 boxes),
 (b) a 512 x 512 m map of 1 m cells, about a tenth of them blocked (about 26k boxes).
 Clips: a synthetic walking-like set of 12 clips x 30 frames x 25 joints (straight, run,
-turns, side steps, crouch, stand) at 30 fps. Poses are uniform over the free floor with
-uniform headings. Run: ``python benchmarks/bench_collision.py [--n N] [--seed S]``.
+turns, side steps, crouch, stand) at 30 fps, and the built-in library. Poses are uniform over
+the free floor with uniform headings.
+Run: ``python benchmarks/bench_collision.py [--n N] [--seed S] [--clips synthetic|builtin|both]``.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import math
 import numpy as np
 
 from motiontree.motion.clip import DEFAULT_MARGINS, Clip, ClipSet
+from motiontree.motion.library import builtin_clips
 from motiontree.scene.collision import CollisionWorld, benchmark_kernel
 
 FPS = 30.0
@@ -187,27 +189,35 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=200_000, help="candidates per scene")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--clips", choices=("synthetic", "builtin", "both"), default="both")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
-    clipset = walking_clipset()
+    clipsets = {}
+    if args.clips in ("synthetic", "both"):
+        clipsets["synthetic"] = walking_clipset()
+    if args.clips in ("builtin", "both"):
+        clipsets["builtin"] = ClipSet.from_clips(builtin_clips())
     scenes = {"maze 20x20 m": maze_scene(rng), "random 512x512": random_map_scene(rng)}
-    print(
-        f"clips: {clipset.n_clips} x {N_FRAMES} frames, hull K={clipset.hull.shape[1]}, "
-        f"clip hull K2={clipset.clip_hull.shape[1]}"
-    )
+    for label, cs in clipsets.items():
+        print(
+            f"clips: {label}, {cs.n_clips} clips, {cs.n_frames.mean():.0f} frames on average, "
+            f"{len(cs.clips[0].joint_names)} joints, hull K={cs.hull.shape[1]}, "
+            f"clip hull K2={cs.clip_hull.shape[1]}"
+        )
     header = (
-        f"{'scene':16} {'boxes':>7} {'cell m':>6} {'kernel/s':>11} {'numpy/s':>9} "
-        f"{'speedup':>8} {'feasible':>8} {'broad-free':>10} {'agree':>5}"
+        f"{'clips':9} {'scene':16} {'boxes':>6} {'cell m':>6} {'kernel/s':>11} {'numpy/s':>8} "
+        f"{'speedup':>7} {'feasible':>8} {'broad-free':>10} {'agree':>5}"
     )
     print(header)
-    for name, world in scenes.items():
-        r = benchmark_kernel(clipset, world, args.n, rng)
-        print(
-            f"{name:16} {world.n_boxes:7d} {world.grid_cell:6.2f} {r['kernel_per_s']:11,.0f} "
-            f"{r['numpy_per_s']:9,.0f} {r['kernel_per_s'] / r['numpy_per_s']:8.0f} "
-            f"{r['feasible_fraction']:8.2f} {r['broad_free_fraction']:10.2f} "
-            f"{'yes' if r['agree'] == 1.0 else 'NO':>5}"
-        )
+    for label, cs in clipsets.items():
+        for name, world in scenes.items():
+            r = benchmark_kernel(cs, world, args.n, rng)
+            print(
+                f"{label:9} {name:16} {world.n_boxes:6d} {world.grid_cell:6.2f} "
+                f"{r['kernel_per_s']:11,.0f} {r['numpy_per_s']:8,.0f} "
+                f"{r['kernel_per_s'] / r['numpy_per_s']:7.0f} {r['feasible_fraction']:8.2f} "
+                f"{r['broad_free_fraction']:10.2f} {'yes' if r['agree'] == 1.0 else 'NO':>5}"
+            )
 
 
 if __name__ == "__main__":
