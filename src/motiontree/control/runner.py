@@ -180,7 +180,8 @@ def run_headless(
     records: list[CommandRecord] = []
     played = [ctrl.clipset.names[ctrl.playback.clip]]
     choices: list[tuple[float, float, str, str]] = []
-    grow_s = overrun_max = 0.0
+    grow_s = 0.0
+    overruns: list[float] = []
     reached_t: float | None = None
     switches = 0
     names = ctrl.clipset.names
@@ -215,7 +216,7 @@ def run_headless(
             played.extend(names[c] for c in st.started)
         switches += int(st.camera_switched)
         grow_s += st.report.time_s
-        overrun_max = max(overrun_max, st.report.overrun_s)
+        overruns.append(st.report.overrun_s)
         r, b = st.root, st.aabb
         row = (
             st.frame, t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3], b[4],
@@ -265,7 +266,8 @@ def run_headless(
         "tests_total": int(np.sum(traj["tests"])),
         "mean_tests_per_frame": float(np.mean(traj["tests"])) if n else 0.0,
         "mean_grow_ms": 1e3 * grow_s / max(1, n),
-        "max_overrun_ms": 1e3 * overrun_max,
+        "overrun_p99_ms": 1e3 * float(np.percentile(overruns, 99)) if overruns else 0.0,
+        "max_overrun_ms": 1e3 * max(overruns, default=0.0),
         "camera_switches": switches,
         "path_length_m": float(np.hypot(*np.diff(xz, axis=0).T).sum()) if n > 1 else 0.0,
         "wall_s": wall_s,
