@@ -8,11 +8,17 @@ Glossary:
   where ``d`` is how far the node's clip ends from where the root clip ends, so clips that
   stay put (idle, turning in place) are grown and chosen first.
 - Progress: with a command, ``g(alpha)`` is multiplied by ``1 - w + w * q`` where ``q`` in
-  [0, 1] is how far the node's own clip travels along the command, relative to a typical
-  stride (the median displacement of the clips that move), and ``w = progress_weight``.
+  [0, 1] is the node's own clip's speed along the command relative to a typical speed (the
+  median ground speed of the clips that move), and ``w = progress_weight``.
   The angle of the accumulated ``v_k`` alone ranks a clip that stops as high as one that
   walks on once the root has moved along the command; ``progress_weight = 0`` gives the
   pure command matching of the paper.
+- Selection: a child of the root is scored by ``sum_d depth_weight ** (d - 1) * p_d`` over
+  the depths ``d`` of its subtree. With ``selection = "sum"`` ``p_d`` sums the path
+  priorities of all its nodes at depth ``d`` (the paper's rule read literally); with "best"
+  (the default) it is the best of them. A plain sum rewards a branch for having many
+  middling futures (slow crouched steps, whose paths all point alike, outscored walking);
+  the best path per depth rewards having a good future that lasts.
 """
 
 from __future__ import annotations
@@ -30,8 +36,9 @@ class PlannerConfig:
     g_hi: float = 0.98  # base priority of a clip moving exactly along the command
     g_power: float = 2.0  # sharpness of the fall-off with the angle
     stay_scale_m: float = 0.75  # distance at which a "stay" priority has fallen to 1/e
-    progress_weight: float = 0.6  # 0 is the paper's g(alpha) alone; see the module docstring
-    depth_weight: float = 0.5  # next-clip selection weighs depth d by depth_weight ** (d - 1)
+    progress_weight: float = 0.5  # 0 is the paper's g(alpha) alone; see the module docstring
+    depth_weight: float = 0.95  # selection weighs depth d by depth_weight ** (d - 1)
+    selection: str = "best"  # "best": best node per depth of a branch; "sum": all its nodes
     hybrid_weight: float = 0.5  # type 4: w * command matching + (1 - w) * statistics
     chunk_s: float = 5e-5  # wall-clock budgets are checked at least this often
     min_command: float = 1e-6  # a command shorter than this means "stay"

@@ -132,13 +132,14 @@ class Planner:
         self._succ_offset = np.ascontiguousarray(graph.succ_offset, dtype=np.int64)
         self._succ = np.ascontiguousarray(graph.succ, dtype=np.int64)
         self._end_pose = np.ascontiguousarray(cs.end_pose, dtype=np.float64)
+        self._clip_dur = cs.n_frames.astype(np.float64) / cs.fps
         self._clip_args = clipset_kernel_args(cs)
         self._world_args = world.kernel_args()
         self._scratch = world.new_scratch()
         n = self.config.max_nodes
         self._a = {name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()}
         self.meta = np.zeros(8, dtype=np.int64)
-        self.fpar = np.zeros(18, dtype=np.float64)
+        self.fpar = np.zeros(19, dtype=np.float64)
         c = self.config
         self.fpar[K.P_LO], self.fpar[K.P_HI], self.fpar[K.P_POW] = c.g_lo, c.g_hi, c.g_power
         self.fpar[K.P_STAY_SCALE] = c.stay_scale_m
@@ -147,6 +148,7 @@ class Planner:
         self.fpar[K.P_STAY] = 1.0
         self.fpar[K.P_PROGRESS_W] = c.progress_weight
         self.fpar[K.P_PROGRESS_REF] = self._progress_ref(cs)
+        self.fpar[K.P_SELECT_BEST] = 1.0 if c.selection == "best" else 0.0
         self.meta[K.M_STRATEGY] = self.strategy.base
         self.meta[K.M_MAXDEPTH] = c.max_depth
         if stats is not None:
@@ -335,8 +337,9 @@ class Planner:
         out_child = np.empty(min(cap, max(1, self.clipset.n_clips * 4)), dtype=np.int64)
         out_score = np.empty(out_child.shape[0], dtype=np.float64)
         m = K.branch_scores(
-            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["pose"], a["end"],
-            self.fpar, self.config.max_depth, out_child, out_score,
+            self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
+            a["pose"], a["end"], self._clip_dur, self.fpar, self.config.max_depth,
+            out_child, out_score,
         )
         return out_child[:m], out_score[:m]
 
@@ -348,8 +351,8 @@ class Planner:
         prio = np.zeros(cap, dtype=np.float64)
         order = np.empty(self.size, dtype=np.int64)
         m = K.command_priorities(
-            self.meta, a["parent"], a["child"], a["sib"], a["depth"], a["pose"], a["end"], self.fpar,
-            prio, order,
+            self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["pose"],
+            a["end"], self._clip_dur, self.fpar, prio, order,
         )
         order = order[:m]
         pos = np.full(cap, -1, dtype=np.int64)
@@ -414,7 +417,7 @@ class Planner:
             K.refresh(
                 self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
                 a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"], a["defer"],
-                self.fpar, self._stat_shape, self._cell_p, self._trans_p,
+                self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
             )
         self._stale = False
 
@@ -424,7 +427,7 @@ class Planner:
             K.grow(
                 max_tests, self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"],
                 a["flags"], a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"],
-                a["defer"], self.fpar, self._stat_shape, self._cell_p, self._trans_p,
+                a["defer"], self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
                 self._succ_offset, self._succ, self._end_pose,
                 *self._clip_args, *self._world_args, self._scratch, self._counts,
             )
@@ -440,7 +443,7 @@ class Planner:
         tests, _ = K.expand(
             r, self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
             a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"], a["defer"],
-            self.fpar, self._stat_shape, self._cell_p, self._trans_p,
+            self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
             self._succ_offset, self._succ, self._end_pose,
             *self._clip_args, *self._world_args, self._scratch,
         )
@@ -448,10 +451,10 @@ class Planner:
 
     @staticmethod
     def _progress_ref(clipset) -> float:  # noqa: ANN001
-        """Metres a clip must travel to count as full progress: the median stride of the clips
-        that move at all (0.5 m when none does)."""
-        d = np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1])
-        moving = d[d > 0.2]
+        """Speed along the command that counts as full progress: the median ground speed of
+        the clips that move at all (0.5 m/s when none does)."""
+        speed = np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1]) * clipset.fps / clipset.n_frames
+        moving = speed[speed > 0.2]
         return float(np.median(moving)) if len(moving) else 0.5
 
     def _fallback_clips(self) -> np.ndarray:

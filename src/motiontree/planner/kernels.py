@@ -17,7 +17,7 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   Entries are deleted lazily: one is stale when its node is dead, expanded, or its key no
   longer equals the node's key.
 - ``defer (N,) int32``: leaves at the depth cut-off, re-queued when re-rooting lifts them.
-- ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (18,) float64``: see ``P_*``.
+- ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (19,) float64``: see ``P_*``.
 """
 
 from __future__ import annotations
@@ -61,7 +61,8 @@ P_STAT_OX = 13  # statistics grid origin and cell
 P_STAT_OZ = 14
 P_STAT_CELL = 15
 P_PROGRESS_W = 16  # weight of a clip's own progress along the command
-P_PROGRESS_REF = 17  # metres of progress that count as full (a typical walking clip's stride)
+P_SELECT_BEST = 18  # 1.0: score a branch by its best node per depth, 0.0: by all nodes
+P_PROGRESS_REF = 17  # speed along the command that counts as full progress, m/s
 
 # grow() stop reasons
 R_BUDGET = 0
@@ -70,7 +71,7 @@ R_FULL = 2  # capacity reached
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _cmd_base(k, pose, end, fpar) -> float:
+def _cmd_base(k, clip, pose, end, clip_dur, fpar) -> float:
     lo = fpar[P_LO]
     hi = fpar[P_HI]
     if fpar[P_STAY] > 0.5:
@@ -95,7 +96,7 @@ def _cmd_base(k, pose, end, fpar) -> float:
     # along the command; weigh in how far this clip itself goes along the command.
     rx = end[k, 0] - pose[k, 0]
     rz = end[k, 1] - pose[k, 1]
-    prog = (rx * ux + rz * uz) / (nu * fpar[P_PROGRESS_REF])
+    prog = (rx * ux + rz * uz) / (nu * fpar[P_PROGRESS_REF] * clip_dur[clip[k]])
     prog = min(max(prog, 0.0), 1.0)
     return g * (1.0 - w + w * prog)
 
@@ -119,12 +120,12 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
 
 
 @njit(cache=True, nogil=True)
-def node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p) -> float:
+def node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur) -> float:
     """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes)."""
     s = meta[M_STRATEGY]
     if s == 2:
         return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
-    cm = _cmd_base(k, pose, end, fpar)
+    cm = _cmd_base(k, clip, pose, end, clip_dur, fpar)
     if s == 3:
         w = fpar[P_HYBRID_W]
         return w * cm + (1.0 - w) * _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
@@ -263,7 +264,7 @@ def free_subtree(r, meta, parent, child, sib, flags) -> int:
 @njit(cache=True, nogil=True)
 def expand(
     leaf, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
     succ_offset, succ, end_pose,
     frame_offset, hull, y_range, clip_hull, clip_y, margin,
     boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
@@ -308,7 +309,7 @@ def expand(
         ez = end_pose[s, 1]
         end[k, 0] = px + ex * cs2 + ez * sn2
         end[k, 1] = pz - ex * sn2 + ez * cs2
-        b = node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p)
+        b = node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur)
         base[k] = b
         logp[k] = logp[leaf] + math.log(b)
         _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
@@ -320,7 +321,7 @@ def expand(
 @njit(cache=True, nogil=True)
 def grow(
     max_tests, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
     succ_offset, succ, end_pose,
     frame_offset, hull, y_range, clip_hull, clip_y, margin,
     boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
@@ -354,7 +355,7 @@ def grow(
             return R_FULL
         t, a = expand(
             k, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-            hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+            hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
             succ_offset, succ, end_pose,
             frame_offset, hull, y_range, clip_hull, clip_y, margin,
             boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
@@ -368,7 +369,7 @@ def grow(
 @njit(cache=True, nogil=True)
 def refresh(
     meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p,
+    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
 ) -> None:
     """Recompute every alive node's base and path priority with the current command (pre-order,
     so a parent is done before its children), then rebuild the queue of leaves."""
@@ -378,7 +379,7 @@ def refresh(
     n = r
     while True:
         if n != r:
-            b = node_base(n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p)
+            b = node_base(n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur)
             base[n] = b
             logp[n] = logp[parent[n]] + math.log(b)
         if child[n] >= 0:
@@ -407,7 +408,9 @@ def refresh(
 
 
 @njit(cache=True, nogil=True)
-def command_priorities(meta, parent, child, sib, depth, pose, end, fpar, out_p, out_order) -> int:
+def command_priorities(
+    meta, clip, parent, child, sib, depth, pose, end, clip_dur, fpar, out_p, out_order
+) -> int:
     """Path priorities under command matching with the current command, for display and
     selection whatever the strategy. Fills ``out_p[k]`` for every alive node and lists the
     nodes in pre-order in ``out_order``; returns how many."""
@@ -419,7 +422,7 @@ def command_priorities(meta, parent, child, sib, depth, pose, end, fpar, out_p, 
         out_order[m] = n
         m += 1
         if n != r:
-            out_p[n] = out_p[parent[n]] * _cmd_base(n, pose, end, fpar)
+            out_p[n] = out_p[parent[n]] * _cmd_base(n, clip, pose, end, clip_dur, fpar)
         if child[n] >= 0:
             n = child[n]
             continue
@@ -433,23 +436,36 @@ def command_priorities(meta, parent, child, sib, depth, pose, end, fpar, out_p, 
 
 @njit(cache=True, nogil=True)
 def branch_scores(
-    meta, parent, child, sib, depth, pose, end, fpar, max_depth, out_child, out_score
+    meta, clip, parent, child, sib, depth, flags, pose, end, clip_dur, fpar, max_depth,
+    out_child, out_score,
 ) -> int:
-    """For each child of the root, the weighted sum of command-matching path priorities over its
-    subtree, depth ``d`` weighted ``depth_weight ** (d - 1)``. Returns the number of children."""
+    """For each child of the root, a weighted sum over its subtree of command-matching path
+    priorities, depth ``d`` weighted ``depth_weight ** (d - 1)``: of every node (the paper's
+    sum), or with ``P_SELECT_BEST`` of the best node at each depth. A branch with no
+    unexpanded node left is a proven dead end and scores almost nothing. Returns the child
+    count."""
     r = meta[M_ROOT]
     w = fpar[P_DEPTH_W]
+    best_only = fpar[P_SELECT_BEST] > 0.5
     lp = np.empty(max_depth + 2)
+    best = np.empty(max_depth + 2)
     lp[0] = 1.0
     m = 0
     c = child[r]
     while c >= 0:
         total = 0.0
+        best[:] = 0.0
+        open_leaf = False
         n = c
         while True:
             d = depth[n] - depth[r]
-            lp[d] = lp[d - 1] * _cmd_base(n, pose, end, fpar)
-            total += w ** (d - 1) * lp[d]
+            if not flags[n] & EXPANDED:
+                open_leaf = True
+            lp[d] = lp[d - 1] * _cmd_base(n, clip, pose, end, clip_dur, fpar)
+            if best_only:
+                best[d] = max(best[d], lp[d])
+            else:
+                total += w ** (d - 1) * lp[d]
             if child[n] >= 0:
                 n = child[n]
                 continue
@@ -458,6 +474,13 @@ def branch_scores(
             if n == c:
                 break
             n = sib[n]
+        if best_only:
+            for d in range(1, max_depth + 2):
+                total += w ** (d - 1) * best[d]
+        if not open_leaf:
+            # Every future of this branch has been tried and ends in a collision within the
+            # horizon: choosing it means a forced stop, so only as a last resort.
+            total *= 1e-6
         out_child[m] = c
         out_score[m] = total
         m += 1
