@@ -36,7 +36,9 @@ def check_tree(planner: Planner, graph, world: CollisionWorld) -> None:
     assert snap.size == planner.size, "every alive node is reachable from the root"
     assert planner.size <= planner.config.max_nodes
     cs = graph.clipset
-    free = feasible_batch_numpy(world.boxes, world.bounds, cs, snap.clip.astype(np.int64), snap.pose)
+    free = feasible_batch_numpy(
+        world.boxes, world.bounds, cs, snap.clip.astype(np.int64), snap.pose
+    )
     assert free.all(), "every alive node is collision-free in every frame"
     kids = np.flatnonzero(snap.parent >= 0)
     par = snap.parent[kids]
@@ -273,8 +275,9 @@ def test_statistics_needed_for_types_3_and_4() -> None:
 def test_stats_round_trip(tmp_path) -> None:
     """Statistics saved to JSON load back with the same counts; bad files are one-line errors."""
     graph = toy_graph()
-    stats = ChoiceStats.from_choices([(1.0, 2.0, "walk", "left"), (1.2, 2.1, "left", "walk")],
-                                     graph.clipset.names, BOUNDS)
+    stats = ChoiceStats.from_choices(
+        [(1.0, 2.0, "walk", "left"), (1.2, 2.1, "left", "walk")], graph.clipset.names, BOUNDS
+    )
     path = tmp_path / "stats.json"
     stats.save(path)
     back = ChoiceStats.load(path)

@@ -38,7 +38,7 @@ DEFAULT_MARGINS = BodyMargins()
 
 
 def pose_compose(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """World pose ``(..., 3)`` reached by applying clip-frame offset ``delta (..., 3)`` at ``pose``."""
+    """World pose ``(..., 3)`` after clip-frame offset ``delta (..., 3)`` from ``pose``."""
     x, z, h = pose[..., 0], pose[..., 1], pose[..., 2]
     dx, dz, dh = delta[..., 0], delta[..., 1], delta[..., 2]
     c, s = np.cos(h), np.sin(h)
@@ -112,7 +112,7 @@ class Clip:
 
     @property
     def turn_rad(self) -> float:
-        """Heading change over the clip, radians; positive turns toward +X, which is the avatar's left."""
+        """Heading change over the clip, radians; positive turns toward +X: a left turn."""
         return float(self.end_pose[2])
 
 
@@ -219,7 +219,9 @@ class ClipSet:
         for c in clips:
             if abs(c.fps - fps) > 1e-9:
                 raise ValueError(f"clip {c.name!r} is at {c.fps} fps, the others at {fps}")
-        hulls = [[convex_hull_2d(f[:, [0, 2]]) for f in c.positions.astype(np.float64)] for c in clips]
+        hulls = [
+            [convex_hull_2d(f[:, [0, 2]]) for f in c.positions.astype(np.float64)] for c in clips
+        ]
         k = max(len(h) for hs in hulls for h in hs)
         frame_hull = np.concatenate([[_pad(h, k) for h in hs] for hs in hulls])
         clip_hulls = [convex_hull_2d(np.concatenate(hs)) for hs in hulls]

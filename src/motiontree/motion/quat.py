@@ -26,7 +26,7 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
     """Scale quaternions to unit length; a zero quaternion becomes the identity."""
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     out = np.where(n > 1e-12, q / np.where(n > 1e-12, n, 1.0), 0.0)
-    zero = (n[..., 0] <= 1e-12)
+    zero = n[..., 0] <= 1e-12
     if np.any(zero):
         out[zero, 0] = 1.0
     return out
@@ -142,6 +142,6 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarra
 
 
 def quat_yaw(q: np.ndarray) -> np.ndarray:
-    """Heading (rotation about +Y) of the rotated +Z axis, in radians; 0 faces +Z, +pi/2 faces +X."""
+    """Heading (about +Y) of the rotated +Z axis, radians; 0 faces +Z, +pi/2 faces +X."""
     f = quat_rotate(q, np.array([0.0, 0.0, 1.0]))
     return np.arctan2(f[..., 0], f[..., 2])

@@ -72,7 +72,7 @@ class Motion:
         )
 
     def scaled(self, factor: float) -> Motion:
-        """The same motion with every length multiplied by ``factor`` (e.g. centimetres to metres)."""
+        """The same motion with every length times ``factor`` (e.g. centimetres to metres)."""
         return replace(self, offsets=self.offsets * factor, translations=self.translations * factor)
 
 

@@ -48,7 +48,8 @@ _NODE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "defer": ((), np.int32),
 }
 BYTES_PER_NODE = sum(
-    int(np.prod(shape, dtype=np.int64)) * np.dtype(dt).itemsize for shape, dt in _NODE_FIELDS.values()
+    int(np.prod(shape, dtype=np.int64)) * np.dtype(dt).itemsize
+    for shape, dt in _NODE_FIELDS.values()
 )
 
 _REASONS = {K.R_BUDGET: "budget", K.R_EMPTY: "empty", K.R_FULL: "full"}
@@ -128,7 +129,9 @@ class Planner:
         if self.strategy.needs_stats and stats is None:
             from motiontree.errors import InputError
 
-            raise InputError(f"strategy {self.strategy.number} ({self.strategy.name}) needs a statistics file")
+            raise InputError(
+                f"strategy {self.strategy.number} ({self.strategy.name}) needs a statistics file"
+            )
         self._succ_offset = np.ascontiguousarray(graph.succ_offset, dtype=np.int64)
         self._succ = np.ascontiguousarray(graph.succ, dtype=np.int64)
         self._end_pose = np.ascontiguousarray(cs.end_pose, dtype=np.float64)
@@ -137,7 +140,9 @@ class Planner:
         self._world_args = world.kernel_args()
         self._scratch = world.new_scratch()
         n = self.config.max_nodes
-        self._a = {name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()}
+        self._a = {
+            name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()
+        }
         self.meta = np.zeros(8, dtype=np.int64)
         self.fpar = np.zeros(19, dtype=np.float64)
         c = self.config
@@ -248,7 +253,9 @@ class Planner:
         if isinstance(budget, TestBudget):
             self._refresh_if_needed()
             reason = self._grow_tests(budget.tests)
-            return GrowReport(int(self._counts[0]), int(self._counts[1]), 0.0, 0.0, _REASONS[reason])
+            return GrowReport(
+                int(self._counts[0]), int(self._counts[1]), 0.0, 0.0, _REASONS[reason]
+            )
         if not isinstance(budget, Deadline):
             raise TypeError(f"not a budget: {budget!r}")
         clock = budget.clock
@@ -315,8 +322,17 @@ class Planner:
             clip = int(a["clip"][best])
             pose = a["pose"][best].astype(np.float64)
             K.reroot(
-                best, self.meta, a["parent"], a["child"], a["sib"], a["flags"], a["depth"],
-                a["logp"], a["hkey"], a["hnode"], a["defer"],
+                best,
+                self.meta,
+                a["parent"],
+                a["child"],
+                a["sib"],
+                a["flags"],
+                a["depth"],
+                a["logp"],
+                a["hkey"],
+                a["hnode"],
+                a["defer"],
             )
             self._root_moved()
             return Selection(clip, pose, SelectStatus.OK, tests)
@@ -337,9 +353,20 @@ class Planner:
         out_child = np.empty(min(cap, max(1, self.clipset.n_clips * 4)), dtype=np.int64)
         out_score = np.empty(out_child.shape[0], dtype=np.float64)
         m = K.branch_scores(
-            self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
-            a["pose"], a["end"], self._clip_dur, self.fpar, self.config.max_depth,
-            out_child, out_score,
+            self.meta,
+            a["clip"],
+            a["parent"],
+            a["child"],
+            a["sib"],
+            a["depth"],
+            a["flags"],
+            a["pose"],
+            a["end"],
+            self._clip_dur,
+            self.fpar,
+            self.config.max_depth,
+            out_child,
+            out_score,
         )
         return out_child[:m], out_score[:m]
 
@@ -351,8 +378,18 @@ class Planner:
         prio = np.zeros(cap, dtype=np.float64)
         order = np.empty(self.size, dtype=np.int64)
         m = K.command_priorities(
-            self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["pose"],
-            a["end"], self._clip_dur, self.fpar, prio, order,
+            self.meta,
+            a["clip"],
+            a["parent"],
+            a["child"],
+            a["sib"],
+            a["depth"],
+            a["pose"],
+            a["end"],
+            self._clip_dur,
+            self.fpar,
+            prio,
+            order,
         )
         order = order[:m]
         pos = np.full(cap, -1, dtype=np.int64)
@@ -377,7 +414,9 @@ class Planner:
             depth=depth.astype(np.int32),
             parent=parent_idx.astype(np.int32),
             priority=prio[order],
-            growth_priority=np.exp(a["logp"][order].astype(np.float64) - float(a["logp"][self.root])),
+            growth_priority=np.exp(
+                a["logp"][order].astype(np.float64) - float(a["logp"][self.root])
+            ),
             expanded=(a["flags"][order] & K.EXPANDED) > 0,
             on_best_branch=best_branch,
         )
@@ -386,8 +425,13 @@ class Planner:
         """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test)."""
         return bool(
             clip_is_free(
-                int(clip), float(pose[0]), float(pose[1]), float(pose[2]),
-                *self._clip_args, *self._world_args, self._scratch,
+                int(clip),
+                float(pose[0]),
+                float(pose[1]),
+                float(pose[2]),
+                *self._clip_args,
+                *self._world_args,
+                self._scratch,
             )
         )
 
@@ -401,7 +445,11 @@ class Planner:
     def _compose(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
         c, s = np.cos(pose[2]), np.sin(pose[2])
         return np.array(
-            [pose[0] + delta[0] * c + delta[1] * s, pose[1] - delta[0] * s + delta[1] * c, pose[2] + delta[2]]
+            [
+                pose[0] + delta[0] * c + delta[1] * s,
+                pose[1] - delta[0] * s + delta[1] * c,
+                pose[2] + delta[2],
+            ]
         )
 
     def _root_moved(self) -> None:
@@ -415,9 +463,25 @@ class Planner:
         if self.strategy.refresh and self._stale:
             a = self._a
             K.refresh(
-                self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
-                a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"], a["defer"],
-                self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
+                self.meta,
+                a["clip"],
+                a["parent"],
+                a["child"],
+                a["sib"],
+                a["depth"],
+                a["flags"],
+                a["pose"],
+                a["end"],
+                a["base"],
+                a["logp"],
+                a["hkey"],
+                a["hnode"],
+                a["defer"],
+                self.fpar,
+                self._stat_shape,
+                self._cell_p,
+                self._trans_p,
+                self._clip_dur,
             )
         self._stale = False
 
@@ -425,11 +489,33 @@ class Planner:
         a = self._a
         return int(
             K.grow(
-                max_tests, self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"],
-                a["flags"], a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"],
-                a["defer"], self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
-                self._succ_offset, self._succ, self._end_pose,
-                *self._clip_args, *self._world_args, self._scratch, self._counts,
+                max_tests,
+                self.meta,
+                a["clip"],
+                a["parent"],
+                a["child"],
+                a["sib"],
+                a["depth"],
+                a["flags"],
+                a["pose"],
+                a["end"],
+                a["base"],
+                a["logp"],
+                a["hkey"],
+                a["hnode"],
+                a["defer"],
+                self.fpar,
+                self._stat_shape,
+                self._cell_p,
+                self._trans_p,
+                self._clip_dur,
+                self._succ_offset,
+                self._succ,
+                self._end_pose,
+                *self._clip_args,
+                *self._world_args,
+                self._scratch,
+                self._counts,
             )
         )
 
@@ -441,11 +527,32 @@ class Planner:
         if self.size + need > self.config.max_nodes:
             return 0
         tests, _ = K.expand(
-            r, self.meta, a["clip"], a["parent"], a["child"], a["sib"], a["depth"], a["flags"],
-            a["pose"], a["end"], a["base"], a["logp"], a["hkey"], a["hnode"], a["defer"],
-            self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
-            self._succ_offset, self._succ, self._end_pose,
-            *self._clip_args, *self._world_args, self._scratch,
+            r,
+            self.meta,
+            a["clip"],
+            a["parent"],
+            a["child"],
+            a["sib"],
+            a["depth"],
+            a["flags"],
+            a["pose"],
+            a["end"],
+            a["base"],
+            a["logp"],
+            a["hkey"],
+            a["hnode"],
+            a["defer"],
+            self.fpar,
+            self._stat_shape,
+            self._cell_p,
+            self._trans_p,
+            self._clip_dur,
+            self._succ_offset,
+            self._succ,
+            self._end_pose,
+            *self._clip_args,
+            *self._world_args,
+            self._scratch,
         )
         return int(tests)
 
@@ -453,7 +560,11 @@ class Planner:
     def _progress_ref(clipset) -> float:  # noqa: ANN001
         """Speed along the command that counts as full progress: the median ground speed of
         the clips that move at all (0.5 m/s when none does)."""
-        speed = np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1]) * clipset.fps / clipset.n_frames
+        speed = (
+            np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1])
+            * clipset.fps
+            / clipset.n_frames
+        )
         moving = speed[speed > 0.2]
         return float(np.median(moving)) if len(moving) else 0.5
 

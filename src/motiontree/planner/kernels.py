@@ -120,7 +120,9 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
 
 
 @njit(cache=True, nogil=True)
-def node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur) -> float:
+def node_base(
+    k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+) -> float:
     """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes)."""
     s = meta[M_STRATEGY]
     if s == 2:
@@ -128,7 +130,9 @@ def node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_
     cm = _cmd_base(k, clip, pose, end, clip_dur, fpar)
     if s == 3:
         w = fpar[P_HYBRID_W]
-        return w * cm + (1.0 - w) * _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
+        return w * cm + (1.0 - w) * _stat_base(
+            k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p
+        )
     return cm  # breadth-first keeps command matching for display and selection
 
 
@@ -263,11 +267,43 @@ def free_subtree(r, meta, parent, child, sib, flags) -> int:
 
 @njit(cache=True, nogil=True)
 def expand(
-    leaf, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
-    succ_offset, succ, end_pose,
-    frame_offset, hull, y_range, clip_hull, clip_y, margin,
-    boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+    leaf,
+    meta,
+    clip,
+    parent,
+    child,
+    sib,
+    depth,
+    flags,
+    pose,
+    end,
+    base,
+    logp,
+    hkey,
+    hnode,
+    defer,
+    fpar,
+    stat_shape,
+    cell_p,
+    trans_p,
+    clip_dur,
+    succ_offset,
+    succ,
+    end_pose,
+    frame_offset,
+    hull,
+    y_range,
+    clip_hull,
+    clip_y,
+    margin,
+    boxes,
+    bounds,
+    grid_origin,
+    grid_cell,
+    grid_shape,
+    cell_start,
+    cell_items,
+    scratch,
 ) -> tuple[int, int]:
     """Test every successor of ``leaf``'s clip at the pose where it ends; feasible ones become
     its children (in successor order) and are queued. Returns ``(tests, nodes added)``."""
@@ -290,8 +326,24 @@ def expand(
         s = succ[e]
         tests += 1
         if not clip_is_free(
-            s, px, pz, ph, frame_offset, hull, y_range, clip_hull, clip_y, margin,
-            boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+            s,
+            px,
+            pz,
+            ph,
+            frame_offset,
+            hull,
+            y_range,
+            clip_hull,
+            clip_y,
+            margin,
+            boxes,
+            bounds,
+            grid_origin,
+            grid_cell,
+            grid_shape,
+            cell_start,
+            cell_items,
+            scratch,
         ):
             continue
         k = alloc_node(meta, sib)
@@ -320,11 +372,43 @@ def expand(
 
 @njit(cache=True, nogil=True)
 def grow(
-    max_tests, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
-    succ_offset, succ, end_pose,
-    frame_offset, hull, y_range, clip_hull, clip_y, margin,
-    boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+    max_tests,
+    meta,
+    clip,
+    parent,
+    child,
+    sib,
+    depth,
+    flags,
+    pose,
+    end,
+    base,
+    logp,
+    hkey,
+    hnode,
+    defer,
+    fpar,
+    stat_shape,
+    cell_p,
+    trans_p,
+    clip_dur,
+    succ_offset,
+    succ,
+    end_pose,
+    frame_offset,
+    hull,
+    y_range,
+    clip_hull,
+    clip_y,
+    margin,
+    boxes,
+    bounds,
+    grid_origin,
+    grid_cell,
+    grid_shape,
+    cell_start,
+    cell_items,
+    scratch,
     counts,
 ) -> int:
     """Expand the best leaves until ``max_tests`` tests are done (an expansion is never split).
@@ -354,11 +438,43 @@ def grow(
             counts[0] += tests
             return R_FULL
         t, a = expand(
-            k, meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-            hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
-            succ_offset, succ, end_pose,
-            frame_offset, hull, y_range, clip_hull, clip_y, margin,
-            boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items, scratch,
+            k,
+            meta,
+            clip,
+            parent,
+            child,
+            sib,
+            depth,
+            flags,
+            pose,
+            end,
+            base,
+            logp,
+            hkey,
+            hnode,
+            defer,
+            fpar,
+            stat_shape,
+            cell_p,
+            trans_p,
+            clip_dur,
+            succ_offset,
+            succ,
+            end_pose,
+            frame_offset,
+            hull,
+            y_range,
+            clip_hull,
+            clip_y,
+            margin,
+            boxes,
+            bounds,
+            grid_origin,
+            grid_cell,
+            grid_shape,
+            cell_start,
+            cell_items,
+            scratch,
         )
         tests += t
         counts[1] += a
@@ -368,8 +484,25 @@ def grow(
 
 @njit(cache=True, nogil=True)
 def refresh(
-    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp,
-    hkey, hnode, defer, fpar, stat_shape, cell_p, trans_p, clip_dur,
+    meta,
+    clip,
+    parent,
+    child,
+    sib,
+    depth,
+    flags,
+    pose,
+    end,
+    base,
+    logp,
+    hkey,
+    hnode,
+    defer,
+    fpar,
+    stat_shape,
+    cell_p,
+    trans_p,
+    clip_dur,
 ) -> None:
     """Recompute every alive node's base and path priority with the current command (pre-order,
     so a parent is done before its children), then rebuild the queue of leaves."""
@@ -379,7 +512,9 @@ def refresh(
     n = r
     while True:
         if n != r:
-            b = node_base(n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur)
+            b = node_base(
+                n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+            )
             base[n] = b
             logp[n] = logp[parent[n]] + math.log(b)
         if child[n] >= 0:
@@ -436,8 +571,20 @@ def command_priorities(
 
 @njit(cache=True, nogil=True)
 def branch_scores(
-    meta, clip, parent, child, sib, depth, flags, pose, end, clip_dur, fpar, max_depth,
-    out_child, out_score,
+    meta,
+    clip,
+    parent,
+    child,
+    sib,
+    depth,
+    flags,
+    pose,
+    end,
+    clip_dur,
+    fpar,
+    max_depth,
+    out_child,
+    out_score,
 ) -> int:
     """For each child of the root, a weighted sum over its subtree of command-matching path
     priorities, depth ``d`` weighted ``depth_weight ** (d - 1)``: of every node (the paper's

@@ -48,7 +48,9 @@ class ChoiceStats:
         trans = self.trans_counts + self.smoothing
         trans_p = trans / trans.sum(axis=1, keepdims=True)
         seen = self.cell_counts.sum(axis=1, keepdims=True)
-        cell_p = np.where(seen > 0, (self.cell_counts + self.smoothing) / (seen + self.smoothing * c), 0.0)
+        cell_p = np.where(
+            seen > 0, (self.cell_counts + self.smoothing) / (seen + self.smoothing * c), 0.0
+        )
         return cell_p.astype(np.float32), trans_p.astype(np.float32)
 
     def for_clips(self, clip_names: Sequence[str]) -> ChoiceStats:
@@ -63,7 +65,9 @@ class ChoiceStats:
         cell[:, have] = self.cell_counts[:, cols[have]]
         trans = np.zeros((c, c))
         trans[np.ix_(have, have)] = self.trans_counts[np.ix_(cols[have], cols[have])]
-        return ChoiceStats(tuple(clip_names), self.origin, self.cell_m, self.shape, cell, trans, self.smoothing)
+        return ChoiceStats(
+            tuple(clip_names), self.origin, self.cell_m, self.shape, cell, trans, self.smoothing
+        )
 
     @staticmethod
     def from_choices(
@@ -95,8 +99,12 @@ class ChoiceStats:
 
     def merged(self, other: ChoiceStats) -> ChoiceStats:
         """Counts of both (same grid and clips required)."""
-        if other.clip_names != self.clip_names or other.cell_m != self.cell_m or not (
-            np.array_equal(other.shape, self.shape) and np.allclose(other.origin, self.origin)
+        if (
+            other.clip_names != self.clip_names
+            or other.cell_m != self.cell_m
+            or not (
+                np.array_equal(other.shape, self.shape) and np.allclose(other.origin, self.origin)
+            )
         ):
             raise InputError("statistics to merge must share clips and grid")
         return ChoiceStats(
@@ -168,4 +176,6 @@ class ChoiceStats:
                 float(doc.get("smoothing", 0.5)),
             )
         except (KeyError, IndexError, ValueError, TypeError) as exc:
-            raise InputError(f"malformed statistics file ({type(exc).__name__}: {exc})", path=p) from None
+            raise InputError(
+                f"malformed statistics file ({type(exc).__name__}: {exc})", path=p
+            ) from None
