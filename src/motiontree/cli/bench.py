@@ -1,0 +1,63 @@
+"""``motiontree bench``: collision kernel and tree growth speed on this machine."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from motiontree.cli._app import app
+
+
+@app.command("bench")
+def bench(
+    graph: str = typer.Option("builtin:default", help="Motion graph spec to benchmark with."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead."),
+    quick: bool = typer.Option(False, help="A tenth of the work (a smoke run, noisier)."),
+    large_map: Path | None = typer.Option(None, help="A 512x512 Moving AI map to use."),
+) -> None:
+    """Measure the collision kernel, the numpy oracle, tree growth and deadline overruns."""
+    from motiontree.planner.bench import BenchConfig, run_bench
+
+    cfg = BenchConfig()
+    if quick:
+        cfg = BenchConfig(
+            kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60
+        )
+    err = Console(stderr=True)
+
+    def say(message: str) -> None:
+        err.print(f"[dim]{message}")
+
+    result = run_bench(cfg, graph, large_map, progress=None if as_json else say)
+    if as_json:
+        print(json.dumps(result, indent=1))
+        return
+    table = Table(title=f"motiontree bench ({result['library']}, {result['machine']})")
+    for col in (
+        "scene",
+        "boxes",
+        "kernel tests/s",
+        "oracle tests/s",
+        "growth tests/s",
+        "nodes/s",
+        "overrun p50 ms",
+        "overrun p99 ms",
+    ):
+        table.add_column(col, justify="right")
+    for s in result["scenes"]:
+        table.add_row(
+            s["scene"],
+            str(s["boxes"]),
+            f"{s['kernel_tests_per_s']:,.0f}",
+            f"{s['oracle_tests_per_s']:,.0f}",
+            f"{s['tests_per_s']:,.0f}",
+            f"{s['nodes_per_s']:,.0f}",
+            f"{s['overrun_p50_ms']:.3f}",
+            f"{s['overrun_p99_ms']:.3f}",
+        )
+    Console().print(table)
+    Console().print(f"bytes per node: {result['bytes_per_node']}")
