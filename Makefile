@@ -1,22 +1,24 @@
 # The whole set-up on a fresh machine with Python 3.11 and make.
-PY ?= python3.11
+PY ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test bench clean
 
 $(BIN)/python:
-	@command -v $(PY) >/dev/null 2>&1 || { echo "error: $(PY) not found; install Python 3.11" >&2; exit 2; }
+	@test -n "$(PY)" || { echo "error: no python3.11 or python3 found; install Python 3.11" >&2; exit 2; }
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): $(BIN)/python pyproject.toml
+	bash scripts/system-libs.sh
 	$(BIN)/python -m pip install -q -e .
 	@touch $@
 
 $(DEVSTAMP): $(BIN)/python pyproject.toml
+	bash scripts/system-libs.sh
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	@touch $(STAMP) $@
 
