@@ -7,7 +7,6 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
@@ -272,12 +271,6 @@ def test_config_defaults_are_human_like():
 
 # -- whole runs on the built-in scenes ----------------------------------------------------
 
-_PLANNER_SELECTION = (
-    "the planner's next-clip selection prefers stop/idle branches (bushy subtrees of clips "
-    "that stay put) over walking on, so the avatar does not get through a maze yet"
-)
-
-
 def _autopilot_run(scene_name: str, seconds: float = 150.0):
     from motiontree.control import BudgetSpec, run_headless
     from motiontree.scene import load_scene
@@ -288,7 +281,6 @@ def _autopilot_run(scene_name: str, seconds: float = 150.0):
     return scene, result
 
 
-@pytest.mark.xfail(strict=True, reason=_PLANNER_SELECTION)
 def test_autopilot_reaches_the_maze_goal_without_collisions():
     """On builtin:maze the simulated player gets the avatar to the goal in time, touching
     nothing (collisions counted from the trajectory rows)."""
@@ -298,7 +290,6 @@ def test_autopilot_reaches_the_maze_goal_without_collisions():
     assert s["collisions"] == 0 and s["out_of_bounds"] == 0
 
 
-@pytest.mark.xfail(strict=True, reason=_PLANNER_SELECTION)
 def test_autopilot_crosses_the_obstacle_course_crouching_under_a_low_obstacle():
     """On builtin:obstacles the avatar reaches the goal without collisions, and at some frame
     it plays a crouched clip with its root under a box one can duck under."""
