@@ -431,6 +431,22 @@ def test_clip_path_forces_the_recorded_choices():
     assert started[:3] == [2, 3, 0]
 
 
+def test_switching_planners_keeps_the_clip_playing():
+    """A new planner takes over from the clip now playing, at its start pose, with no jump."""
+    ctrl, old = toy_controller([1])
+    for _ in range(40):
+        before = ctrl.step(np.zeros(2), TestBudget(0), 1 / 30)
+    new = ScriptedPlanner(ctrl.clipset, [2])
+    ctrl.set_planner(new)
+    assert new.root_clip == ctrl.playback.clip and np.array_equal(new.root_pose, ctrl.playback.pose)
+    after = ctrl.step(np.zeros(2), TestBudget(0), 1 / 30)
+    assert np.linalg.norm(after.root[[0, 2]] - before.root[[0, 2]]) < 0.05
+    started = []
+    for _ in range(60):
+        started.extend(ctrl.step(np.zeros(2), TestBudget(0), 1 / 30).started)
+    assert started and started[0] == 2
+
+
 def test_unplayable_start_is_an_input_error():
     """A start pose where no clip fits is a one-line InputError."""
 

@@ -138,6 +138,13 @@ class Controller:
         """World ground pose ``(3,)`` of the root as last shown."""
         return self.playback.sample().ground if self.last is None else self.last.root[[0, 2, 3]]
 
+    def set_planner(self, planner: Any) -> None:
+        """Hand control to another planner (e.g. another strategy) without a jump: its tree
+        starts from the clip now playing, where it started. ``ValueError`` from the planner if
+        that clip collides in its world."""
+        planner.reset(self.playback.clip, self.playback.pose)
+        self.planner = planner
+
     def _edge_blend(self, old: int, new: int) -> float:
         """Blend length in clip frames for the transition ``old -> new``."""
         bf = getattr(self.graph, "blend_frames", None)
