@@ -235,7 +235,7 @@ def test_knees_bend_forward_only(motions) -> None:
 
 def test_library_is_deterministic() -> None:
     """Building a clip again gives the same numbers."""
-    a = library._build("walk_left_30", library.DEFAULT_GAIT)
+    a = library.build_motion("walk_left_30")
     b = library.builtin_motions()["walk_left_30"]
     assert np.array_equal(a.rotations, b.rotations)
     assert np.array_equal(a.translations, b.translations)

@@ -464,7 +464,11 @@ def _crouch_walk(cfg: GaitConfig, turn_rad: float, name: str) -> Motion:
     return synthesize(cfg, n, path, plans, ctl, name)
 
 
-def _build(name: str, cfg: GaitConfig) -> Motion:
+def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
+    """Synthesise the clip called ``name`` (see ``CLIP_TABLE``) with ``cfg``, in its start frame.
+
+    The Motion has one frame more than the clip. ``KeyError`` for an unknown name.
+    """
     deg = np.pi / 180.0
     builders = {
         "idle": lambda: _idle(cfg),
@@ -505,14 +509,20 @@ def to_start_frame(motion: Motion) -> Motion:
 
 @cache
 def _motions() -> tuple[tuple[str, Motion], ...]:
-    return tuple((c.name, _build(c.name, DEFAULT_GAIT)) for c in CLIP_TABLE)
+    out = []
+    for c in CLIP_TABLE:
+        m = build_motion(c.name)
+        for arr in (m.rotations, m.translations, m.offsets, m.parents, m.is_end_site):
+            arr.setflags(write=False)  # shared by every caller through the cache
+        out.append((c.name, m))
+    return tuple(out)
 
 
 def builtin_motions() -> dict[str, Motion]:
     """Every built-in clip as a ``Motion`` with one extra last frame (the successor's first).
 
-    Deterministic and cached; the dict is new on every call, the motions are shared (treat
-    them as read-only).
+    Deterministic and cached; the dict is new on every call, the motions (read-only arrays)
+    are shared.
     """
     return dict(_motions())
 
