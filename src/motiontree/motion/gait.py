@@ -145,7 +145,7 @@ def skeleton_spec(cfg: GaitConfig) -> list[tuple[str, int, tuple[float, float, f
 
     def add(name: str, parent: str | None, off: tuple[float, float, float]) -> None:
         idx = -1 if parent is None else [s[0] for s in spec].index(parent)
-        spec.append((name, idx, tuple(float(v) for v in off)))  # type: ignore[arg-type]
+        spec.append((name, idx, tuple(round(float(v), 9) for v in off)))  # type: ignore[arg-type]
 
     add("Hips", None, (0.0, cfg.root_stand_m, 0.0))
     for side in (LEFT, RIGHT):
