@@ -140,6 +140,7 @@ def run_headless(
     clip_path: Sequence[str | int] | None = None,
     stop_at_goal: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    planner_factory: Callable[[Any, Any], Any] | None = None,
 ) -> RunResult:
     """Run the frame loop without a window and return the trajectory, commands and summary.
 
@@ -150,7 +151,11 @@ def run_headless(
     simulation time limit. ``seed`` seeds the autopilot's reaction times. ``stats``: a
     ``ChoiceStats`` (or its JSON path) for strategies 3 and 4. ``clip_path``: clip names (or
     indices) forced at successive clip ends (path replay). ``progress(frame, max_frames)`` is
-    called now and then. Nothing is printed or written.
+    called now and then. ``planner_factory(graph, world)``, when given, makes the planner
+    instead (any object with the ``Planner`` methods the ``Controller`` calls: ``reset``,
+    ``set_command``, ``select_next``, ``grow``, ``size``); ``strategy``, ``stats`` and
+    ``planner_config`` are then unused and the summary names the object's ``name``. Nothing is
+    printed or written.
     """
     from motiontree.planner import ChoiceStats, Planner
     from motiontree.scene.collision import CollisionWorld
@@ -164,7 +169,10 @@ def run_headless(
     if isinstance(stats, str | Path):
         stats = ChoiceStats.load(stats)
     world = CollisionWorld(scene.boxes, scene.bounds)
-    planner = Planner(graph, world, planner_config, strategy=strategy, stats=stats)
+    if planner_factory is not None:
+        planner = planner_factory(graph, world)
+    else:
+        planner = Planner(graph, world, planner_config, strategy=strategy, stats=stats)
     path = _clip_indices(graph, clip_path) if clip_path is not None else None
     ctrl = Controller(graph, scene, planner, control_config, clip_path=path)
     dt = spec.interval_s
@@ -241,13 +249,13 @@ def run_headless(
     xz = np.stack((traj["root_x"], traj["root_z"]), axis=1)
     from motiontree.planner import get_strategy
 
-    strat = get_strategy(strategy)
+    strat = get_strategy(strategy) if planner_factory is None else None
     summary: dict[str, Any] = {
         "scene": getattr(scene, "source", "") or getattr(scene, "name", ""),
         "graph": getattr(graph, "source", "") or getattr(graph, "name", ""),
         "mode": "autopilot" if autopilot else "replay",
-        "strategy": strat.number,
-        "strategy_name": strat.name,
+        "strategy": strat.number if strat is not None else None,
+        "strategy_name": strat.name if strat is not None else getattr(planner, "name", ""),
         "budget": spec.describe(),
         "seed": seed,
         "seconds_limit": seconds,
