@@ -446,3 +446,22 @@ def builtin_clip_chains(draw: st.DrawFn, max_len: int = 6) -> list[str]:
         end = by_name[chain[-1]].end
         chain.append(draw(st.sampled_from([c.name for c in CLIP_TABLE if c.start == end])))
     return chain
+
+
+# evaluate
+@st.composite
+def aabb_rows_and_boxes(draw: st.DrawFn, max_rows: int = 12, max_boxes: int = 6):
+    """Trajectory AABB columns (``aabb_min_x`` ... ``aabb_max_z``, ``(N,)`` metres) and obstacle
+    boxes ``(B, 6)`` on a coarse 0.25 m lattice, so faces often touch exactly."""
+    lattice = st.integers(0, 24).map(lambda v: v * 0.25)
+    size = st.integers(1, 8).map(lambda v: v * 0.25)
+
+    def box():
+        return st.tuples(lattice, lattice, lattice, size, size, size).map(
+            lambda t: [t[0], t[1], t[2], t[0] + t[3], t[1] + t[4], t[2] + t[5]])
+
+    rows = np.array(draw(st.lists(box(), min_size=1, max_size=max_rows)), dtype=np.float64)
+    boxes = np.array(draw(st.lists(box(), max_size=max_boxes)), dtype=np.float64).reshape(-1, 6)
+    cols = {f"aabb_min_{a}": rows[:, i] for i, a in enumerate("xyz")}
+    cols.update({f"aabb_max_{a}": rows[:, 3 + i] for i, a in enumerate("xyz")})
+    return cols, boxes

@@ -1,0 +1,152 @@
+"""``motiontree evaluate``: every planner on Moving AI benchmark problems; ``evaluate-plots``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich import box
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+from motiontree.cli._app import app
+from motiontree.errors import InputError
+
+
+def _num(v: Any, fmt: str) -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def _summary_table(summary: list[dict[str, Any]], info: dict[str, Any]) -> Table:
+    t = Table(title=f"evaluate: {Path(info['map']).name}, {len(info['problems'])} problems, "
+              f"{info['config']['cell_m']:g} m cells", box=box.SIMPLE_HEAD, pad_edge=False,
+              collapse_padding=True)
+    t.add_column("planner", no_wrap=True, min_width=7)
+    for col in ("goal", "t/opt", "t/opt\ncommon", "stops\n/min", "adh\ndeg", "lat\ns",
+                "crouch", "coll", "tree"):
+        t.add_column(col, justify="right", no_wrap=True)
+    for s in summary:
+        t.add_row(
+            s["planner"],
+            f"{s['reached']}/{s['problems']}",
+            _num(s["median_time_ratio"], ".2f"),
+            _num(s["median_time_ratio_common"], ".2f"),
+            _num(s["stops_per_min"], ".2f"),
+            _num(s["adherence_deg"], ".1f"),
+            _num(s["latency_median_s"], ".2f"),
+            f"{100 * s['crouch_frac']:.0f}%",
+            str(s["collision_frames"] + s["out_of_bounds_frames"]),
+            _num(s["mean_tree_size"], ".0f"),
+        )
+    return t
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    map_path: Path = typer.Option(..., "--map", help="Moving AI .map file."),
+    scen_path: Path = typer.Option(..., "--scen", help="Its .scen scenario file."),
+    cell: float | None = typer.Option(None, "--cell", help="Metres per map cell "
+                                      "(default 2.5: a one-cell corridor fits a walking turn)."),
+    problems: int | None = typer.Option(None, "--problems", help="How many problems, spread "
+                                        "over the buckets (default 20)."),
+    bucket: int | None = typer.Option(None, "--bucket", help="Only the problems of this bucket "
+                                      "(all of them unless --problems)."),
+    planners: str = typer.Option(",".join(("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3",
+                                           "fmt4")), "--planners",
+                                 help="Comma-separated: canned, greedy, fmt0 ... fmt4."),
+    budget_tests: int | None = typer.Option(None, "--budget-tests", help="Planner budget: "
+                                            "feasibility tests per frame (default 200; "
+                                            "deterministic)."),
+    budget_ms: float | None = typer.Option(None, "--budget-ms", help="Planner budget: "
+                                           "milliseconds per frame (depends on the machine)."),
+    interval_ms: float = typer.Option(1000.0 / 30.0, "--interval-ms",
+                                      help="Frame interval (at most 66.7 ms)."),
+    time_limit: float = typer.Option(90.0, "--time-limit", help="Simulated seconds per run; "
+                                     "problems longer than a 2.5th of it at walking speed are "
+                                     "skipped."),
+    workers: int = typer.Option(1, "--workers", help="Processes running problems in parallel."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the problem choice and the autopilot."),
+    out: Path = typer.Option(..., "--out", help="Folder for results.csv, summary.csv, "
+                             "evaluation.json and the plots."),
+    force: bool = typer.Option(False, "--force", help="Replace earlier results in --out."),
+) -> None:
+    """Compare the canned table, greedy choice and the motion tree on benchmark maps."""
+    from motiontree.control import BudgetSpec
+    from motiontree.experiments.evaluate import (
+        EVALUATE_DEFAULTS,
+        check_output_dir,
+        parse_planners,
+        plan_evaluation,
+        run_evaluation,
+        write_evaluation,
+    )
+
+    if budget_tests is not None and budget_ms is not None:
+        raise InputError("choose one budget: --budget-tests N or --budget-ms MS")
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if problems is not None and problems < 1:
+        raise InputError(f"--problems must be at least 1, got {problems}")
+    if cell is not None and not (math.isfinite(cell) and cell > 0):
+        raise InputError(f"--cell must be a positive number of metres, got {cell}")
+    tests = budget_tests if budget_tests is not None else (
+        None if budget_ms is not None else EVALUATE_DEFAULTS.budget_tests)
+    try:
+        BudgetSpec(interval_s=interval_ms / 1e3, tests=tests,
+                   budget_s=None if budget_ms is None else budget_ms / 1e3)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    config = replace(
+        EVALUATE_DEFAULTS,
+        cell_m=cell if cell is not None else EVALUATE_DEFAULTS.cell_m,
+        planners=parse_planners(planners),
+        budget_tests=tests, budget_ms=budget_ms, interval_ms=interval_ms,
+        time_limit_s=time_limit, workers=workers, seed=seed,
+    )
+    check_output_dir(out, force)
+    plan = plan_evaluation(str(map_path), str(scen_path), config, bucket=bucket, count=problems)
+    console = Console(stderr=True)
+    bar = Progress(TextColumn("evaluating"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("runs"), TimeRemainingColumn(), console=console, transient=True)
+    task = bar.add_task("runs", total=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(task, completed=done, total=total)
+
+    with bar:
+        result = run_evaluation(plan, progress)
+    paths = write_evaluation(result, out, force=force)
+    info = result.info
+    Console().print(_summary_table(result.summary, info))
+    console.print(f"walking speed {info['walk_speed_mps']:.2f} m/s (clip {info['walk_clip']}); "
+                  f"skipped {info['skipped_too_long']} problems longer than "
+                  f"{info['longest_optimal_time_s']:.0f} s at that speed")
+    console.print("t/opt: median time over optimal time of the reached problems (common: of "
+                  "the problems every planner reached); adh: command adherence; lat: response "
+                  "latency; coll: collision frames")
+    if not info["deterministic"]:
+        console.print("note: a time budget depends on this machine's speed and load; use "
+                      "--budget-tests for results that repeat exactly.")
+    console.print(f"written: {', '.join(p.name for p in paths)} in {out}")
+
+
+@app.command("evaluate-plots")
+def evaluate_plots_cmd(
+    results: list[Path] = typer.Argument(..., help="results.csv files (one per map)."),
+    prefix: Path = typer.Option(..., "--prefix", help="Write PREFIX_success.png and "
+                                "PREFIX_time_ratio.png."),
+) -> None:
+    """Plot several evaluations (maps) side by side from their results.csv files."""
+    from motiontree.experiments.evaluate_plots import plot_report
+
+    for r in results:
+        if not r.is_file():
+            raise InputError("no such results file", str(r))
+    if not prefix.parent.is_dir():
+        raise InputError("the folder does not exist", str(prefix.parent))
+    for p in plot_report([str(r) for r in results], prefix):
+        Console(stderr=True).print(f"written: {p}")

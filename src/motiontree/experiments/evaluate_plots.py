@@ -1,0 +1,133 @@
+"""Plots of ``motiontree evaluate`` results, made from the saved ``results.csv`` files only.
+
+Glossary:
+- Success: the fraction of a planner's problems whose goal was reached within the time limit.
+- Time ratio: time to the goal over the optimal time (optimal length / walking speed); only
+  reached problems have one. 1 is walking the optimal grid path at walking speed.
+- Planners appear in the order of ``evaluate.PLANNERS``; maps in the order given.
+
+Matplotlib runs on the Agg backend (no display).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+
+from motiontree.experiments.evaluate import PLANNERS, read_results  # noqa: E402
+
+_DPI = 100
+
+
+def _planner_order(rows: Sequence[dict[str, str]]) -> list[str]:
+    seen = list(dict.fromkeys(r["planner"] for r in rows))
+    known = [p for p in PLANNERS if p in seen]
+    return known + [p for p in seen if p not in known]
+
+
+def _is_true(v: str) -> bool:
+    return str(v).strip().lower() in ("true", "1")
+
+
+def _ratio(v: str) -> float:
+    try:
+        return float(v)
+    except ValueError:
+        return math.nan
+
+
+def _load(results: Sequence[str | Path]) -> list[tuple[str, list[dict[str, str]]]]:
+    out = []
+    for path in results:
+        rows = read_results(path)
+        name = rows[0]["map"] if rows else Path(path).parent.name
+        out.append((Path(name).stem, rows))
+    return out
+
+
+def plot_success(results: Sequence[str | Path], path: str | Path) -> Path:
+    """Bars of the success rate per planner, one group per ``results.csv`` (map)."""
+    maps = _load(results)
+    planners = _planner_order([r for _, rows in maps for r in rows])
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.1 * len(planners) + 1.5), 2.8), dpi=_DPI)
+    width = 0.8 / max(1, len(maps))
+    x = np.arange(len(planners))
+    for k, (name, rows) in enumerate(maps):
+        rates = []
+        for p in planners:
+            mine = [r for r in rows if r["planner"] == p]
+            rates.append(sum(_is_true(r["reached"]) for r in mine) / len(mine) if mine else 0.0)
+        n = len({r["problem"] for r in rows})
+        ax.bar(x + (k - (len(maps) - 1) / 2) * width, rates, width,
+               label=f"{name} ({n})")
+    ax.set_xticks(x, planners)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("goal reached")
+    ax.set_title("success rate per planner (problems per map in brackets)", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    if len(maps) > 1:
+        ax.legend(fontsize=7, ncol=min(4, len(maps)), loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_time_ratio(results: Sequence[str | Path], path: str | Path) -> Path:
+    """Time ratios of the reached problems per planner (one dot per problem, median bar), one
+    group per ``results.csv`` (map)."""
+    maps = _load(results)
+    planners = _planner_order([r for _, rows in maps for r in rows])
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.1 * len(planners) + 1.5), 2.8), dpi=_DPI)
+    width = 0.8 / max(1, len(maps))
+    rng = np.random.default_rng(0)  # jitter only, fixed so the figure is reproducible
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (name, rows) in enumerate(maps):
+        colour = colours[k % len(colours)]
+        labelled = False
+        for i, p in enumerate(planners):
+            v = [_ratio(r["time_ratio"]) for r in rows
+                 if r["planner"] == p and _is_true(r["reached"])]
+            v = [a for a in v if math.isfinite(a)]
+            cx = i + (k - (len(maps) - 1) / 2) * width
+            if v:
+                jitter = rng.uniform(-0.3, 0.3, len(v)) * width
+                ax.scatter(cx + jitter, v, s=6, color=colour, alpha=0.6,
+                           label=None if labelled else name)
+                labelled = True
+                ax.hlines(np.median(v), cx - 0.45 * width, cx + 0.45 * width, color="black",
+                          linewidth=1.5)
+    ax.set_xticks(np.arange(len(planners)), planners)
+    ax.set_yscale("log")
+    ax.set_ylabel("time / optimal time")
+    ax.axhline(1.0, color="grey", linewidth=0.8, linestyle=":")
+    ax.set_title("time ratio of reached problems (dots), median (bar)", fontsize=9)
+    ax.grid(axis="y", alpha=0.3, which="both")
+    if len(maps) > 1 and ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, ncol=min(4, len(maps)), loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_evaluation(results_csv: str | Path, out_dir: str | Path) -> list[Path]:
+    """``success.png`` and ``time_ratio.png`` of one evaluation in ``out_dir``."""
+    out = Path(out_dir)
+    return [plot_success([results_csv], out / "success.png"),
+            plot_time_ratio([results_csv], out / "time_ratio.png")]
+
+
+def plot_report(results: Sequence[str | Path], prefix: str | Path) -> list[Path]:
+    """The report's figures over several maps: ``PREFIX_success.png`` and
+    ``PREFIX_time_ratio.png``."""
+    p = str(prefix)
+    return [plot_success(results, p + "_success.png"),
+            plot_time_ratio(results, p + "_time_ratio.png")]
