@@ -465,3 +465,21 @@ def aabb_rows_and_boxes(draw: st.DrawFn, max_rows: int = 12, max_boxes: int = 6)
     cols = {f"aabb_min_{a}": rows[:, i] for i, a in enumerate("xyz")}
     cols.update({f"aabb_max_{a}": rows[:, 3 + i] for i, a in enumerate("xyz")})
     return cols, boxes
+
+
+# viewer
+def core_points(bound: float = 50.0) -> st.SearchStrategy[np.ndarray]:
+    """A point ``(3,)`` float64 in core axes (+Y up), metres."""
+    f = st.floats(-bound, bound, allow_nan=False, allow_infinity=False)
+    return st.tuples(f, f, f).map(lambda p: np.array(p, dtype=np.float64))
+
+
+@st.composite
+def boxes_and_segments(draw: st.DrawFn):
+    """An axis-aligned box ``(6,)`` at least 0.2 m on a side and a segment ``(eye, point)``
+    (two ``(3,)`` points), all within 10 m of the origin."""
+    lo = np.array(draw(st.tuples(*[st.floats(-8.0, 8.0, allow_nan=False)] * 3)))
+    size = np.array(draw(st.tuples(*[st.floats(0.2, 4.0, allow_nan=False)] * 3)))
+    eye = draw(core_points(10.0))
+    point = draw(core_points(10.0))
+    return np.concatenate((lo, lo + size)), eye, point

@@ -12,6 +12,7 @@ from motiontree.cli import bvh as _bvh  # noqa: F401
 from motiontree.cli import evaluate as _evaluate  # noqa: F401
 from motiontree.cli import graph as _graph  # noqa: F401
 from motiontree.cli import library as _library  # noqa: F401
+from motiontree.cli import play as _play  # noqa: F401
 from motiontree.cli import run as _run  # noqa: F401
 from motiontree.cli import scene as _scene  # noqa: F401
 from motiontree.cli._app import app

@@ -1,0 +1,140 @@
+"""``motiontree play`` (the interactive program) and ``motiontree demo`` (play or a video)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from motiontree.cli._app import app
+from motiontree.errors import InputError
+
+
+def _strategy(text: str) -> int | str:
+    return int(text) if text.strip().isdigit() else text
+
+
+def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) -> Table:
+    t = Table(title=title, show_header=False)
+    t.add_column("what", style="bold")
+    t.add_column("value")
+    goal = f"yes, after {s['time_to_goal_s']:.1f} s" if s["reached_goal"] else "no"
+    rows = [
+        ("scene", str(s["scene"])),
+        ("strategy", f"{s['strategy']} ({s['strategy_name']})"),
+        ("planner budget", str(s["budget"])),
+        ("reached goal", goal),
+        ("time", f"{s['sim_seconds']:.1f} s ({s['frames']} frames)"),
+        ("forced stops", str(s["forced_stops"])),
+        ("mean tree size", f"{s['mean_tree_size']:.0f} nodes"),
+        *extra,
+    ]
+    for k, v in rows:
+        t.add_row(k, v)
+    return t
+
+
+def _play_window(session: Any, seconds: float | None = None) -> None:
+    from motiontree.viewer.app import ViewerApp
+
+    viewer = ViewerApp(session)
+    viewer.stop_after_s = seconds
+    try:
+        viewer.run_window()
+    finally:
+        viewer.close()
+    Console().print(_summary_table("motiontree play", session.summary(), []))
+
+
+@app.command("play")
+def play(
+    scene: str = typer.Option("builtin:obstacles", "--scene",
+                              help="Scene: builtin:maze, builtin:obstacles, builtin:open, a "
+                              ".toml, an ASCII maze or a Moving AI .map."),
+    graph: str = typer.Option("builtin:default", "--graph", help="Motion graph spec."),
+    strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4 or its name "
+                                 "(keys 0-4 switch while playing)."),
+    fps: float = typer.Option(30.0, "--fps", help="Minimal frame rate (at least 15): the "
+                              "planner grows the tree in what is left of each frame."),
+    stats: Path | None = typer.Option(None, "--stats", help="Choice statistics (JSON) for "
+                                      "strategies 3 and 4 (otherwise learnt from an autopilot "
+                                      "run when first needed)."),
+    autopilot: bool = typer.Option(False, "--autopilot", help="Start with the simulated "
+                                   "player steering (any arrow key takes over)."),
+    record_dir: Path = typer.Option(Path("."), "--record-dir", help="Folder for command logs "
+                                    "recorded with R."),
+) -> None:
+    """Steer the avatar in a window: arrows/WASD relative to the camera, the tree drawn live."""
+    from motiontree.planner import ChoiceStats
+    from motiontree.viewer.app import display_available
+    from motiontree.viewer.session import Session
+
+    if not display_available():
+        raise InputError("no display to open a window on (DISPLAY is not set); "
+                         "'motiontree demo --headless' renders a video instead")
+    the_stats = ChoiceStats.load(stats) if stats is not None else None
+    session = Session(scene, graph, _strategy(strategy), min_fps=fps, stats=the_stats,
+                      autopilot=autopilot, record_dir=record_dir)
+    _play_window(session)
+
+
+@app.command("demo")
+def demo(
+    headless: bool = typer.Option(False, "--headless", help="Render a video offscreen even "
+                                  "when a display is there."),
+    seconds: float | None = typer.Option(None, "--seconds", help="Length of the run in seconds "
+                                         "(default: until shortly after the goal, at most 75)."),
+    out: Path | None = typer.Option(None, "--out", help="Video to write (.mp4; default "
+                                    "demo.mp4), or .png for one still of the last frame. "
+                                    "Implies rendering offscreen."),
+    strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4."),
+) -> None:
+    """The autopilot through the obstacle course: in a window, or rendered to demo.mp4."""
+    from motiontree.viewer.app import RendererError, display_available
+    from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
+    from motiontree.viewer.session import Session
+
+    if seconds is not None and not seconds > 0:
+        raise InputError(f"--seconds must be positive, got {seconds}")
+    console = Console(stderr=True)
+    if not headless and out is None and display_available():
+        session = Session(CFG.demo_scene, "builtin:default", _strategy(strategy),
+                          min_fps=CFG.min_fps, autopilot=True, seed=CFG.seed)
+        try:
+            _play_window(session, seconds)
+            return
+        except RendererError as exc:
+            console.print(f"note: {exc}; rendering a video instead")
+    _render_demo(out or Path("demo.mp4"), seconds, _strategy(strategy), console)
+
+
+def _render_demo(out: Path, seconds: float | None, strategy: int | str,
+                 console: Console) -> None:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
+    from motiontree.viewer.offscreen import demo_session, render_run
+
+    session = demo_session(strategy=strategy)
+    total_s = seconds if seconds is not None else CFG.demo_seconds
+    with Progress(TextColumn("rendering"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total} frames"), TimeRemainingColumn(),
+                  console=console, transient=True) as bar:
+        task = bar.add_task("render", total=int(round(total_s * CFG.video_fps)))
+
+        def progress(done: int, n: int) -> None:
+            bar.update(task, completed=done, total=n)
+
+        report = render_run(session, out, total_s, progress=progress)
+    w, h = report.size
+    what = "still" if out.suffix.lower() == ".png" else f"video, {report.frames} frames"
+    extra = [
+        ("renderer", f"{report.display}, {w} x {h}"),
+        ("render time", f"{report.mean_render_ms:.1f} ms a frame"),
+        ("written to", f"{out} ({what})"),
+    ]
+    Console().print(_summary_table("motiontree demo", report.summary, extra))
+    print(f"wrote {out}")

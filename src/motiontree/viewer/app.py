@@ -1,0 +1,440 @@
+"""The Panda3D program: window (or offscreen buffer), keys, drawing and the frame loop.
+
+Glossary:
+- ``ViewerApp`` is a ``ShowBase`` that never relies on Panda3D's injected builtins: it uses
+  ``self.render``, ``self.taskMgr``, ``self.messenger`` and so on.
+- Axes: the core is +Y up, Panda3D +Z up; every core point is converted by
+  ``coords.to_panda`` (a rotation, so left stays left).
+- The view is always from a designer camera of the scene: the one the camera rig has active
+  (it switches as the avatar walks from region to region), or the one picked by hand with C.
+  Each camera's vertical field of view is the scene's; the horizontal one follows the window.
+- Frame loop (on screen): each frame, the planner is given the frame interval at the minimal
+  frame rate minus the frame's other work, which is measured with ``time.perf_counter`` from
+  the end of the previous frame's tree growth to the start of this one (drawing updates,
+  rendering, input, bookkeeping). When the tree has nothing left to grow the loop sleeps off
+  the rest of the frame, and that sleep is not counted as work.
+- Offscreen: the caller advances frames itself (``advance``), renders (``render_frame``) and
+  reads pixels (``capture``), see ``offscreen``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from direct.showbase.ShowBase import ShowBase
+from panda3d.core import (
+    AntialiasAttrib,
+    GraphicsOutput,
+    GraphicsPipeSelection,
+    ModifierButtons,
+    PerspectiveLens,
+    Point2,
+    Point3,
+    Texture,
+    WindowProperties,
+    loadPrcFileData,
+)
+
+from motiontree.errors import InputError
+from motiontree.viewer.avatar import Avatar
+from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
+from motiontree.viewer.coords import to_panda
+from motiontree.viewer.hud import Hud
+from motiontree.viewer.overlay import TreeOverlay
+from motiontree.viewer.scene_nodes import SceneNodes, add_lights
+from motiontree.viewer.session import Session
+
+# Pipe type to ask each display module for when rendering offscreen.
+_OFFSCREEN_PIPES = {
+    "p3tinydisplay": "TinyOffscreenGraphicsPipe",
+    "p3headlessgl": "eglGraphicsPipe",
+}
+# Renderers that multiply a lit colour in twice get its square root (``scene_nodes.lit``).
+_LIT_GAMMA = {"p3tinydisplay": 0.5}
+# What each display module needs on a Debian system.
+DISPLAY_PACKAGES = {
+    "pandagl": "libgl1 libgl1-mesa-dri libx11-6",
+    "p3tinydisplay": "libx11-6",
+    "p3headlessgl": "libegl1 libgl1 libgl1-mesa-dri",
+}
+
+
+class RendererError(InputError):
+    """The renderer cannot start (no display module works here); the message says why."""
+
+
+def display_available() -> bool:
+    """True when a window system seems reachable (an X display is named)."""
+    return bool(os.environ.get("DISPLAY"))
+
+
+def _prc(offscreen: bool, size: tuple[int, int], title: str) -> str:
+    quiet = "fatal" if offscreen else "error"
+    lines = [
+        f"window-type {'offscreen' if offscreen else 'onscreen'}",
+        f"win-size {size[0]} {size[1]}",
+        f"window-title {title}",
+        "audio-library-name null",
+        "sync-video #f",
+        "show-frame-rate-meter #f",
+        "want-pstats #f",
+        "textures-power-2 none",
+        "model-cache-dir",
+        "print-pipe-types #f",
+        "notify-level warning",
+        "default-directnotify-level warning",
+        # Input devices: a missing /dev/input is normal on servers and says nothing useful.
+        "notify-level-device fatal",
+        f"notify-level-x11display {quiet}",
+        f"notify-level-egldisplay {quiet}",
+        f"notify-level-display {quiet}",
+    ]
+    if not offscreen:
+        lines += ["framebuffer-multisample #t", "multisamples 4"]
+    return "\n".join(lines) + "\n"
+
+
+def _pick_pipe(offscreen: bool, displays: tuple[str, ...]) -> tuple[str, Any]:
+    """The first display module (and its pipe) that works here; ``RendererError`` if none."""
+    sel = GraphicsPipeSelection.getGlobalPtr()
+    tried = []
+    for name in displays:
+        try:
+            if offscreen and name in _OFFSCREEN_PIPES:
+                pipe = sel.makePipe(_OFFSCREEN_PIPES[name], name)
+            else:
+                pipe = sel.makeModulePipe(name)
+        except Exception:  # noqa: BLE001  (a module that fails to load is just unavailable)
+            pipe = None
+        if pipe is not None and pipe.isValid():
+            return name, pipe
+        tried.append(name)
+    needs = "; ".join(f"{n} needs {DISPLAY_PACKAGES.get(n, '?')}" for n in tried)
+    where = "offscreen" if offscreen else "in a window"
+    raise RendererError(f"cannot render {where}: no display module works here "
+                        f"(tried {', '.join(tried)}; {needs})")
+
+
+class ViewerApp(ShowBase):
+    """The viewer for one ``Session`` (see the module glossary).
+
+    ``offscreen``: render into a buffer of ``size`` pixels instead of a window. ``size``
+    defaults to the config's window size.
+    """
+
+    def __init__(
+        self,
+        session: Session,
+        offscreen: bool = False,
+        size: tuple[int, int] | None = None,
+        config: ViewerConfig = VIEWER_DEFAULTS,
+    ) -> None:
+        self.viewer_config = config
+        self.offscreen = offscreen
+        self.size = size or config.window_size
+        title = f"motiontree - {getattr(session.scene, 'source', '') or session.scene.name}"
+        loadPrcFileData("motiontree-viewer", _prc(offscreen, self.size, title))
+        displays = config.offscreen_displays if offscreen else config.onscreen_displays
+        self.display_name, self._chosen_pipe = _pick_pipe(offscreen, displays)
+        try:
+            ShowBase.__init__(self, fStartDirect=False,
+                              windowType="offscreen" if offscreen else "onscreen")
+        except Exception as exc:  # noqa: BLE001  (Panda3D raises bare Exceptions here)
+            raise RendererError(f"cannot open the {'offscreen buffer' if offscreen else 'window'}"
+                                f" with {self.display_name} ({exc})") from None
+        if self.win is None:
+            raise RendererError(f"cannot open a window with {self.display_name}")
+        self._grab: Texture | None = None
+        if offscreen:
+            # Every rendered frame is copied to RAM as part of rendering; reading it is a view.
+            self._grab = Texture("frame")
+            self.win.addRenderTexture(self._grab, GraphicsOutput.RTMCopyRam)
+        self.disableMouse()
+        self.setBackgroundColor(*config.background)
+        if not offscreen:
+            self.render.setAntialias(AntialiasAttrib.MMultisample)
+            if self.buttonThrowers:
+                # Shift or control held must not turn "w" into "shift-w".
+                self.buttonThrowers[0].node().setModifierButtons(ModifierButtons())
+        self.lens = PerspectiveLens()
+        self.lens.setNearFar(0.2, 400.0)
+        self.cam.node().setLens(self.lens)
+        self.lights = add_lights(self.render, config)
+        self.world = self.render.attachNewNode("world")
+        self.fps = 0.0
+        self.render_ms: list[float] = []
+        self.quit_requested = False
+        # On screen: quit by itself after this much simulation time (None: run until quit).
+        self.stop_after_s: float | None = None
+        self._view_index = -1
+        self._focus: np.ndarray | None = None
+        self._eye = np.zeros(3)
+        self._last_t: float | None = None
+        self._gamepad: Any = None
+        self._bind_keys()
+        self.session: Session = session
+        self._build(session)
+        self._last_start: float | None = None
+        self._last_plan_end: float | None = None
+        if not offscreen:
+            from motiontree.viewer.gamepad import Gamepad
+
+            self._gamepad = Gamepad(self)
+            self.taskMgr.add(self._frame_task, "motiontree-frame")
+
+    # -- set-up --------------------------------------------------------------------------
+
+    def makeDefaultPipe(self, printPipeTypes: Any = None) -> None:  # noqa: N802  (ShowBase API)
+        """Use the display module chosen at start (ShowBase calls this to get a pipe)."""
+        self.pipe = self._chosen_pipe
+        self.pipeList.append(self.pipe)
+
+    def _build(self, session: Session) -> None:
+        self.world.getChildren().detach()
+        cfg = self.viewer_config
+        gamma = _LIT_GAMMA.get(self.display_name, 1.0)
+        self.level = SceneNodes(session.scene, self.world, cfg, gamma)
+        clips = session.graph.clipset.clips
+        self.avatar = Avatar(self.world, clips[0].parents, clips[0].joint_names, cfg, gamma)
+        self.overlay = TreeOverlay(self.world, session.graph.clipset, self.viewer_config)
+        if not hasattr(self, "hud"):
+            self.hud = Hud(self, self.viewer_config)
+        self._view_index = -1
+        self._focus = None
+        self._last_t = None
+
+    def set_session(self, session: Session) -> None:
+        """Show another session (a new level, avatar and tree) in the same window."""
+        self.session = session
+        self._build(session)
+
+    def _bind_keys(self) -> None:
+        arrows = {"arrow_up": "up", "arrow_down": "down", "arrow_left": "left",
+                  "arrow_right": "right", "w": "w", "a": "a", "s": "s", "d": "d"}
+        for event, key in arrows.items():
+            self.accept(event, self._press, [key])
+            self.accept(f"{event}-up", self._release, [key])
+        for n in range(5):
+            self.accept(str(n), self._strategy, [n])
+        self.accept("t", self._toggle_overlay)
+        self.accept("p", lambda: self.session.toggle_pause())
+        self.accept("n", lambda: self.session.step_once())
+        self.accept("c", self._cycle_camera)
+        self.accept("g", lambda: self.session.toggle_autopilot())
+        self.accept("r", self._toggle_recording)
+        self.accept("escape", self.request_quit)
+        self.accept("q", self.request_quit)
+
+    def _press(self, key: str) -> None:
+        self.session.press(key)
+
+    def _release(self, key: str) -> None:
+        self.session.release(key)
+
+    def _strategy(self, n: int) -> None:
+        self.session.set_strategy(n)
+
+    def _toggle_overlay(self) -> None:
+        self.overlay.set_visible(not self.overlay.visible)
+        if self.overlay.visible:
+            self.overlay.update(self.session.planner.snapshot())
+
+    def _cycle_camera(self) -> None:
+        self.session.cycle_camera()
+        self._place_camera()
+
+    def _toggle_recording(self) -> None:
+        path = self.session.toggle_recording()
+        if path is not None and self.session.recording_path is None:
+            print(f"wrote {path}")
+
+    def request_quit(self) -> None:
+        """Stop the frame loop (writes a recording in progress first)."""
+        path = self.session.stop_recording()
+        if path is not None:
+            print(f"wrote {path}")
+        self.quit_requested = True
+        self.taskMgr.stop()
+
+    # -- drawing -------------------------------------------------------------------------
+
+    def _place_camera(self, dt_s: float = 0.0) -> None:
+        """Look through the session's view camera (see the module glossary).
+
+        The camera keeps the designer's direction and field of view (times the zoom) and
+        follows the avatar by moving, not turning; a change of camera is a cut.
+        """
+        cfg = self.viewer_config
+        s = self.session
+        idx = s.view_camera
+        cams = s.scene.cameras
+        if cams:
+            cam = cams[idx]
+            pos, target, vfov = cam.position, cam.target, cam.fov_deg
+        else:
+            pos, target, vfov = self._default_view()
+        pos = np.asarray(pos, dtype=np.float64)
+        target = np.asarray(target, dtype=np.float64)
+        g = s.controller.ground_pose
+        focus = np.array([g[0], cfg.camera_focus_height_m, g[1]])
+        want = target + cfg.camera_follow * (focus - target)
+        cut = idx != self._view_index or self._focus is None
+        if cut:
+            self._focus = want
+        elif dt_s > 0.0:
+            a = 1.0 - math.exp(-dt_s / max(cfg.camera_smooth_s, 1e-6))
+            self._focus = self._focus + a * (want - self._focus)
+        self._view_index = idx
+        look = self._focus
+        eye = look + (pos - target)
+        self._eye = eye
+        self.camera.setPos(Point3(*to_panda(eye)))
+        self.camera.lookAt(Point3(*to_panda(look)), (0.0, 0.0, 1.0))
+        if cut:
+            w, h = self.win.getXSize(), self.win.getYSize()
+            aspect = w / max(1, h)
+            v = vfov * cfg.camera_zoom
+            hfov = math.degrees(2.0 * math.atan(math.tan(math.radians(v) / 2.0) * aspect))
+            self.lens.setFov(hfov, v)
+
+    @staticmethod
+    def _sight_points(joints: np.ndarray) -> np.ndarray:
+        """Points of the avatar that should stay in sight: head, root, feet (core, metres)."""
+        j = np.asarray(joints, dtype=np.float64)
+        top = j[int(np.argmax(j[:, 1]))]
+        low = j[int(np.argmin(j[:, 1]))]
+        return np.stack((top, j[0], low, 0.5 * (top + j[0])))
+
+    def _default_view(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """A view over the whole floor for scenes without cameras (the rig's +Z default)."""
+        b = self.session.scene.bounds
+        cx, cz = 0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])
+        depth = float(b[3] - b[1])
+        return np.array([cx, 0.8 * depth + 3.0, b[1] - 0.6 * depth]), np.array([cx, 0.0, cz]), 50.0
+
+    def draw(self, state: Any) -> None:
+        """Update the picture for frame ``state`` (a ``FrameState``; None: nothing new)."""
+        s = self.session
+        dt = 0.0
+        if state is not None and self._last_t is not None:
+            dt = max(0.0, state.t - self._last_t)
+        if state is not None:
+            self._last_t = state.t
+        self._place_camera(dt)
+        if state is not None:
+            if state.joints is not None:
+                self.avatar.update(state.joints)
+                self.level.fade_occluders(self._eye, self._sight_points(state.joints))
+            self.level.update(state.t)
+            if self.overlay.visible:
+                self.overlay.update(s.planner.snapshot())
+        names = s.controller.rig.names
+        self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
+
+    def advance(self, dt_s: float, other_work_s: float = 0.0) -> Any:
+        """Run one session frame and update the picture (no rendering); returns the state."""
+        state = self.session.tick(dt_s, other_work_s)
+        self.draw(state)
+        return state
+
+    def render_frame(self) -> float:
+        """Render once; returns the time it took in milliseconds (also kept in ``render_ms``)."""
+        t0 = time.perf_counter()
+        self.graphicsEngine.renderFrame()
+        ms = (time.perf_counter() - t0) * 1e3
+        self.render_ms.append(ms)
+        return ms
+
+    def raw_frame(self) -> tuple[memoryview, int, int, str]:
+        """The last rendered picture as Panda keeps it: bytes (rows bottom first), width,
+        height and ffmpeg's name for the pixel layout (``bgra`` or ``bgr24``). No copy."""
+        tex = self._grab
+        if tex is None or not tex.hasRamImage():
+            tex = self.win.getScreenshot()
+            if tex is None:
+                raise RendererError("the renderer returned no picture")
+        comp = tex.getNumComponents()
+        fmt = {4: "bgra", 3: "bgr24"}.get(comp)
+        if fmt is None:
+            raise RendererError(f"the renderer gave {comp} colour channels, not 3 or 4")
+        return memoryview(tex.getRamImage()), tex.getXSize(), tex.getYSize(), fmt
+
+    def capture(self) -> np.ndarray:
+        """The last rendered picture as ``(H, W, 3)`` uint8 RGB, top row first."""
+        tex = self._grab
+        if tex is None or not tex.hasRamImage():
+            tex = self.win.getScreenshot()
+            if tex is None:
+                raise RendererError("the renderer returned no picture")
+        w, h, comp = tex.getXSize(), tex.getYSize(), tex.getNumComponents()
+        data = np.frombuffer(tex.getRamImage(), dtype=np.uint8)
+        # Panda keeps rows bottom first and channels as BGR(A).
+        return np.ascontiguousarray(data.reshape(h, w, comp)[::-1, :, 2::-1])
+
+    def project(self, point_core: np.ndarray) -> tuple[float, float] | None:
+        """Pixel ``(column, row)`` (row 0 at the top) where core point ``(3,)`` appears, or
+        None when it is outside the view."""
+        p = Point3(*to_panda(np.asarray(point_core, dtype=np.float64)))
+        rel = self.cam.getRelativePoint(self.render, p)
+        out = Point2()
+        if not self.lens.project(rel, out):
+            return None
+        w, h = self.win.getXSize(), self.win.getYSize()
+        return (out.x + 1.0) * 0.5 * w, (1.0 - out.y) * 0.5 * h
+
+    def screenshot_png(self, path: str | Path) -> Path:
+        """Write the last rendered picture to a PNG file."""
+        from motiontree.viewer.offscreen import write_png
+
+        return write_png(path, self.capture())
+
+    # -- the on-screen frame loop --------------------------------------------------------
+
+    def _frame_task(self, task: Any) -> Any:
+        now = time.perf_counter()
+        dt = 0.0 if self._last_start is None else now - self._last_start
+        self._last_start = now
+        if dt > 0:
+            inst = 1.0 / dt
+            self.fps = inst if self.fps == 0.0 else 0.9 * self.fps + 0.1 * inst
+        if self._gamepad is not None:
+            self._gamepad.poll(self.session)
+        # Other work: everything since last frame's growth ended, plus this frame's input.
+        other = 0.0 if self._last_plan_end is None else now - self._last_plan_end
+        other += time.perf_counter() - now
+        state = self.session.tick(dt, other)
+        self._last_plan_end = time.perf_counter()
+        self.draw(state)
+        if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
+            self.request_quit()
+        finished_early = state is None or state.report.reason != "budget"
+        if finished_early:
+            rest = self.session.interval_s - (time.perf_counter() - now)
+            if rest > 0:
+                time.sleep(rest)
+                self._last_plan_end += rest
+        return task.cont
+
+    def run_window(self) -> None:
+        """Run the on-screen loop until the player quits."""
+        self.taskMgr.run()
+
+    def close(self) -> None:
+        """Release the window and Panda3D's global state (another app may open after)."""
+        try:
+            self.destroy()
+        except Exception:  # noqa: BLE001  (tearing down a half-open window must not mask errors)
+            pass
+
+
+def set_window_title(app: ViewerApp, title: str) -> None:
+    """Rename the window (no-op offscreen)."""
+    if not app.offscreen:
+        props = WindowProperties()
+        props.setTitle(title)
+        app.win.requestProperties(props)

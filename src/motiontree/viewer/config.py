@@ -1,0 +1,134 @@
+"""Every default of the viewer: window, renderers, colours, avatar build, overlay, HUD, video.
+
+Glossary:
+- Sizes of things in the scene are metres; screen sizes are pixels; colours are linear RGBA in
+  [0, 1]; times are seconds (``_ms`` names are milliseconds).
+- Display module: a Panda3D rendering back end (``pandagl`` needs a GPU driver and a window
+  system, ``p3tinydisplay`` is pure software, ``p3headlessgl`` is OpenGL through EGL/Mesa).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+RGBA = tuple[float, float, float, float]
+
+
+def _kind_colours() -> dict[str, RGBA]:
+    return {
+        "wall": (0.72, 0.74, 0.80, 1.0),
+        "beam": (0.93, 0.72, 0.20, 1.0),
+        "table": (0.62, 0.44, 0.28, 1.0),
+        "leg": (0.45, 0.31, 0.20, 1.0),
+        "low": (0.28, 0.56, 0.72, 1.0),
+        "pillar": (0.62, 0.62, 0.66, 1.0),
+        "tree": (0.30, 0.55, 0.30, 1.0),
+        "water": (0.25, 0.45, 0.75, 1.0),
+    }
+
+
+@dataclass(frozen=True)
+class ViewerConfig:
+    """Defaults of the interactive program, the offscreen renderer and the demo."""
+
+    # Window and video size in pixels; 960 x 540 is small enough for software rendering at
+    # 30 fps and still shows the HUD sharply.
+    window_size: tuple[int, int] = (960, 540)
+    video_size: tuple[int, int] = (960, 540)
+    video_fps: int = 30
+    # Render this many times larger offscreen and average down (anti-aliasing for renderers
+    # without multisampling); 1 turns it off.
+    video_supersample: int = 2
+    video_quality: int = 6  # imageio-ffmpeg quality 1-10 (6: x264 crf 20)
+    video_preset: str = "veryfast"  # x264 speed preset: encoding keeps up with rendering
+    # Display modules tried in order.
+    onscreen_displays: tuple[str, ...] = ("pandagl", "p3tinydisplay")
+    offscreen_displays: tuple[str, ...] = ("p3tinydisplay", "p3headlessgl")
+    # The frame rate the planner's spare time is computed from (at least 15 fps).
+    min_fps: float = 30.0
+    # A real frame longer than this (a hiccup) advances the simulation by this much only.
+    max_dt_s: float = 0.1
+    # Offscreen runs grow the tree by a fixed test count per frame so the video is reproducible.
+    headless_tests: int = 200
+    # The demo: scene, how long the run may last, and how long to keep filming at the goal.
+    demo_scene: str = "builtin:obstacles"
+    demo_seconds: float = 75.0
+    demo_linger_s: float = 2.5
+    # Autopilot seed (reaction times).
+    seed: int = 0
+    # Command logs written by the record key: never an existing name.
+    record_pattern: str = "commands_{:03d}.jsonl"
+
+    # Look.
+    background: RGBA = (0.55, 0.66, 0.78, 1.0)
+    ambient: RGBA = (0.48, 0.49, 0.54, 1.0)
+    sun: RGBA = (0.78, 0.74, 0.66, 1.0)
+    sun_hpr_deg: tuple[float, float, float] = (-35.0, -58.0, 0.0)  # Panda heading, pitch, roll
+    fill: RGBA = (0.18, 0.20, 0.26, 1.0)
+    fill_hpr_deg: tuple[float, float, float] = (140.0, -30.0, 0.0)
+    kind_colours: dict[str, RGBA] = field(default_factory=_kind_colours)
+    other_kind_colour: RGBA = (0.70, 0.55, 0.60, 1.0)
+    floor_colours: tuple[RGBA, RGBA] = ((0.86, 0.84, 0.78, 1.0), (0.77, 0.75, 0.69, 1.0))
+    floor_line_colour: RGBA = (0.62, 0.60, 0.55, 1.0)
+    floor_tile_m: float = 1.0
+    surround_colour: RGBA = (0.36, 0.40, 0.36, 1.0)
+    surround_margin_m: float = 30.0
+    # Box tops are drawn this much darker than their sides, so from a high camera the floor
+    # of the corridors stands out against the tops of the walls.
+    box_top_shade: float = 0.80
+    # Boxes one can duck under (beams, table tops) are drawn see-through, so the avatar stays
+    # visible under them from a high camera.
+    duck_under_alpha: float = 0.55
+    # Boxes standing between the camera and the avatar are faded to this, as games do.
+    occluder_alpha: float = 0.4
+    goal_colour: RGBA = (0.20, 0.85, 0.35, 1.0)
+
+    # Camera: the designer camera keeps its direction and is moved along with the avatar
+    # (``camera_follow`` 0: stays put, 1: keeps the avatar where the designer's target is),
+    # smoothed over ``camera_smooth_s``; its field of view is the designer's times
+    # ``camera_zoom``. Moving without turning keeps "up the screen" exactly the rig's yaw.
+    camera_follow: float = 0.85
+    camera_zoom: float = 0.55
+    camera_smooth_s: float = 0.35
+    camera_focus_height_m: float = 0.9
+
+    # The avatar: a shirt, trousers and skin; capsule radii per body part, metres.
+    avatar_colour: RGBA = (0.88, 0.16, 0.14, 1.0)
+    trouser_colour: RGBA = (0.20, 0.24, 0.36, 1.0)
+    skin_colour: RGBA = (0.93, 0.76, 0.62, 1.0)
+    hair_colour: RGBA = (0.28, 0.18, 0.11, 1.0)
+    shadow_alpha: float = 0.45
+    shadow_radius_m: float = 0.42
+    radius_torso_m: float = 0.13
+    radius_hip_m: float = 0.09
+    radius_thigh_m: float = 0.075
+    radius_shin_m: float = 0.058
+    radius_foot_m: float = 0.045
+    radius_upper_arm_m: float = 0.052
+    radius_forearm_m: float = 0.044
+    radius_neck_m: float = 0.05
+    radius_head_m: float = 0.115
+    capsule_segments: int = 12
+
+    # Tree overlay: ghosts of sampled clip frames and future root positions.
+    max_ghosts: int = 14
+    ghost_bone_width_m: float = 0.035
+    ghost_colour: RGBA = (0.85, 0.90, 1.0, 0.16)
+    ghost_best_colour: RGBA = (0.55, 1.0, 0.60, 0.22)
+    max_points: int = 2500
+    point_size_m: float = 0.055
+    best_point_size_m: float = 0.12
+    best_colour: RGBA = (0.30, 1.0, 0.40, 1.0)
+    path_width_m: float = 0.05
+    point_alpha: float = 0.75
+    overlay_lift_m: float = 0.015  # above the floor, so points never fight it for depth
+
+    # HUD.
+    hud_scale: float = 0.048
+    hud_help: str = (
+        "arrows/WASD steer   0-4 strategy   T tree   P pause   N step   C camera   "
+        "G autopilot   R record   Q quit"
+    )
+
+
+VIEWER_DEFAULTS = ViewerConfig()

@@ -1,0 +1,202 @@
+"""Offscreen rendering: PNG stills and MP4 video of a run, without a display.
+
+Glossary:
+- Pictures are ``(H, W, 3)`` uint8 RGB arrays, top row first.
+- Supersampling: the buffer is ``k`` times the video size on each side and every ``k x k``
+  block of pixels is averaged into one (anti-aliasing for software renderers).
+- A headless demo is the autopilot run on the demo scene with a fixed test budget per frame,
+  so the same command renders the same video on the same machine.
+- Display modules: ``p3tinydisplay`` (software; needs the Debian package ``libx11-6``) is
+  tried first, then ``p3headlessgl`` (EGL with Mesa; ``libegl1 libgl1 libgl1-mesa-dri``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motiontree.errors import InputError
+from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
+from motiontree.viewer.session import Session
+
+
+def downsample(img: np.ndarray, k: int) -> np.ndarray:
+    """Average ``k x k`` pixel blocks of ``img (H k, W k, 3)`` uint8 into ``(H, W, 3)`` uint8."""
+    if k <= 1:
+        return img
+    h, w = img.shape[0] // k, img.shape[1] // k
+    # k * k strided adds are far faster than one sum over a reshaped (strided) block axis.
+    total = np.zeros((h, w, img.shape[2]), dtype=np.uint16)
+    for i in range(k):
+        for j in range(k):
+            total += img[i : h * k : k, j : w * k : k]
+    return ((total + (k * k) // 2) // (k * k)).astype(np.uint8)
+
+
+def write_png(path: str | Path, img: np.ndarray) -> Path:
+    """Write ``img (H, W, 3)`` uint8 RGB as a PNG file; returns the path."""
+    from panda3d.core import Filename, Texture
+
+    p = Path(path)
+    h, w = img.shape[:2]
+    tex = Texture("still")
+    tex.setup2dTexture(w, h, Texture.T_unsigned_byte, Texture.F_rgb)
+    tex.setRamImageAs(np.ascontiguousarray(img[::-1]).tobytes(), "RGB")
+    if not tex.write(Filename.fromOsSpecific(str(p))):
+        raise InputError("cannot write the picture", str(p))
+    return p
+
+
+@dataclass
+class RenderReport:
+    """What an offscreen render wrote and how long its parts took."""
+
+    path: Path
+    frames: int
+    summary: dict[str, Any]
+    display: str
+    size: tuple[int, int]
+    render_ms: list[float] = field(default_factory=list)
+    logic_ms: list[float] = field(default_factory=list)
+    capture_ms: list[float] = field(default_factory=list)
+
+    @staticmethod
+    def _mean(v: list[float]) -> float:
+        return float(np.mean(v)) if v else 0.0
+
+    @property
+    def mean_render_ms(self) -> float:
+        return self._mean(self.render_ms)
+
+    @property
+    def mean_logic_ms(self) -> float:
+        return self._mean(self.logic_ms)
+
+    @property
+    def mean_capture_ms(self) -> float:
+        return self._mean(self.capture_ms)
+
+
+def open_offscreen(session: Session, size: tuple[int, int],
+                   config: ViewerConfig = VIEWER_DEFAULTS) -> Any:
+    """A ``ViewerApp`` rendering ``session`` into an offscreen buffer of ``size`` pixels."""
+    from motiontree.viewer.app import ViewerApp
+
+    return ViewerApp(session, offscreen=True, size=size, config=config)
+
+
+def demo_session(
+    scene: Any = None,
+    graph: Any = "builtin:default",
+    strategy: int | str = 1,
+    config: ViewerConfig = VIEWER_DEFAULTS,
+    tests_per_frame: int | None = None,
+) -> Session:
+    """The demo's run: the autopilot on the demo scene, a fixed test budget per frame."""
+    return Session(
+        scene if scene is not None else config.demo_scene, graph, strategy,
+        min_fps=float(config.video_fps),
+        tests_per_frame=tests_per_frame if tests_per_frame is not None else config.headless_tests,
+        autopilot=True, seed=config.seed, config=config,
+    )
+
+
+def _video_writer(out: Path, size_in: tuple[int, int], size_out: tuple[int, int], pix_fmt: str,
+                  config: ViewerConfig) -> Any:
+    """An imageio-ffmpeg frame writer (primed) taking ``size_in`` frames of ``pix_fmt``
+    bottom row first, writing an H.264 MP4 of ``size_out``."""
+    import imageio_ffmpeg
+
+    filters = "vflip"
+    if tuple(size_in) != tuple(size_out):
+        filters += f",scale={size_out[0]}:{size_out[1]}:flags=area"
+    writer = imageio_ffmpeg.write_frames(
+        str(out), size_in, pix_fmt_in=pix_fmt, fps=config.video_fps,
+        quality=config.video_quality, macro_block_size=2, ffmpeg_log_level="error",
+        output_params=["-vf", filters, "-preset", config.video_preset],
+    )
+    writer.send(None)
+    return writer
+
+
+def render_run(
+    session: Session,
+    out: str | Path,
+    seconds: float,
+    config: ViewerConfig = VIEWER_DEFAULTS,
+    *,
+    size: tuple[int, int] | None = None,
+    supersample: int | None = None,
+    app: Any = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> RenderReport:
+    """Render ``session`` for up to ``seconds`` (stopping ``demo_linger_s`` after the goal) to
+    ``out``: ``.png`` writes one still of the last frame, anything else an MP4 video at the
+    config's frame rate.
+
+    ``size``: picture size (default the config's video size), rendered ``supersample`` times
+    larger. ``app``: an offscreen ``ViewerApp`` to reuse (its buffer size is the picture size,
+    no supersampling); otherwise one is opened and closed here. ``progress(frame, total)``
+    is called after every frame.
+    """
+    out = Path(out)
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise InputError(f"the run must last a positive time, got {seconds} s")
+    if not out.parent.is_dir():
+        raise InputError("no such folder", str(out.parent))
+    still = out.suffix.lower() == ".png"
+    own = app is None
+    if own:
+        k = max(1, int(supersample if supersample is not None else config.video_supersample))
+        w, h = size or config.video_size
+        app = open_offscreen(session, (w * k, h * k), config)
+    else:
+        k = 1
+        app.set_session(session)
+        w, h = app.win.getXSize(), app.win.getYSize()
+    app.fps = float(config.video_fps)
+    report = RenderReport(out, 0, {}, app.display_name, (w, h))
+    dt = 1.0 / config.video_fps
+    n_frames = max(1, int(round(seconds * config.video_fps)))
+    linger = int(round(config.demo_linger_s * config.video_fps))
+    writer = None
+    try:
+        after_goal = 0
+        for i in range(n_frames):
+            t0 = time.perf_counter()
+            app.advance(dt)
+            report.logic_ms.append((time.perf_counter() - t0) * 1e3)
+            if session.reached_t is not None:
+                after_goal += 1
+            last = i == n_frames - 1 or after_goal > linger
+            if not still or last:
+                report.render_ms.append(app.render_frame())
+                t1 = time.perf_counter()
+                if still:
+                    write_png(out, downsample(app.capture(), k))
+                else:
+                    # ffmpeg turns Panda's bottom-up BGR(A) rows into the video frame and
+                    # averages the supersampled pixels, in its own process.
+                    buf, bw, bh, fmt = app.raw_frame()
+                    if writer is None:
+                        writer = _video_writer(out, (bw, bh), (w, h), fmt, config)
+                    writer.send(buf)
+                report.capture_ms.append((time.perf_counter() - t1) * 1e3)
+            report.frames += 1
+            if progress is not None:
+                progress(i + 1, n_frames)
+            if last:
+                break
+    finally:
+        if writer is not None:
+            writer.close()
+        if own:
+            app.close()
+    report.summary = session.summary()
+    return report

@@ -1,0 +1,374 @@
+"""What the interactive program does each frame, without any drawing (no Panda3D here).
+
+Glossary:
+- Camera space: ``x`` right on the screen, ``y`` up the screen; the keys are the arrow keys and
+  WASD (``motiontree.control.input``). World vectors are ``(x, z)`` metres, +Y up.
+- Frame interval: ``1 / min_fps`` seconds (``min_fps`` at least 15). The planner's budget each
+  frame is the interval minus the frame's other work (drawing, input, this bookkeeping),
+  measured by the caller with ``time.perf_counter`` and passed to ``tick``; or, for
+  reproducible offscreen runs, a fixed number of feasibility tests (``tests_per_frame``).
+- Driver: the player's keys (or a stick), or the autopilot until the player presses a
+  direction key (then the player has the controls).
+- Manual camera: ``C`` walks through the scene's cameras one after the other and then back to
+  automatic switching; while a camera is chosen by hand, commands are read in its frame.
+- Recording: commands go to a new numbered JSON-lines file (never an existing one), with
+  frames and times counted from the moment recording started.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motiontree.control import (
+    AUTOPILOT_DEFAULTS,
+    CONTROL_DEFAULTS,
+    Autopilot,
+    BudgetSpec,
+    CommandRecord,
+    ControlConfig,
+    Controller,
+    FrameState,
+    frame_budget,
+    keys_to_command,
+    run_headless,
+    stick_to_command,
+    write_commands,
+)
+from motiontree.errors import InputError
+from motiontree.planner import ChoiceStats, Planner, get_strategy
+from motiontree.scene.collision import CollisionWorld
+from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
+
+DIRECTION_KEY_NAMES: tuple[str, ...] = ("up", "down", "left", "right", "w", "a", "s", "d")
+
+
+def next_free_path(folder: str | Path, pattern: str) -> Path:
+    """The first ``folder / pattern.format(n)`` (n = 1, 2, ...) that does not exist yet,
+    created empty so no one else takes it."""
+    d = Path(folder)
+    for n in range(1, 100_000):
+        p = d / pattern.format(n)
+        try:
+            with open(p, "x", encoding="utf-8"):
+                return p
+        except FileExistsError:
+            continue
+    raise InputError(f"no free file name of the form {pattern!r} left", str(d))
+
+
+@dataclass(frozen=True)
+class FrameStats:
+    """The planner's share of one frame, for the HUD."""
+
+    deterministic: bool
+    budget_s: float  # the time granted (0 for a test budget)
+    budget_tests: int  # the tests granted (0 for a time budget)
+    used_s: float
+    used_tests: int
+
+
+class Session:
+    """The avatar, its planner and controller, the driver, the camera choice and recording.
+
+    ``scene``/``graph``: objects or specs (``builtin:obstacles``, a file). ``strategy`` 0-4 or a
+    name. ``min_fps`` (>= 15) sets the frame interval. ``tests_per_frame``: a fixed test budget
+    (reproducible) instead of the spare time. ``autopilot``: start with the simulated player
+    steering. ``stats``: a ``ChoiceStats`` for strategies 3 and 4 (learnt from an autopilot run
+    when needed and not given). ``record_dir``: where command logs go.
+    """
+
+    def __init__(
+        self,
+        scene: Any,
+        graph: Any = "builtin:default",
+        strategy: int | str = 1,
+        *,
+        min_fps: float = VIEWER_DEFAULTS.min_fps,
+        tests_per_frame: int | None = None,
+        autopilot: bool = False,
+        seed: int = VIEWER_DEFAULTS.seed,
+        stats: ChoiceStats | None = None,
+        record_dir: str | Path = ".",
+        planner_config: Any = None,
+        control_config: ControlConfig = CONTROL_DEFAULTS,
+        config: ViewerConfig = VIEWER_DEFAULTS,
+    ) -> None:
+        from motiontree.graph import load_graph
+        from motiontree.scene import load_scene
+
+        if not (math.isfinite(min_fps) and min_fps >= control_config.min_fps):
+            raise InputError(f"the frame rate must be at least {control_config.min_fps:g} fps, "
+                             f"got {min_fps:g}")
+        self.scene = load_scene(scene) if isinstance(scene, str) else scene
+        self.graph = load_graph(graph) if isinstance(graph, str) else graph
+        self.config = config
+        self.control_config = control_config
+        self.planner_config = planner_config
+        self.min_fps = float(min_fps)
+        self.interval_s = 1.0 / self.min_fps
+        self.tests_per_frame = tests_per_frame
+        self.seed = seed
+        self.stats = stats
+        self.record_dir = Path(record_dir)
+        self.world = CollisionWorld(self.scene.boxes, self.scene.bounds)
+        strat = get_strategy(strategy)
+        if strat.needs_stats and self.stats is None:
+            self.stats = self.learn_stats()
+        planner = Planner(self.graph, self.world, planner_config, strategy=strat,
+                          stats=self.stats)
+        self.controller = Controller(self.graph, self.scene, planner, control_config)
+        self.autopilot: Autopilot | None = (
+            Autopilot(self.scene, AUTOPILOT_DEFAULTS, np.random.default_rng(seed))
+            if autopilot else None
+        )
+        self.keys: set[str] = set()
+        self.stick = np.zeros(2, dtype=np.float64)
+        self.paused = False
+        self._pending_steps = 0
+        self.manual_camera: int | None = None
+        self._manual_visited = 0
+        self.recording_path: Path | None = None
+        self._records: list[CommandRecord] = []
+        self._record_start: tuple[int, float] = (0, 0.0)
+        self.last: FrameState | None = None
+        self.last_stats: FrameStats | None = None
+        self.message = ""
+        self._message_until = -1.0
+        self.frames = 0
+        self._tree_sum = 0
+        self.reached_t: float | None = None
+
+    # -- state ---------------------------------------------------------------------------
+
+    @property
+    def planner(self) -> Planner:
+        return self.controller.planner
+
+    @property
+    def strategy(self) -> Any:
+        return self.planner.strategy
+
+    @property
+    def deterministic(self) -> bool:
+        return self.tests_per_frame is not None
+
+    @property
+    def t(self) -> float:
+        return self.controller.t
+
+    @property
+    def view_camera(self) -> int:
+        """Index of the camera the picture is taken from (the hand-picked one, if any)."""
+        if self.manual_camera is not None:
+            return self.manual_camera
+        return self.controller.rig.active
+
+    @property
+    def mean_tree_size(self) -> float:
+        return self._tree_sum / self.frames if self.frames else 0.0
+
+    def say(self, text: str, seconds: float = 2.5) -> None:
+        """Show ``text`` on the HUD for ``seconds`` of simulation time."""
+        self.message = text
+        self._message_until = self.t + seconds
+
+    def current_message(self) -> str:
+        return self.message if self.t <= self._message_until else ""
+
+    # -- input ---------------------------------------------------------------------------
+
+    def press(self, key: str) -> None:
+        """A direction key went down (names as in ``DIRECTION_KEY_NAMES``)."""
+        k = key.lower()
+        if k not in DIRECTION_KEY_NAMES:
+            return
+        self.keys.add(k)
+        if self.autopilot is not None:
+            self.autopilot = None
+            self.say("you have the controls")
+
+    def release(self, key: str) -> None:
+        self.keys.discard(key.lower())
+
+    def set_stick(self, x: float, y: float) -> None:
+        """Left stick deflection (``x`` right, ``y`` up, each in [-1, 1]); a real deflection
+        takes the controls from the autopilot like a key does."""
+        cmd = stick_to_command(x, y, self.control_config.stick_deadzone)
+        self.stick = cmd
+        if self.autopilot is not None and np.any(cmd != 0.0):
+            self.autopilot = None
+            self.say("you have the controls")
+
+    def command(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The player's camera-space command ``(2,)`` and the keys that make it."""
+        if self.keys:
+            keys = tuple(sorted(self.keys))
+            return keys_to_command(keys), keys
+        return self.stick.copy(), ()
+
+    def toggle_autopilot(self) -> None:
+        if self.autopilot is None:
+            self.autopilot = Autopilot(self.scene, AUTOPILOT_DEFAULTS,
+                                       np.random.default_rng(self.seed + self.frames))
+            self.keys.clear()
+            self.say("autopilot steering; any arrow key takes over")
+        else:
+            self.autopilot = None
+            self.say("you have the controls")
+
+    def toggle_pause(self) -> None:
+        self.paused = not self.paused
+        self._pending_steps = 0
+
+    def step_once(self) -> None:
+        """While paused, let exactly one more frame run."""
+        if self.paused:
+            self._pending_steps += 1
+
+    def cycle_camera(self) -> None:
+        """Next camera by hand; after the last one, back to automatic switching."""
+        rig = self.controller.rig
+        n = rig.n_cameras
+        if n <= 1:
+            self.say("this scene has one camera")
+            return
+        if self.manual_camera is None:
+            self.manual_camera = (rig.active + 1) % n
+            self._manual_visited = 1
+        elif self._manual_visited >= n - 1:
+            self.manual_camera = None
+            self.say("cameras: automatic")
+            return
+        else:
+            self.manual_camera = (self.manual_camera + 1) % n
+            self._manual_visited += 1
+        self.say(f"camera {rig.names[self.manual_camera]} (by hand; C again to go on)")
+
+    # -- strategies ----------------------------------------------------------------------
+
+    def learn_stats(self) -> ChoiceStats:
+        """Choice statistics from one autopilot run through this scene (strategies 3, 4)."""
+        res = run_headless(
+            self.scene, self.graph, 1, BudgetSpec(interval_s=1.0 / 30.0,
+                                                  tests=self.config.headless_tests),
+            autopilot=True, seconds=self.config.demo_seconds, seed=self.seed,
+            planner_config=self.planner_config, control_config=self.control_config,
+        )
+        return ChoiceStats.from_choices(res.choices, self.graph.clipset.names, self.scene.bounds)
+
+    def set_strategy(self, key: int | str) -> None:
+        """Grow the tree with another strategy from now on (the tree starts over at the clip
+        playing now)."""
+        strat = get_strategy(key)
+        if strat.number == self.strategy.number:
+            return
+        if strat.needs_stats and self.stats is None:
+            self.stats = self.learn_stats()
+        old = self.planner
+        new = Planner(self.graph, self.world, self.planner_config, strategy=strat,
+                      stats=self.stats)
+        try:
+            new.reset(old.root_clip, old.root_pose)
+        except ValueError:
+            self.say(f"cannot switch to strategy {strat.number} here")
+            return
+        self.controller.planner = new
+        self.say(f"strategy {strat.number}: {strat.name}")
+
+    # -- recording -----------------------------------------------------------------------
+
+    def toggle_recording(self) -> Path | None:
+        """Start recording (returns the new file's path) or stop and write it (returns it)."""
+        if self.recording_path is None:
+            self.record_dir.mkdir(parents=True, exist_ok=True)
+            self.recording_path = next_free_path(self.record_dir, self.config.record_pattern)
+            self._records = []
+            self.say(f"recording commands to {self.recording_path.name}")
+            return self.recording_path
+        return self.stop_recording()
+
+    def stop_recording(self) -> Path | None:
+        """Write the records so far (if recording) and stop; returns the file written."""
+        path = self.recording_path
+        if path is None:
+            return None
+        write_commands(path, self._records)
+        self.recording_path = None
+        self.say(f"wrote {len(self._records)} frames of commands to {path.name}")
+        return path
+
+    # -- the frame -----------------------------------------------------------------------
+
+    def tick(self, dt_s: float, other_work_s: float = 0.0) -> FrameState | None:
+        """Run one frame ``dt_s`` seconds after the last (fixed frames use the interval), with
+        ``other_work_s`` seconds of the frame already spent elsewhere. Returns what to draw,
+        or None while paused."""
+        if self.paused:
+            if self._pending_steps <= 0:
+                return None
+            self._pending_steps -= 1
+            dt_s = self.interval_s
+        ctrl = self.controller
+        first = ctrl.last is None
+        dt = 0.0 if first else min(max(float(dt_s), 0.0), self.config.max_dt_s)
+        t_next = 0.0 if first else (
+            ctrl.frame * self.interval_s if self.deterministic else ctrl.t + dt
+        )
+        if self.deterministic and not first:
+            dt = self.interval_s
+        if self.manual_camera is not None:
+            ctrl.rig.select(self.manual_camera)
+        if self.autopilot is not None:
+            keys = self.autopilot.decide(t_next, ctrl.ground_pose[:2], ctrl.rig.active_yaw).keys
+            cmd = keys_to_command(keys)
+        else:
+            cmd, keys = self.command()
+        camera_name = ctrl.rig.active_name
+        budget = frame_budget(self.interval_s, other_work_s, tests=self.tests_per_frame,
+                              min_fps=self.control_config.min_fps)
+        state = ctrl.step(cmd, budget, dt)
+        rep = state.report
+        self.last_stats = FrameStats(
+            self.deterministic,
+            0.0 if self.deterministic else float(getattr(budget, "seconds", 0.0)),
+            int(self.tests_per_frame or 0),
+            rep.time_s,
+            rep.tests,
+        )
+        if self.recording_path is not None:
+            if not self._records:
+                self._record_start = (state.frame, state.t)
+            f0, t0 = self._record_start
+            self._records.append(CommandRecord(
+                state.frame - f0, state.t - t0, (float(cmd[0]), float(cmd[1])), tuple(keys),
+                camera_name,
+            ))
+        self.frames += 1
+        self._tree_sum += state.tree_size
+        if self.reached_t is None and self.scene.goal_reached(float(state.root[0]),
+                                                              float(state.root[2])):
+            self.reached_t = state.t
+            self.say(f"goal reached after {state.t:.1f} s", 4.0)
+        self.last = state
+        return state
+
+    def summary(self) -> dict[str, Any]:
+        """What the run did: goal, time, forced stops, mean tree size, frames."""
+        return {
+            "scene": getattr(self.scene, "source", "") or getattr(self.scene, "name", ""),
+            "strategy": self.strategy.number,
+            "strategy_name": self.strategy.name,
+            "frames": self.frames,
+            "sim_seconds": self.t,
+            "reached_goal": self.reached_t is not None,
+            "time_to_goal_s": self.reached_t,
+            "forced_stops": int(self.controller.forced_stops),
+            "mean_tree_size": self.mean_tree_size,
+            "budget": (f"{self.tests_per_frame} tests per frame" if self.deterministic
+                       else f"spare time of a {self.interval_s * 1e3:.1f} ms frame"),
+        }
