@@ -483,3 +483,15 @@ def boxes_and_segments(draw: st.DrawFn):
     eye = draw(core_points(10.0))
     point = draw(core_points(10.0))
     return np.concatenate((lo, lo + size)), eye, point
+
+
+# experiments
+@st.composite
+def frame_budget_args(draw: st.DrawFn) -> tuple[float, float, float]:
+    """``(interval_ms, render_ms, tests_per_ms)`` of a valid experiment frame budget: the
+    render cost below the interval, up to the experiments' 100 ms frames."""
+    interval = draw(st.floats(1.0, 100.0, allow_nan=False))
+    render = draw(st.floats(0.0, interval, allow_nan=False, exclude_max=True))
+    rate = draw(st.floats(0.01, 5000.0, allow_nan=False))
+    return interval, render, rate
+
