@@ -37,7 +37,7 @@ def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) 
     return t
 
 
-def _play_window(session: Any, seconds: float | None = None) -> None:
+def _play_window(session: Any, title: str, seconds: float | None = None) -> None:
     from motiontree.viewer.app import ViewerApp
 
     viewer = ViewerApp(session)
@@ -46,7 +46,8 @@ def _play_window(session: Any, seconds: float | None = None) -> None:
         viewer.run_window()
     finally:
         viewer.close()
-    Console().print(_summary_table("motiontree play", session.summary(), []))
+    extra = [("renderer", viewer.display_name), ("frame rate", f"{viewer.mean_fps:.1f} fps")]
+    Console().print(_summary_table(title, session.summary(), extra))
 
 
 @app.command("play")
@@ -70,6 +71,7 @@ def play(
     """Steer the avatar in a window: arrows/WASD relative to the camera, the tree drawn live."""
     from motiontree.planner import ChoiceStats
     from motiontree.viewer.app import display_available
+    from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
     from motiontree.viewer.session import Session
 
     if not display_available():
@@ -77,8 +79,8 @@ def play(
                          "'motiontree demo --headless' renders a video instead")
     the_stats = ChoiceStats.load(stats) if stats is not None else None
     session = Session(scene, graph, _strategy(strategy), min_fps=fps, stats=the_stats,
-                      autopilot=autopilot, record_dir=record_dir)
-    _play_window(session)
+                      autopilot=autopilot, record_dir=record_dir, intro=CFG.play_intro)
+    _play_window(session, "motiontree play")
 
 
 @app.command("demo")
@@ -102,9 +104,10 @@ def demo(
     console = Console(stderr=True)
     if not headless and out is None and display_available():
         session = Session(CFG.demo_scene, "builtin:default", _strategy(strategy),
-                          min_fps=CFG.min_fps, autopilot=True, seed=CFG.seed)
+                          min_fps=CFG.min_fps, autopilot=True, seed=CFG.seed,
+                          intro=CFG.demo_intro)
         try:
-            _play_window(session, seconds)
+            _play_window(session, "motiontree demo", seconds)
             return
         except RendererError as exc:
             console.print(f"note: {exc}; rendering a video instead")

@@ -60,7 +60,7 @@ _LIT_GAMMA = {"p3tinydisplay": 0.5}
 DISPLAY_PACKAGES = {
     "pandagl": "libgl1 libgl1-mesa-dri libx11-6",
     "p3tinydisplay": "libx11-6",
-    "p3headlessgl": "libegl1 libgl1 libgl1-mesa-dri",
+    "p3headlessgl": "libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri",
 }
 
 
@@ -83,7 +83,6 @@ def _prc(offscreen: bool, size: tuple[int, int], title: str) -> str:
         "sync-video #f",
         "show-frame-rate-meter #f",
         "want-pstats #f",
-        "textures-power-2 none",
         "model-cache-dir",
         "print-pipe-types #f",
         "notify-level warning",
@@ -168,6 +167,7 @@ class ViewerApp(ShowBase):
         self.world = self.render.attachNewNode("world")
         self.fps = 0.0
         self.render_ms: list[float] = []
+        self.frame_s: list[float] = []  # on screen: wall-clock time of each frame
         self.quit_requested = False
         # On screen: quit by itself after this much simulation time (None: run until quit).
         self.stop_after_s: float | None = None
@@ -331,7 +331,8 @@ class ViewerApp(ShowBase):
                 self.avatar.update(state.joints)
                 self.level.fade_occluders(self._eye, self._sight_points(state.joints))
             self.level.update(state.t)
-            if self.overlay.visible:
+            every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
+            if self.overlay.visible and state.frame % max(1, every) == 0:
                 self.overlay.update(s.planner.snapshot())
         names = s.controller.rig.names
         self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
@@ -400,6 +401,7 @@ class ViewerApp(ShowBase):
         dt = 0.0 if self._last_start is None else now - self._last_start
         self._last_start = now
         if dt > 0:
+            self.frame_s.append(dt)
             inst = 1.0 / dt
             self.fps = inst if self.fps == 0.0 else 0.9 * self.fps + 0.1 * inst
         if self._gamepad is not None:
@@ -419,6 +421,11 @@ class ViewerApp(ShowBase):
                 time.sleep(rest)
                 self._last_plan_end += rest
         return task.cont
+
+    @property
+    def mean_fps(self) -> float:
+        """Frames per second on screen so far (0 before the second frame)."""
+        return len(self.frame_s) / sum(self.frame_s) if self.frame_s else 0.0
 
     def run_window(self) -> None:
         """Run the on-screen loop until the player quits."""

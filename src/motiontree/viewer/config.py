@@ -54,6 +54,11 @@ class ViewerConfig:
     demo_scene: str = "builtin:obstacles"
     demo_seconds: float = 75.0
     demo_linger_s: float = 2.5
+    # The line shown for the first seconds of a run.
+    intro_s: float = 5.0
+    demo_intro: str = ("The autopilot steers to the green goal. Dots: where the look-ahead "
+                       "tree can take the avatar; green: the branch it will take.")
+    play_intro: str = "Arrows or WASD steer, relative to the camera. Reach the green goal."
     # Autopilot seed (reaction times).
     seed: int = 0
     # Command logs written by the record key: never an existing name.
@@ -115,12 +120,15 @@ class ViewerConfig:
     ghost_bone_width_m: float = 0.035
     ghost_colour: RGBA = (0.85, 0.90, 1.0, 0.16)
     ghost_best_colour: RGBA = (0.55, 1.0, 0.60, 0.22)
-    max_points: int = 2500
+    max_points: int = 1500
     point_size_m: float = 0.055
     best_point_size_m: float = 0.12
     best_colour: RGBA = (0.30, 1.0, 0.40, 1.0)
     path_width_m: float = 0.05
-    point_alpha: float = 0.75
+    point_alpha: float = 0.7
+    # On screen the overlay is rebuilt every this many frames (it costs the planner time);
+    # offscreen video rebuilds it every frame.
+    overlay_every_frames: int = 2
     overlay_lift_m: float = 0.015  # above the floor, so points never fight it for depth
 
     # HUD.

@@ -47,14 +47,15 @@ def status_lines(session: Any, fps: float, camera_name: str) -> list[str]:
 def badge_text(session: Any) -> str:
     """Top-right status: recording, paused, autopilot or goal reached."""
     parts = []
+    if session.reached_t is not None:
+        parts.append(f"GOAL in {session.reached_t:.1f} s")
     if session.recording_path is not None:
         parts.append(f"REC {session.recording_path.name}")
     if session.paused:
         parts.append("PAUSED (N: one frame)")
     if session.autopilot is not None:
-        parts.append("AUTOPILOT - arrows/WASD take over")
-    elif session.reached_t is not None:
-        parts.append(f"GOAL in {session.reached_t:.1f} s")
+        keys = "+".join(session.autopilot_keys) or "no key"
+        parts.append(f"AUTOPILOT holds {keys} - arrows/WASD take over")
     return "\n".join(parts)
 
 
@@ -74,21 +75,31 @@ class Hud:
         )
         self.message = OnscreenText(
             text="", parent=app.a2dTopCenter if hasattr(app, "a2dTopCenter") else app.aspect2d,
-            pos=(0.0, -0.42), scale=s * 1.15, fg=(1.0, 1.0, 1.0, 1.0), shadow=_SHADOW,
-            align=TextNode.ACenter, mayChange=True,
+            pos=(0.0, -0.36), scale=s * 1.1, fg=(1.0, 1.0, 1.0, 1.0), shadow=_SHADOW,
+            bg=_PANEL_BG, align=TextNode.ACenter, wordwrap=34, mayChange=True,
         )
         self.help = OnscreenText(
             text=config.hud_help, parent=app.a2dBottomCenter, pos=(0.0, 0.04), scale=s * 0.8,
             fg=(0.92, 0.92, 0.9, 1.0), shadow=_SHADOW, bg=_PANEL_BG, align=TextNode.ACenter,
             mayChange=True,
         )
-        for t in (self.panel, self.badge, self.help):
+        for t in (self.panel, self.badge, self.message, self.help):
             t.textNode.setCardAsMargin(0.5, 0.5, 0.3, 0.2)
 
     def update(self, session: Any, fps: float, camera_name: str) -> None:
-        self.panel.setText("\n".join(status_lines(session, fps, camera_name)))
-        self.badge.setText(badge_text(session))
-        self.message.setText(session.current_message())
+        texts = (
+            (self.panel, "\n".join(status_lines(session, fps, camera_name))),
+            (self.badge, badge_text(session)),
+            (self.message, session.current_message()),
+        )
+        for node, text in texts:
+            # Laying out text costs; most frames change only a number or nothing.
+            if node.getText() != text:
+                node.setText(text)
+                if not text:
+                    node.hide()
+                else:
+                    node.show()
 
     @property
     def text(self) -> str:

@@ -103,7 +103,7 @@ def demo_session(
         scene if scene is not None else config.demo_scene, graph, strategy,
         min_fps=float(config.video_fps),
         tests_per_frame=tests_per_frame if tests_per_frame is not None else config.headless_tests,
-        autopilot=True, seed=config.seed, config=config,
+        autopilot=True, seed=config.seed, config=config, intro=config.demo_intro,
     )
 
 

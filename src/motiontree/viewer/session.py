@@ -79,7 +79,8 @@ class Session:
     name. ``min_fps`` (>= 15) sets the frame interval. ``tests_per_frame``: a fixed test budget
     (reproducible) instead of the spare time. ``autopilot``: start with the simulated player
     steering. ``stats``: a ``ChoiceStats`` for strategies 3 and 4 (learnt from an autopilot run
-    when needed and not given). ``record_dir``: where command logs go.
+    when needed and not given). ``record_dir``: where command logs go. ``intro``: a line
+    the HUD shows for the first seconds.
     """
 
     def __init__(
@@ -94,6 +95,7 @@ class Session:
         seed: int = VIEWER_DEFAULTS.seed,
         stats: ChoiceStats | None = None,
         record_dir: str | Path = ".",
+        intro: str = "",
         planner_config: Any = None,
         control_config: ControlConfig = CONTROL_DEFAULTS,
         config: ViewerConfig = VIEWER_DEFAULTS,
@@ -127,6 +129,7 @@ class Session:
             if autopilot else None
         )
         self.keys: set[str] = set()
+        self.autopilot_keys: tuple[str, ...] = ()  # what the autopilot held last frame
         self.stick = np.zeros(2, dtype=np.float64)
         self.paused = False
         self._pending_steps = 0
@@ -142,6 +145,8 @@ class Session:
         self.frames = 0
         self._tree_sum = 0
         self.reached_t: float | None = None
+        if intro:
+            self.say(intro, config.intro_s)
 
     # -- state ---------------------------------------------------------------------------
 
@@ -325,6 +330,7 @@ class Session:
             ctrl.rig.select(self.manual_camera)
         if self.autopilot is not None:
             keys = self.autopilot.decide(t_next, ctrl.ground_pose[:2], ctrl.rig.active_yaw).keys
+            self.autopilot_keys = tuple(keys)
             cmd = keys_to_command(keys)
         else:
             cmd, keys = self.command()
