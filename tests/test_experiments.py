@@ -200,6 +200,7 @@ def test_tree_size_command_writes_csv_config_and_plot(recording, stats_file, tmp
     for r in rows:
         assert r["mode"] == "path" and r["budget"] == "tests"
         assert float(r["mean_tree_size"]) > 0 and float(r["std_tree_size"]) >= 0
+        assert 0.0 <= float(r["kept_at_reroot"]) <= 1.0
         frames = int(r["frames"])
         assert frames == int(math.floor(run.commands[-1].t / (float(r["interval_ms"]) / 1e3)
                                         + 1e-9)) + 1

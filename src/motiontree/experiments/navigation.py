@@ -115,6 +115,8 @@ class ReplayResult:
     """Per-frame numbers of one replay; arrays are ``(F,)`` over the frames run."""
 
     tree_size: np.ndarray  # int64 nodes after the frame's growth
+    added: np.ndarray  # int64 nodes the frame's growth added
+    changed: np.ndarray  # bool: a clip ended this frame (the tree was re-rooted or rebuilt)
     tests: np.ndarray  # int64 feasibility tests of the frame's growth
     grow_s: np.ndarray  # float64 seconds the growth took (0 under a test budget)
     reason: np.ndarray  # int8 why growth stopped: 0 budget, 1 empty (cut-off), 2 full
@@ -130,6 +132,17 @@ class ReplayResult:
     @property
     def frames(self) -> int:
         return int(self.tree_size.shape[0])
+
+    def kept_at_reroot(self) -> float:
+        """Mean share of the tree that survived the clip changes: nodes left after re-rooting
+        over nodes the frame before (NaN without a clip change)."""
+        k = np.flatnonzero(self.changed[1:]) + 1
+        prev = self.tree_size[k - 1].astype(np.float64)
+        ok = prev > 0
+        if not ok.any():
+            return float("nan")
+        kept = (self.tree_size[k] - self.added[k]).astype(np.float64)
+        return float(np.mean(kept[ok] / prev[ok]))
 
 
 def record_navigation(
@@ -289,6 +302,8 @@ def replay(
     if stop_frame is not None:
         n = min(n, stop_frame + 1)
     size = np.zeros(n, dtype=np.int64)
+    added = np.zeros(n, dtype=np.int64)
+    changed = np.zeros(n, dtype=bool)
     tests = np.zeros(n, dtype=np.int64)
     grow_s = np.zeros(n, dtype=np.float64)
     reason = np.zeros(n, dtype=np.int8)
@@ -306,6 +321,8 @@ def replay(
         other = time.perf_counter() - t0
         st = ctrl.step(cmd, budget.for_frame(other), step_s)
         size[k] = st.tree_size
+        added[k] = st.report.nodes_added
+        changed[k] = st.clip_changed
         tests[k] = st.report.tests
         grow_s[k] = st.report.time_s
         reason[k] = _REASON_CODES[st.report.reason]
@@ -325,7 +342,8 @@ def replay(
     if progress is not None:
         progress(n, n)
     return ReplayResult(
-        size[:m], tests[:m], grow_s[:m], reason[:m], ts[:m], root[:m], clip[:m], cmd_w[:m],
+        size[:m], added[:m], changed[:m], tests[:m], grow_s[:m], reason[:m], ts[:m], root[:m],
+        clip[:m], cmd_w[:m],
         reached, int(ctrl.forced_stops), path is None or ctrl.forced_stops == 0, ctrl,
     )
 

@@ -8,6 +8,9 @@ Glossary:
   cut-off (``PlannerConfig.max_depth``) or was a dead end; ``frac_full``: share stopped by the
   node capacity (``PlannerConfig.max_nodes``). Either one near 1 means the tree size measures
   the limit, not the strategy.
+- ``kept_at_reroot``: mean share of the tree that survives a clip change (the chosen child's
+  subtree over the whole tree): a strategy that grows the branch that will be chosen keeps
+  more of its work, which is what makes one tree larger than another under the same budget.
 - CSV columns (``COLUMNS``): the first seven are the ones Fig. 9 needs; the rest say under what
   budget and limits the numbers were made.
 """
@@ -31,8 +34,8 @@ from motiontree.planner import ChoiceStats, PlannerConfig, get_strategy
 COLUMNS: tuple[str, ...] = (
     "strategy", "interval_ms", "mode", "budget", "mean_tree_size", "std_tree_size", "frames",
     "strategy_name", "timing", "render_ms", "tests_per_ms", "tests_per_frame", "mean_tests",
-    "max_tree_size", "frac_cutoff", "frac_full", "max_depth", "max_nodes", "reached_goal",
-    "forced_stops", "path_kept", "wall_s",
+    "max_tree_size", "frac_cutoff", "frac_full", "kept_at_reroot", "max_depth", "max_nodes",
+    "reached_goal", "forced_stops", "path_kept", "wall_s",
 )
 _INT = {"strategy", "frames", "tests_per_frame", "max_tree_size", "max_depth", "max_nodes",
         "forced_stops"}
@@ -104,6 +107,7 @@ def run_one(
         "max_tree_size": int(res.tree_size.max()),
         "frac_cutoff": float(np.mean(res.reason == 1)),
         "frac_full": float(np.mean(res.reason == 2)),
+        "kept_at_reroot": res.kept_at_reroot(),
         "max_depth": cfg.max_depth,
         "max_nodes": cfg.max_nodes,
         "reached_goal": bool(res.reached_goal),
