@@ -467,6 +467,30 @@ def aabb_rows_and_boxes(draw: st.DrawFn, max_rows: int = 12, max_boxes: int = 6)
     return cols, boxes
 
 
+# graph build
+@st.composite
+def window_clouds(draw: st.DrawFn, max_frames: int = 14, max_joints: int = 5):
+    """A short take's joint positions ``(F, J, 3)`` metres (a body-sized cloud drifting on
+    the ground) and a window length ``K`` (at most ``F``)."""
+    n_frames = draw(st.integers(3, max_frames))
+    n_joints = draw(st.integers(1, max_joints))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    body = rng.normal(scale=0.3, size=(1, n_joints, 3)) + np.array([0.0, 1.0, 0.0])
+    drift = np.cumsum(rng.normal(scale=0.05, size=(n_frames, 1, 3)), axis=0)
+    drift[..., 1] *= 0.2
+    wobble = rng.normal(scale=0.02, size=(n_frames, n_joints, 3))
+    return body + drift + wobble, draw(st.integers(1, n_frames))
+
+
+def ground_motions() -> st.SearchStrategy[tuple[float, float, float]]:
+    """A rigid motion on the ground ``(theta, tx, tz)``: radians, metres."""
+    return st.tuples(
+        st.floats(-math.pi, math.pi, allow_nan=False),
+        st.floats(-20.0, 20.0, allow_nan=False),
+        st.floats(-20.0, 20.0, allow_nan=False),
+    )
+
+
 # viewer
 def core_points(bound: float = 50.0) -> st.SearchStrategy[np.ndarray]:
     """A point ``(3,)`` float64 in core axes (+Y up), metres."""

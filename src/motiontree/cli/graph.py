@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from rich.table import Table
 from motiontree.cli._app import app
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, check_spec, load_graph
+from motiontree.graph.build import BUILD_DEFAULTS, build_from_takes, summary_lines, write_spec
 
 graph_app = typer.Typer(
     help="Check, show and export motion graphs (a TOML spec file or builtin:default).",
@@ -100,4 +102,61 @@ def export(
         out.write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot write: {exc.strerror}", path=str(out)) from None
+    typer.echo(f"wrote {out}")
+
+
+def _scale_option(text: str) -> str | float:
+    if text == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(
+            f"--scale must be 'auto' or a positive number (metres per unit), got {text!r}"
+        )
+    return value
+
+
+@graph_app.command("build")
+def build(
+    takes: list[Path] = typer.Argument(..., help="BVH takes, all on one skeleton."),
+    out: Path = typer.Option(..., "--out", help="Graph spec TOML file to write."),
+    fps: float = typer.Option(
+        BUILD_DEFAULTS.fps, "--fps", help="Frame rate every take is resampled to."
+    ),
+    scale: str = typer.Option(
+        str(BUILD_DEFAULTS.scale), "--scale", help="Metres per BVH unit, or auto."
+    ),
+    threshold: float = typer.Option(
+        BUILD_DEFAULTS.threshold_m,
+        "--threshold",
+        help="Largest pose distance for a transition, metres.",
+    ),
+    min_clip_s: float = typer.Option(
+        BUILD_DEFAULTS.min_clip_s, "--min-clip-s", help="Shortest clip, seconds."
+    ),
+    blend_s: float = typer.Option(
+        BUILD_DEFAULTS.blend_s, "--blend-s", help="Blend length of transitions, seconds."
+    ),
+    name: str = typer.Option("", "--name", help="Graph name (default: the file name)."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing --out file."),
+) -> None:
+    """Build a motion graph from BVH takes (pose distance, cuts, blended transitions, largest
+    strongly connected component) and write it as a graph spec."""
+    if out.exists() and not force:
+        raise InputError("exists; pass --force to overwrite it", path=str(out))
+    config = replace(
+        BUILD_DEFAULTS,
+        fps=fps,
+        scale=_scale_option(scale),
+        threshold_m=threshold,
+        min_clip_s=min_clip_s,
+        blend_s=blend_s,
+    )
+    result = build_from_takes(takes, config, name=name or out.stem)
+    for line in summary_lines(result):
+        typer.echo(line)
+    write_spec(result, out, force=force)
     typer.echo(f"wrote {out}")
