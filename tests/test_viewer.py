@@ -16,7 +16,7 @@ from hypothesis import given, settings
 
 from motiontree.control import camera_to_world, read_commands
 from motiontree.viewer.app import RendererError, ViewerApp, _pick_pipe
-from motiontree.viewer.avatar import body_part
+from motiontree.viewer.avatar import body_part, bone_segments
 from motiontree.viewer.coords import from_panda, to_panda
 from motiontree.viewer.geometry import box_arrays
 from motiontree.viewer.hud import status_lines
@@ -120,6 +120,20 @@ def test_body_parts_from_common_joint_names():
     }
     for name, part in cases.items():
         assert body_part(name) == part, name
+
+
+def test_long_neck_is_drawn_mostly_as_chest():
+    """A skeleton whose chest joint links straight to the head gets an upper-chest piece and
+    a short neck; a real neck joint keeps one neck piece."""
+    names = ["Hips", "Spine", "Head", "Head_End"]
+    parents = np.array([-1, 0, 1, 2])
+    long = np.array([[0, 1.0, 0], [0, 1.2, 0], [0, 1.55, 0], [0, 1.7, 0]])
+    short = long.copy()
+    short[1, 1] = 1.45
+    parts = [(j, t0, t1, p.part) for j, t0, t1, p in bone_segments(parents, names, long)]
+    assert (2, 0.0, 0.65, "torso") in parts and (2, 0.55, 1.0, "neck") in parts
+    parts = [(j, p.part) for j, _, _, p in bone_segments(parents, names, short)]
+    assert parts == [(1, "torso"), (2, "neck"), (3, "head")]
 
 
 def test_downsample_averages_blocks():

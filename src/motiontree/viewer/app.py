@@ -200,7 +200,8 @@ class ViewerApp(ShowBase):
         gamma = _LIT_GAMMA.get(self.display_name, 1.0)
         self.level = SceneNodes(session.scene, self.world, cfg, gamma)
         clips = session.graph.clipset.clips
-        self.avatar = Avatar(self.world, clips[0].parents, clips[0].joint_names, cfg, gamma)
+        self.avatar = Avatar(self.world, clips[0].parents, clips[0].joint_names, cfg, gamma,
+                             rest=np.asarray(clips[0].positions[0], dtype=np.float64))
         self.overlay = TreeOverlay(self.world, session.graph.clipset, self.viewer_config)
         if not hasattr(self, "hud"):
             self.hud = Hud(self, self.viewer_config)

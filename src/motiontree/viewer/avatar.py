@@ -40,19 +40,21 @@ class BonePart:
 def body_part(child_name: str) -> str:
     """The body part of the bone ending at the joint named ``child_name``."""
     n = child_name.lower().replace("_", "").replace(" ", "")
+    # Joint names say where a bone starts (BVH names a joint after the bone leaving it), so
+    # the bone ending at "LeftForeArm" is the upper arm, the one ending at "ltibia" the thigh.
     rules = (
         (("headend", "headtop", "headsite"), "head"),
-        (("forearm", "lowerarm", "elbow"), "upper_arm"),
+        (("forearm", "lowerarm", "elbow", "radius", "ulna"), "upper_arm"),
         (("handend", "finger", "thumb", "index", "handsite"), "hand"),
         (("hand", "wrist"), "forearm"),
         (("toe", "ball"), "foot"),
         (("foot", "ankle"), "shin"),
-        (("upleg", "hipjoint", "thigh", "hip"), "hip"),
-        (("leg", "knee", "shin"), "thigh"),
+        (("upleg", "hipjoint", "thigh", "hip", "femur"), "hip"),
+        (("leg", "knee", "shin", "tibia"), "thigh"),
         (("shoulder", "clavicle", "collar"), "collar"),
-        (("arm",), "shoulder"),
+        (("arm", "humerus"), "shoulder"),
         (("head",), "neck"),
-        (("spine", "back", "chest", "neck", "torso", "abdomen"), "torso"),
+        (("spine", "back", "chest", "neck", "torso", "abdomen", "thorax"), "torso"),
     )
     for keys, part in rules:
         if any(k in n for k in keys):
@@ -60,12 +62,11 @@ def body_part(child_name: str) -> str:
     return "limb"
 
 
-def bone_parts(joint_names: Sequence[str], config: ViewerConfig = VIEWER_DEFAULTS
-               ) -> list[BonePart]:
-    """The drawing of each bone, indexed by its child joint (index 0, the root, is unused)."""
+def part_table(config: ViewerConfig = VIEWER_DEFAULTS) -> dict[str, BonePart]:
+    """How each body part is drawn."""
     c = config
     shirt, trousers, skin = c.avatar_colour, c.trouser_colour, c.skin_colour
-    table = {
+    return {
         "torso": BonePart("torso", c.radius_torso_m * 1.15, c.radius_torso_m * 0.8, shirt),
         "collar": BonePart("collar", c.radius_upper_arm_m * 1.2, c.radius_upper_arm_m * 1.2,
                            shirt),
@@ -82,15 +83,50 @@ def bone_parts(joint_names: Sequence[str], config: ViewerConfig = VIEWER_DEFAULT
         "head": BonePart("head", c.radius_head_m * 0.88, c.radius_head_m, skin),
         "limb": BonePart("limb", c.radius_forearm_m, c.radius_forearm_m, shirt),
     }
+
+
+def bone_parts(joint_names: Sequence[str], config: ViewerConfig = VIEWER_DEFAULTS
+               ) -> list[BonePart]:
+    """The drawing of each bone, indexed by its child joint (index 0, the root, is unused)."""
+    table = part_table(config)
     return [table[body_part(n)] for n in joint_names]
 
 
-def _side_joints(joint_names: Sequence[str], word: str) -> tuple[int, int] | None:
-    """Indices of the left and right joints whose names end in ``word`` (e.g. ``Arm``)."""
-    low = [n.lower() for n in joint_names]
-    left = [i for i, n in enumerate(low) if n in (f"left{word}", f"l{word}")]
-    right = [i for i, n in enumerate(low) if n in (f"right{word}", f"r{word}")]
-    return (left[0], right[0]) if left and right else None
+def bone_segments(parents: np.ndarray, joint_names: Sequence[str],
+                  rest: np.ndarray | None = None, config: ViewerConfig = VIEWER_DEFAULTS
+                  ) -> list[tuple[int, float, float, BonePart]]:
+    """The pieces to draw: ``(child joint, t0, t1, part)``, the stretch ``t0..t1`` of the bone
+    from the joint's parent to it. A neck longer than ``neck_max_m`` in the ``rest (J, 3)``
+    pose (skeletons with no neck joint, whose chest joint links straight to the head) is
+    drawn as upper chest for most of its length and neck for the rest."""
+    parts = bone_parts(joint_names, config)
+    torso = part_table(config)["torso"]
+    out: list[tuple[int, float, float, BonePart]] = []
+    for j in range(len(parents)):
+        p = int(parents[j])
+        if p < 0:
+            continue
+        part = parts[j]
+        long_neck = (part.part == "neck" and rest is not None
+                     and float(np.linalg.norm(rest[j] - rest[p])) > config.neck_max_m)
+        if long_neck:
+            out.append((j, 0.0, 0.65, torso))
+            out.append((j, 0.55, 1.0, part))
+        else:
+            out.append((j, 0.0, 1.0, part))
+    return out
+
+
+def _side_joints(joint_names: Sequence[str], words: Sequence[str]) -> tuple[int, int] | None:
+    """Indices of the left and right joints named side + one of ``words`` (``LeftArm``,
+    ``lhumerus``, ...), trying the words in order."""
+    low = [n.lower().replace("_", "") for n in joint_names]
+    for word in words:
+        left = [i for i, n in enumerate(low) if n in (f"left{word}", f"l{word}")]
+        right = [i for i, n in enumerate(low) if n in (f"right{word}", f"r{word}")]
+        if left and right:
+            return left[0], right[0]
+    return None
 
 
 class Avatar:
@@ -106,22 +142,24 @@ class Avatar:
         joint_names: Sequence[str],
         config: ViewerConfig = VIEWER_DEFAULTS,
         lit_gamma: float = 1.0,
+        rest: np.ndarray | None = None,
     ) -> None:
         self.config = config
         self.parents = np.asarray(parents, dtype=np.int64)
         self.root = parent.attachNewNode("avatar")
-        self.parts = bone_parts(joint_names, config)
-        self.bones = np.array([j for j in range(len(self.parents)) if self.parents[j] >= 0])
-        self.is_head = np.array([self.parts[j].part == "head" for j in self.bones])
-        self._shoulders = _side_joints(joint_names, "arm")
-        self._hips = _side_joints(joint_names, "upleg") or _side_joints(joint_names, "hipjoint")
+        segs = bone_segments(self.parents, joint_names, rest, config)
+        self.bones = np.array([s[0] for s in segs], dtype=np.int64)
+        self._t = np.array([(s[1], s[2]) for s in segs], dtype=np.float64).reshape(-1, 2)
+        self.parts = [s[3] for s in segs]
+        self.is_head = np.array([p.part == "head" for p in self.parts])
+        self._shoulders = _side_joints(joint_names, ("arm", "humerus", "upperarm"))
+        self._hips = _side_joints(joint_names, ("upleg", "hipjoint", "femur", "thigh"))
         seg = config.capsule_segments
         cyl = make_mesh("bone", *_with_normals(cylinder_arrays(seg)))
         sph = make_mesh("joint", *_with_normals(sphere_arrays(seg)))
         self._pieces: list[tuple[NodePath, NodePath, NodePath]] = []
-        for j in self.bones:
-            part = self.parts[j]
-            holder = self.root.attachNewNode(f"bone_{j}")
+        for k, part in enumerate(self.parts):
+            holder = self.root.attachNewNode(f"bone_{self.bones[k]}_{k}")
             holder.setColor(*lit(np.array(part.colour), lit_gamma))
             body = holder.attachNewNode(cyl.makeCopy())
             cap_a = holder.attachNewNode(sph.makeCopy())
@@ -146,15 +184,17 @@ class Avatar:
     def update(self, joints_core: np.ndarray) -> None:
         """Pose the figure from world joint positions ``(J, 3)`` float64 metres, core axes."""
         p = to_panda(np.asarray(joints_core, dtype=np.float64))
-        a = p[self.parents[self.bones]]
-        b = p[self.bones]
+        start = p[self.parents[self.bones]]
+        bone = p[self.bones] - start
+        a = start + self._t[:, :1] * bone
+        b = start + self._t[:, 1:] * bone
         axis = b - a
         length = np.linalg.norm(axis, axis=1)
         unit = axis / np.maximum(length, 1e-9)[:, None]
         side = self._side_vectors(p, unit)
         front = np.cross(side, unit)
-        for k, j in enumerate(self.bones):
-            part = self.parts[j]
+        for k in range(len(self.bones)):
+            part = self.parts[k]
             body, cap_a, cap_b = self._pieces[k]
             if length[k] < 1e-6:
                 body.hide()

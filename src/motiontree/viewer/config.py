@@ -114,6 +114,8 @@ class ViewerConfig:
     radius_neck_m: float = 0.05
     radius_head_m: float = 0.115
     capsule_segments: int = 12
+    # A neck bone longer than this is mostly upper chest (see ``avatar.bone_segments``).
+    neck_max_m: float = 0.16
 
     # Tree overlay: ghosts of sampled clip frames and future root positions.
     max_ghosts: int = 14
