@@ -4,7 +4,8 @@ Glossary:
 - Success: the fraction of a planner's problems whose goal was reached within the time limit.
 - Time ratio: time to the goal over the optimal time (optimal length / walking speed); only
   reached problems have one. 1 is walking the optimal grid path at walking speed.
-- Planners appear in the order of ``evaluate.PLANNERS``; maps in the order given.
+- Planners appear in the order of ``evaluate.PLANNERS``; evaluations (one per results file,
+  labelled by the name of the folder holding it) in the order given.
 
 Matplotlib runs on the Agg backend (no display).
 """
@@ -20,6 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
+from matplotlib import ticker  # noqa: E402
 
 from motiontree.experiments.evaluate import PLANNERS, read_results  # noqa: E402
 
@@ -44,11 +46,12 @@ def _ratio(v: str) -> float:
 
 
 def _load(results: Sequence[str | Path]) -> list[tuple[str, list[dict[str, str]]]]:
+    """Each results file's rows, labelled by its folder's name (one evaluation per folder)."""
     out = []
     for path in results:
         rows = read_results(path)
-        name = rows[0]["map"] if rows else Path(path).parent.name
-        out.append((Path(name).stem, rows))
+        label = Path(path).resolve().parent.name or (Path(rows[0]["map"]).stem if rows else "")
+        out.append((label, rows))
     return out
 
 
@@ -68,7 +71,9 @@ def plot_success(results: Sequence[str | Path], path: str | Path) -> Path:
         ax.bar(x + (k - (len(maps) - 1) / 2) * width, rates, width,
                label=f"{name} ({n})")
     ax.set_xticks(x, planners)
-    ax.set_ylim(0, 1.05)
+    # Head room above the bars for the legend.
+    ax.set_ylim(0, 1.3 if len(maps) > 1 else 1.05)
+    ax.set_yticks([0.0, 0.25, 0.5, 0.75, 1.0])
     ax.set_ylabel("goal reached")
     ax.set_title("success rate per planner (problems per map in brackets)", fontsize=9)
     ax.grid(axis="y", alpha=0.3)
@@ -106,6 +111,9 @@ def plot_time_ratio(results: Sequence[str | Path], path: str | Path) -> Path:
                           linewidth=1.5)
     ax.set_xticks(np.arange(len(planners)), planners)
     ax.set_yscale("log")
+    ax.yaxis.set_major_locator(ticker.LogLocator(base=10.0, subs=(1.0, 1.5, 2.0, 3.0, 5.0)))
+    ax.yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+    ax.yaxis.set_minor_formatter(ticker.NullFormatter())
     ax.set_ylabel("time / optimal time")
     ax.axhline(1.0, color="grey", linewidth=0.8, linestyle=":")
     ax.set_title("time ratio of reached problems (dots), median (bar)", fontsize=9)

@@ -203,7 +203,7 @@ def collision_frames(trajectory: dict[str, np.ndarray], boxes: np.ndarray,
         for r in range(0, len(lo), rows):
             a0, a1 = lo[r : r + rows, None, :], hi[r : r + rows, None, :]
             inter = (a0 < b[None, :, 3:]) & (b[None, :, :3] < a1)
-            hit[r : r + rows] = inter.all(axis=2).any(axis=1)
+            hit[r : r + rows] = np.any(np.all(inter, axis=2), axis=1)
     bd = np.asarray(bounds, dtype=np.float64).reshape(4)
     out = (lo[:, 0] < bd[0]) | (lo[:, 2] < bd[1]) | (hi[:, 0] > bd[2]) | (hi[:, 2] > bd[3])
     return hit, out
