@@ -448,6 +448,12 @@ def test_cli_evaluates_two_problems_end_to_end(tmp_path, monkeypatch, capsys):
     code, _, err = _run_cli(monkeypatch, capsys, *args)
     assert code == 2 and err.startswith("error:") and "--force" in err
     assert len(err.strip().splitlines()) == 1
+    # Several evaluations side by side, from their CSVs alone.
+    code, _, err = _run_cli(monkeypatch, capsys, "evaluate-plots", str(out / "results.csv"),
+                            str(out / "results.csv"), "--prefix", str(tmp_path / "both"))
+    assert code == 0, err
+    for name in ("both_success.png", "both_time_ratio.png"):
+        assert (tmp_path / name).stat().st_size > 0
 
 
 def test_evaluation_is_deterministic_whatever_the_worker_count(tmp_path):

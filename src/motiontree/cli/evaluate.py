@@ -55,19 +55,18 @@ def evaluate_cmd(
                                         "over the buckets (default 20)."),
     bucket: int | None = typer.Option(None, "--bucket", help="Only the problems of this bucket "
                                       "(all of them unless --problems)."),
-    planners: str = typer.Option(",".join(("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3",
-                                           "fmt4")), "--planners",
-                                 help="Comma-separated: canned, greedy, fmt0 ... fmt4."),
+    planners: str | None = typer.Option(None, "--planners", help="Comma-separated, from "
+                                        "canned, greedy, fmt0 ... fmt4 (default all)."),
     budget_tests: int | None = typer.Option(None, "--budget-tests", help="Planner budget: "
                                             "feasibility tests per frame (default 200; "
                                             "deterministic)."),
     budget_ms: float | None = typer.Option(None, "--budget-ms", help="Planner budget: "
                                            "milliseconds per frame (depends on the machine)."),
-    interval_ms: float = typer.Option(1000.0 / 30.0, "--interval-ms",
-                                      help="Frame interval (at most 66.7 ms)."),
-    time_limit: float = typer.Option(90.0, "--time-limit", help="Simulated seconds per run; "
-                                     "problems longer than a 2.5th of it at walking speed are "
-                                     "skipped."),
+    interval_ms: float | None = typer.Option(None, "--interval-ms", help="Frame interval "
+                                             "(default 33.3 ms, at most 66.7 ms)."),
+    time_limit: float | None = typer.Option(None, "--time-limit", help="Simulated seconds per "
+                                            "run (default 90); problems longer than a 2.5th "
+                                            "of it at walking speed are skipped."),
     workers: int = typer.Option(1, "--workers", help="Processes running problems in parallel."),
     seed: int = typer.Option(0, "--seed", help="Seed of the problem choice and the autopilot."),
     out: Path = typer.Option(..., "--out", help="Folder for results.csv, summary.csv, "
@@ -93,19 +92,22 @@ def evaluate_cmd(
         raise InputError(f"--problems must be at least 1, got {problems}")
     if cell is not None and not (math.isfinite(cell) and cell > 0):
         raise InputError(f"--cell must be a positive number of metres, got {cell}")
+    d = EVALUATE_DEFAULTS
     tests = budget_tests if budget_tests is not None else (
-        None if budget_ms is not None else EVALUATE_DEFAULTS.budget_tests)
+        None if budget_ms is not None else d.budget_tests)
+    interval = interval_ms if interval_ms is not None else d.interval_ms
     try:
-        BudgetSpec(interval_s=interval_ms / 1e3, tests=tests,
+        BudgetSpec(interval_s=interval / 1e3, tests=tests,
                    budget_s=None if budget_ms is None else budget_ms / 1e3)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     config = replace(
-        EVALUATE_DEFAULTS,
-        cell_m=cell if cell is not None else EVALUATE_DEFAULTS.cell_m,
-        planners=parse_planners(planners),
-        budget_tests=tests, budget_ms=budget_ms, interval_ms=interval_ms,
-        time_limit_s=time_limit, workers=workers, seed=seed,
+        d,
+        cell_m=cell if cell is not None else d.cell_m,
+        planners=parse_planners(planners) if planners is not None else d.planners,
+        budget_tests=tests, budget_ms=budget_ms, interval_ms=interval,
+        time_limit_s=time_limit if time_limit is not None else d.time_limit_s,
+        workers=workers, seed=seed,
     )
     check_output_dir(out, force)
     plan = plan_evaluation(str(map_path), str(scen_path), config, bucket=bucket, count=problems)
