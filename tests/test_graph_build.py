@@ -408,6 +408,16 @@ def test_cmu_graph_walks_the_maze_to_the_goal(cmu_build, tmp_path):
     assert math.isfinite(s["time_to_goal_s"])
 
 
+def test_takes_that_never_loop_are_refused(tmp_path):
+    """A take that matches itself nowhere (a walk coming to a stop) gives no graph the avatar
+    could keep playing: an input error saying what to try, and no spec written."""
+    stop = tmp_path / "stop.bvh"
+    write_bvh(library.builtin_motions()["walk_stop"], stop)
+    with pytest.raises(InputError, match="no transition joins the clips into a loop") as err:
+        build_from_takes([stop])
+    assert "--threshold" in str(err.value) and "\n" not in str(err.value)
+
+
 def test_bad_settings_are_refused():
     """A blend longer than the shortest clip, or a non-positive threshold, is an input error."""
     with pytest.raises(InputError, match="blend"):

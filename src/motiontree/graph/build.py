@@ -634,9 +634,9 @@ def build_from_takes(
 ) -> GraphBuild:
     """Build a motion graph from BVH takes (see the module glossary).
 
-    Raises ``InputError`` for unreadable takes, takes on different skeletons, bad settings, or
-    when no clip at all can be cut (too little motion for ``min_clip_s``, or no transition
-    below the threshold so that nothing loops).
+    Raises ``InputError`` for unreadable takes, takes on different skeletons, bad settings,
+    when no clip at all can be cut (too little motion for ``min_clip_s``), or when no
+    transition below the threshold joins the clips into a loop.
     """
     from motiontree.graph.validate import graph_problems
 
@@ -726,6 +726,12 @@ def build_from_takes(
         else:
             why = "cut off (a separate group, no way to or from the rest)"
         dropped.append((clips[c].name, why))
+    if not any(e.source in kept_set and e.target in kept_set for e in edges):
+        raise InputError(
+            f"no transition joins the clips into a loop ({cands.pairs} candidate transitions "
+            f"below --threshold {config.threshold_m:g} m): the avatar would stop at the end of "
+            "its first clip; try a larger --threshold, a shorter --min-clip-s or more takes"
+        )
     new_index = {int(c): n for n, c in enumerate(keep)}
     kept_clips = [clips[int(c)] for c in keep]
     kept_edges = [
