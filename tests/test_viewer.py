@@ -102,7 +102,7 @@ def test_occluders_find_every_box_a_sight_line_passes_through(case):
         assert hit
     if hit:
         d = point - eye
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             t0, t1 = (box[:3] - eye) / d, (box[3:] - eye) / d
         lo = np.where(d == 0, -np.inf, np.minimum(t0, t1)).max()
         hi = np.where(d == 0, np.inf, np.maximum(t0, t1)).min()

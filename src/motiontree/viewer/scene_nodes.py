@@ -78,7 +78,7 @@ def occluders(boxes: np.ndarray, eye: np.ndarray, points: np.ndarray) -> np.ndar
     d = np.asarray(points, dtype=np.float64).reshape(1, -1, 3) - e  # (1, P, 3)
     lo = boxes[:, None, :3]
     hi = boxes[:, None, 3:]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inv = 1.0 / d
         t0 = (lo - e) * inv
         t1 = (hi - e) * inv
