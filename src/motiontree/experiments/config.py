@@ -48,7 +48,10 @@ class CalibrationConfig:
 
     # A deadline of this much per frame while replaying the start of the navigation.
     budget_ms: float = 2.0
-    seconds: float = 12.0  # simulation time replayed
+    seconds: float = 6.0  # simulation time replayed
+    # The replay is repeated and the median rate kept: on a shared machine single runs
+    # differ by tens of per cent.
+    repeats: int = 5
     strategy: int = 1
     # Growth must not stop early for the depth cut-off: calibration runs with this cut-off.
     max_depth: int = 64

@@ -358,8 +358,10 @@ def calibrate_tests_per_ms(
     """Feasibility tests per millisecond of growth on this machine, end to end (priorities,
     heap, tests, node writes): the start of the navigation replayed under a deadline.
 
-    Only frames whose growth ran out of time count (not those stopped by the capacity).
-    Returns ``{"tests_per_ms", "frames", "tests", "grow_ms", ...}`` for the configuration file.
+    Only frames whose growth ran out of time count (not those stopped by the capacity). The
+    replay is repeated ``config.repeats`` times and the median rate is kept. Returns
+    ``{"tests_per_ms", "repeats_tests_per_ms", "frames", "tests", "grow_ms", ...}`` for the
+    configuration file.
     """
     from dataclasses import replace
 
@@ -371,16 +373,23 @@ def calibrate_tests_per_ms(
     # The first replay compiles and warms caches; only the second is measured.
     replay(scene, graph, Navigation(cmds[:30], nav.clip_path, nav.source),
            strategy=config.strategy, budget=budget, mode=mode, planner_config=pc)
-    res = replay(scene, graph, nav, strategy=config.strategy, budget=budget, mode=mode,
-                 planner_config=pc, stop_at_goal=False)
-    ok = res.reason == _REASON_CODES["budget"]
-    tests = int(res.tests[ok].sum())
-    grow_ms = float(res.grow_s[ok].sum()) * 1e3
-    if tests == 0 or grow_ms <= 0:
-        raise InputError("calibration measured no growth; give --tests-per-ms")
+    rates, frames, tests, grow_ms = [], 0, 0, 0.0
+    for _ in range(max(1, config.repeats)):
+        res = replay(scene, graph, nav, strategy=config.strategy, budget=budget, mode=mode,
+                     planner_config=pc, stop_at_goal=False)
+        ok = res.reason == _REASON_CODES["budget"]
+        n = int(res.tests[ok].sum())
+        ms = float(res.grow_s[ok].sum()) * 1e3
+        if n == 0 or ms <= 0:
+            raise InputError("calibration measured no growth; give --tests-per-ms")
+        rates.append(n / ms)
+        frames += int(ok.sum())
+        tests += n
+        grow_ms += ms
     return {
-        "tests_per_ms": tests / grow_ms,
-        "frames": int(ok.sum()),
+        "tests_per_ms": float(np.median(rates)),
+        "repeats_tests_per_ms": rates,
+        "frames": frames,
         "frames_total": res.frames,
         "tests": tests,
         "grow_ms": grow_ms,
