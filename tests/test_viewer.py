@@ -297,6 +297,18 @@ def test_recording_writes_new_numbered_logs_and_never_overwrites(viewer, tmp_pat
     assert recs[-1].keys == ("up",) and recs[-1].command == (0.0, 1.0)
 
 
+def test_closing_the_window_writes_the_recording_and_ends_the_loop(viewer, tmp_path):
+    """Closing the window (ShowBase's user exit) stops the loop like Q, writing a recording
+    in progress, instead of ending the process."""
+    viewer.set_session(_session(record_dir=tmp_path))
+    viewer.messenger.send("r")
+    _run(viewer, 4)
+    viewer.userExit()
+    assert viewer.quit_requested
+    assert len(read_commands(tmp_path / "commands_001.jsonl")) == 4
+    viewer.quit_requested = False
+
+
 # -- overlay and HUD -------------------------------------------------------------------
 
 

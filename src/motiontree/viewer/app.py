@@ -254,6 +254,15 @@ class ViewerApp(ShowBase):
         if path is not None and self.session.recording_path is None:
             print(f"wrote {path}")
 
+    def windowEvent(self, win: Any) -> None:  # noqa: N802  (ShowBase API)
+        """A resized window gets its field of view recomputed on the next frame."""
+        ShowBase.windowEvent(self, win)
+        self._view_index = -1
+
+    def userExit(self) -> None:  # noqa: N802  (ShowBase API)
+        """Closing the window ends the loop like Q does (ShowBase would exit the process)."""
+        self.request_quit()
+
     def request_quit(self) -> None:
         """Stop the frame loop (writes a recording in progress first)."""
         path = self.session.stop_recording()
