@@ -285,11 +285,13 @@ def plot(
     folder: Path = typer.Argument(..., help="A folder written by an experiment command."),
     scene: str | None = typer.Option(None, "--scene", help="Scene for positions and stills "
                                      "(default: the one in the configuration file)."),
+    figures: Path | None = typer.Option(None, "--figures", help="For a folder of 'experiment "
+                                        "all': also copy the report's figures here."),
 ) -> None:
     """Redraw the figures of an experiment folder from its saved CSVs."""
     from motiontree.experiments.suite import replot
 
-    written = replot(folder, scene)
+    written = replot(folder, scene, figures)
     Console().print(f"written: {', '.join(str(p) for p in written)}")
 
 

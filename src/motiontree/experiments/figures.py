@@ -48,9 +48,32 @@ def read_table(path: str | Path) -> list[dict[str, str]]:
 
 
 def _save(fig: Figure, out: str | Path) -> Path:
+    """Write ``fig`` as a PNG with a 256-colour palette: plots have few colours, and the
+    palette keeps the committed figures small."""
+    import io
+
+    from PIL import Image
+
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=_DPI)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=_DPI, format="png")
+    buf.seek(0)
+    with Image.open(buf) as img:
+        img.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
+            out, format="PNG", optimize=True)
+    return out
+
+
+def shrink_png(src: str | Path, out: str | Path) -> Path:
+    """Copy the picture ``src`` to ``out`` as a 256-colour PNG (rendered stills for the docs)."""
+    from PIL import Image
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with Image.open(src) as img:
+        img.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
+            out, format="PNG", optimize=True)
     return out
 
 

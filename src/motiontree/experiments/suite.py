@@ -9,7 +9,8 @@ Glossary:
   neither limit is reached, with real and with frame-locked timing; and the last two again with
   statistics counted from the evaluated run itself (``choice_stats_self.json``).
 - Figures for the report: ``tree_size_default.png``, ``tree_size_unsaturated.png``,
-  ``positions.png`` (slow machine, no cut-off), ``positions_default.png``, ``versatile.png``.
+  ``positions.png`` (slow machine, no cut-off), ``positions_default.png``, ``versatile.png``
+  and, when the viewer could render offscreen, ``versatile_render_<obstacle>.png``.
 """
 
 from __future__ import annotations
@@ -164,7 +165,7 @@ def run_suite(
 def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None) -> list[Path]:
     """The report's figures from a suite folder's CSVs, into ``suite_dir/figures`` (and copied
     into ``figures_dir``)."""
-    from motiontree.experiments.figures import plot_tree_size_panels
+    from motiontree.experiments.figures import plot_tree_size_panels, shrink_png
 
     root = Path(suite_dir)
     titles = {r.folder: r.title for r in REGIMES}
@@ -188,6 +189,9 @@ def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(root / sub / src_name, target)
         written.append(target)
+    # The viewer's rendered stills of the passes, when it could render here.
+    for src in sorted((root / "versatile").glob("render_*.png")):
+        written.append(shrink_png(src, fig_dir / f"versatile_{src.name}"))
     if figures_dir is not None:
         dest = Path(figures_dir)
         dest.mkdir(parents=True, exist_ok=True)
@@ -211,9 +215,10 @@ def _config_scene(folder: Path, scene: str | None) -> Any:
     raise InputError("no scene in the configuration file; give --scene", str(folder))
 
 
-def replot(folder: str | Path, scene: str | None = None) -> list[Path]:
+def replot(folder: str | Path, scene: str | None = None,
+           figures_dir: str | Path | None = None) -> list[Path]:
     """Redraw every figure an experiment left in ``folder`` from its CSVs (a suite folder:
-    the report's figures too)."""
+    the report's figures too, also copied into ``figures_dir`` when given)."""
     from motiontree.experiments.figures import plot_positions, plot_tree_size, plot_versatile
 
     root = Path(folder)
@@ -221,7 +226,7 @@ def replot(folder: str | Path, scene: str | None = None) -> list[Path]:
         raise InputError("is not a folder", str(root))
     written: list[Path] = []
     if (root / "suite.json").is_file():
-        return report_figures(root)
+        return report_figures(root, figures_dir)
     if (root / "tree_size.csv").is_file():
         written.append(plot_tree_size(root / "tree_size.csv", root / "tree_size.png"))
     if (root / "positions.csv").is_file():
