@@ -56,18 +56,25 @@ class _Bars:
         self.runs = self.bar.add_task("starting", total=1)
         self.frames = self.bar.add_task("frames", total=1)
 
+        # Bars only on a terminal: piped output gets the results, not a trail of redraws.
+        self.live = _console.is_terminal
+
     def __enter__(self) -> _Bars:
-        self.bar.start()
+        if self.live:
+            self.bar.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.bar.stop()
+        if self.live:
+            self.bar.stop()
 
     def on_run(self, done: int, total: int, label: str) -> None:
-        self.bar.update(self.runs, completed=done, total=max(total, 1), description=label)
+        if self.live:
+            self.bar.update(self.runs, completed=done, total=max(total, 1), description=label)
 
     def progress(self, frame: int, total: int) -> None:
-        self.bar.update(self.frames, completed=frame, total=max(total, 1))
+        if self.live:
+            self.bar.update(self.frames, completed=frame, total=max(total, 1))
 
 
 def _tree_size_table(rows: list[dict[str, Any]]) -> Table:
