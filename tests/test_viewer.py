@@ -404,6 +404,15 @@ def test_still_of_a_run(viewer, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_offscreen_runs_render_the_same_pictures(viewer, tmp_path):
+    """With the test budget, the same run renders the same picture twice (the video is
+    reproducible)."""
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    render_run(_session(autopilot=True), a, 1.0, app=viewer)
+    render_run(_session(autopilot=True), b, 1.0, app=viewer)
+    assert a.read_bytes() == b.read_bytes()
+
+
 def test_unknown_display_module_is_a_one_line_error():
     """When no display module can start, the error names what was tried and what it needs."""
     with pytest.raises(RendererError) as err:

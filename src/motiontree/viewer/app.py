@@ -29,6 +29,7 @@ import numpy as np
 from direct.showbase.ShowBase import ShowBase
 from panda3d.core import (
     AntialiasAttrib,
+    CullBinManager,
     GraphicsOutput,
     GraphicsPipeSelection,
     ModifierButtons,
@@ -36,7 +37,6 @@ from panda3d.core import (
     Point2,
     Point3,
     Texture,
-    WindowProperties,
     loadPrcFileData,
 )
 
@@ -154,6 +154,11 @@ class ViewerApp(ShowBase):
             self._grab = Texture("frame")
             self.win.addRenderTexture(self._grab, GraphicsOutput.RTMCopyRam)
         self.disableMouse()
+        # Opaque geometry in scene-graph order, not sorted by render state: state order
+        # follows object addresses, and where two capsule caps meet at a joint it would
+        # decide the depth ties differently from run to run (the video must repeat exactly).
+        bins = CullBinManager.getGlobalPtr()
+        bins.setBinType(bins.findBin("opaque"), CullBinManager.BT_unsorted)
         self.setBackgroundColor(*config.background)
         if not offscreen:
             self.render.setAntialias(AntialiasAttrib.MMultisample)
@@ -448,10 +453,3 @@ class ViewerApp(ShowBase):
         except Exception:  # noqa: BLE001  (tearing down a half-open window must not mask errors)
             pass
 
-
-def set_window_title(app: ViewerApp, title: str) -> None:
-    """Rename the window (no-op offscreen)."""
-    if not app.offscreen:
-        props = WindowProperties()
-        props.setTitle(title)
-        app.win.requestProperties(props)

@@ -17,11 +17,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from panda3d.core import LMatrix4f, NodePath, TransparencyAttrib
+from panda3d.core import LMatrix4f, NodePath
 
 from motiontree.viewer.config import RGBA, VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
-from motiontree.viewer.geometry import cylinder_arrays, disc_arrays, make_mesh, sphere_arrays
+from motiontree.viewer.geometry import (
+    cylinder_arrays,
+    disc_arrays,
+    make_mesh,
+    sphere_arrays,
+    translucent,
+)
 from motiontree.viewer.scene_nodes import lit
 
 _SHOE: RGBA = (0.14, 0.13, 0.15, 1.0)
@@ -175,11 +181,8 @@ class Avatar:
         cols[0, 3] = self.config.shadow_alpha
         cols[1:, 3] = 0.0
         node = parent.attachNewNode(make_mesh("shadow", v, t, colours=cols))
-        node.setTransparency(TransparencyAttrib.MAlpha)
         node.setLightOff()
-        node.setDepthWrite(False)
-        node.setBin("fixed", 0)
-        return node
+        return translucent(node, 0)
 
     def update(self, joints_core: np.ndarray) -> None:
         """Pose the figure from world joint positions ``(J, 3)`` float64 metres, core axes."""
@@ -224,7 +227,7 @@ class Avatar:
         root = p[0]
         spread = float(np.max(np.hypot(p[:, 0] - root[0], p[:, 1] - root[1])))
         r = max(self.config.shadow_radius_m, 0.8 * spread)
-        self.shadow.setPos(float(root[0]), float(root[1]), 2.0 * self.config.overlay_lift_m)
+        self.shadow.setPos(float(root[0]), float(root[1]), self.config.shadow_lift_m)
         self.shadow.setScale(r, r, 1.0)
 
     def _side_vectors(self, p: np.ndarray, unit: np.ndarray) -> np.ndarray:

@@ -131,7 +131,10 @@ class ViewerConfig:
     # On screen the overlay is rebuilt every this many frames (it costs the planner time);
     # offscreen video rebuilds it every frame.
     overlay_every_frames: int = 2
-    overlay_lift_m: float = 0.015  # above the floor, so points never fight it for depth
+    # Heights above the floor, so flat things never fight it for depth: the shadow and the
+    # goal's disc lowest, the tree's points above them.
+    shadow_lift_m: float = 0.012
+    overlay_lift_m: float = 0.022
 
     # HUD.
     hud_scale: float = 0.048

@@ -22,6 +22,8 @@ from panda3d.core import (
     GeomVertexData,
     GeomVertexFormat,
     InternalName,
+    NodePath,
+    TransparencyAttrib,
 )
 
 _FORMATS: dict[tuple[bool, bool, bool], GeomVertexFormat] = {}
@@ -177,3 +179,18 @@ def disc_arrays(segments: int, inner: float = 0.0) -> tuple[np.ndarray, np.ndarr
                                np.stack((i, j + segments, i + segments), 1)))
     up = np.broadcast_to((0.0, 0.0, 1.0), verts.shape)
     return verts, facing(verts, tris, np.ascontiguousarray(up))
+
+
+def translucent(node: NodePath, sort: int) -> NodePath:
+    """Blend ``node`` over what is drawn before it, in the ``fixed`` bin at ``sort``.
+
+    It writes depth: a software rasteriser draws the pixels on an edge shared by two
+    triangles twice, and blending them twice shows every edge as a darker line; with depth
+    written, the second triangle at the same depth fails the depth test and each pixel
+    blends once. Later translucent things behind it are hidden, so the sort orders the
+    layers bottom up.
+    """
+    node.setTransparency(TransparencyAttrib.MAlpha)
+    node.setDepthWrite(True)
+    node.setBin("fixed", sort)
+    return node

@@ -7,7 +7,8 @@ Glossary:
 - A headless demo is the autopilot run on the demo scene with a fixed test budget per frame,
   so the same command renders the same video on the same machine.
 - Display modules: ``p3tinydisplay`` (software; needs the Debian package ``libx11-6``) is
-  tried first, then ``p3headlessgl`` (EGL with Mesa; ``libegl1 libgl1 libgl1-mesa-dri``).
+  tried first, then ``p3headlessgl`` (EGL with Mesa; ``libegl1 libegl-mesa0 libgl1
+  libgl1-mesa-dri``).
 """
 
 from __future__ import annotations
@@ -27,16 +28,24 @@ from motiontree.viewer.session import Session
 
 
 def downsample(img: np.ndarray, k: int) -> np.ndarray:
-    """Average ``k x k`` pixel blocks of ``img (H k, W k, 3)`` uint8 into ``(H, W, 3)`` uint8."""
+    """Average ``k x k`` pixel blocks of ``img (H k, W k, C)`` uint8 into ``(H, W, C)`` uint8
+    (rounded)."""
     if k <= 1:
         return img
+    c = img.shape[2]
     h, w = img.shape[0] // k, img.shape[1] // k
-    # k * k strided adds are far faster than one sum over a reshaped (strided) block axis.
-    total = np.zeros((h, w, img.shape[2]), dtype=np.uint16)
-    for i in range(k):
-        for j in range(k):
-            total += img[i : h * k : k, j : w * k : k]
-    return ((total + (k * k) // 2) // (k * k)).astype(np.uint8)
+    rows = img[: h * k, : w * k].reshape(h * k, w * k * c)
+    # Sum whole rows first (contiguous, fast), then neighbouring pixels within each row.
+    total = rows[0::k].astype(np.uint16)
+    for i in range(1, k):
+        total += rows[i::k]
+    cols = total.reshape(h, w, k, c)
+    out = cols[:, :, 0].copy()
+    for j in range(1, k):
+        out += cols[:, :, j]
+    out += (k * k) // 2
+    out //= k * k
+    return out.astype(np.uint8)
 
 
 def write_png(path: str | Path, img: np.ndarray) -> Path:
@@ -107,19 +116,15 @@ def demo_session(
     )
 
 
-def _video_writer(out: Path, size_in: tuple[int, int], size_out: tuple[int, int], pix_fmt: str,
-                  config: ViewerConfig) -> Any:
-    """An imageio-ffmpeg frame writer (primed) taking ``size_in`` frames of ``pix_fmt``
-    bottom row first, writing an H.264 MP4 of ``size_out``."""
+def _video_writer(out: Path, size: tuple[int, int], pix_fmt: str, config: ViewerConfig) -> Any:
+    """An imageio-ffmpeg frame writer (primed) taking ``size`` frames of ``pix_fmt``, bottom
+    row first, writing an H.264 MP4."""
     import imageio_ffmpeg
 
-    filters = "vflip"
-    if tuple(size_in) != tuple(size_out):
-        filters += f",scale={size_out[0]}:{size_out[1]}:flags=area"
     writer = imageio_ffmpeg.write_frames(
-        str(out), size_in, pix_fmt_in=pix_fmt, fps=config.video_fps,
+        str(out), size, pix_fmt_in=pix_fmt, fps=config.video_fps,
         quality=config.video_quality, macro_block_size=2, ffmpeg_log_level="error",
-        output_params=["-vf", filters, "-preset", config.video_preset],
+        output_params=["-vf", "vflip", "-preset", config.video_preset],
     )
     writer.send(None)
     return writer
@@ -181,11 +186,16 @@ def render_run(
                 if still:
                     write_png(out, downsample(app.capture(), k))
                 else:
-                    # ffmpeg turns Panda's bottom-up BGR(A) rows into the video frame and
-                    # averages the supersampled pixels, in its own process.
+                    # Panda's bottom-up BGR(A) rows go to ffmpeg as they are (it flips them
+                    # and converts the colours in its own process), averaged down first so
+                    # only the video's own size goes through the pipe.
                     buf, bw, bh, fmt = app.raw_frame()
+                    if k > 1:
+                        comps = 4 if fmt == "bgra" else 3
+                        raw = np.frombuffer(buf, dtype=np.uint8).reshape(bh, bw, comps)
+                        buf = memoryview(downsample(raw, k))
                     if writer is None:
-                        writer = _video_writer(out, (bw, bh), (w, h), fmt, config)
+                        writer = _video_writer(out, (w, h), fmt, config)
                     writer.send(buf)
                 report.capture_ms.append((time.perf_counter() - t1) * 1e3)
             report.frames += 1

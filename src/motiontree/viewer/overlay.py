@@ -20,12 +20,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from panda3d.core import NodePath, TransparencyAttrib
+from panda3d.core import NodePath
 
 from motiontree.motion.clip import to_world
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
-from motiontree.viewer.geometry import make_mesh
+from motiontree.viewer.geometry import make_mesh, translucent
 
 # Priority colour ramp, low to high.
 _RAMP = np.array([
@@ -120,9 +120,6 @@ class TreeOverlay:
         self.clipset = clipset
         self.root = parent.attachNewNode("tree_overlay")
         self.root.setLightOff()
-        self.root.setTransparency(TransparencyAttrib.MAlpha)
-        self.root.setDepthWrite(False)
-        self.root.setBin("fixed", 10)
         self.root.setTwoSided(True)
         self._parts: list[NodePath] = []
         self.n_points = 0
@@ -232,6 +229,4 @@ class TreeOverlay:
         self.n_ghosts = len(frames)
 
     def _add(self, node: Any, sort: int) -> None:
-        np_ = self.root.attachNewNode(node)
-        np_.setBin("fixed", 10 + sort)
-        self._parts.append(np_)
+        self._parts.append(translucent(self.root.attachNewNode(node), 10 + sort))

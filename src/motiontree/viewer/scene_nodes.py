@@ -21,7 +21,6 @@ from panda3d.core import (
     NodePath,
     SamplerState,
     Texture,
-    TransparencyAttrib,
 )
 
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
@@ -32,6 +31,7 @@ from motiontree.viewer.geometry import (
     disc_arrays,
     facing,
     make_mesh,
+    translucent,
 )
 
 _TEXTURE_PX = 256  # texels across the two-by-two-tile checker texture
@@ -196,9 +196,7 @@ class SceneNodes:
             child = node.attachNewNode(make_mesh(name, v, t, n, lit(cols, self.lit_gamma)))
             if alpha < 1.0:
                 child.setAlphaScale(alpha)
-                child.setTransparency(TransparencyAttrib.MAlpha)
-                child.setDepthWrite(False)
-                child.setBin("fixed", 20)
+                translucent(child, 20)
             self._box_parts.append(child)
 
     def fade_occluders(self, eye: np.ndarray, points: np.ndarray) -> bool:
@@ -217,7 +215,7 @@ class SceneNodes:
         goal = self.root.attachNewNode("goal")
         goal.setPos(*to_panda(np.array([gx, 0.0, gz])))
         col = np.array(cfg.goal_colour)
-        lift = 2.0 * cfg.overlay_lift_m
+        lift = cfg.shadow_lift_m
         rv, rt = disc_arrays(48, inner=0.86)
         rv = rv * radius + (0.0, 0.0, lift)
         ring = goal.attachNewNode(make_mesh("ring", rv, rt, colours=np.tile(col, (len(rv), 1))))
@@ -240,10 +238,10 @@ class SceneNodes:
         gem.setName("gem")
         for n in (ring, disc, column):
             n.setLightOff()
-        for n in (disc, column):
-            n.setTransparency(TransparencyAttrib.MAlpha)
-            n.setDepthWrite(False)
-            n.setBin("fixed", 5)
+        translucent(disc, 5)
+        # The light column goes last: it stands up, and whatever it wrote into the depth
+        # buffer first would hide the floor's overlay inside it.
+        translucent(column, 30)
         return goal
 
     def _gem_node(self) -> Any:
