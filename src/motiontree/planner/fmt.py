@@ -170,6 +170,11 @@ class Planner:
         self._cell_p = np.ascontiguousarray(cell_p)
         self._trans_p = np.ascontiguousarray(trans_p)
         self._counts = np.zeros(2, dtype=np.int64)
+        # The kernels' argument tuples (see the kernels module glossary).
+        self._tree = (self.meta, *self._a.values())
+        self._prio = (self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur)
+        self._graph = (self._succ_offset, self._succ, self._end_pose)
+        self._coll = (*self._clip_args, *self._world_args, self._scratch)
         self._stale = True  # priorities need a refresh before the next growth (types 1, 4)
         self._rate_tests_per_s = 1e6  # first guess; measured as growth runs
         self._fallback = self._fallback_clips()
@@ -321,19 +326,7 @@ class Planner:
         if best >= 0:
             clip = int(a["clip"][best])
             pose = a["pose"][best].astype(np.float64)
-            K.reroot(
-                best,
-                self.meta,
-                a["parent"],
-                a["child"],
-                a["sib"],
-                a["flags"],
-                a["depth"],
-                a["logp"],
-                a["hkey"],
-                a["hnode"],
-                a["defer"],
-            )
+            K.reroot(best, self._tree)
             self._root_moved()
             return Selection(clip, pose, SelectStatus.OK, tests)
         pose = self.root_end_pose
@@ -348,26 +341,10 @@ class Planner:
 
     def branch_scores(self) -> tuple[np.ndarray, np.ndarray]:
         """Children of the root ``(m,)`` int and their selection scores ``(m,)`` float64."""
-        a = self._a
         cap = self.config.max_nodes
         out_child = np.empty(min(cap, max(1, self.clipset.n_clips * 4)), dtype=np.int64)
         out_score = np.empty(out_child.shape[0], dtype=np.float64)
-        m = K.branch_scores(
-            self.meta,
-            a["clip"],
-            a["parent"],
-            a["child"],
-            a["sib"],
-            a["depth"],
-            a["flags"],
-            a["pose"],
-            a["end"],
-            self._clip_dur,
-            self.fpar,
-            self.config.max_depth,
-            out_child,
-            out_score,
-        )
+        m = K.branch_scores(self._tree, self._prio, self.config.max_depth, out_child, out_score)
         return out_child[:m], out_score[:m]
 
     def snapshot(self) -> TreeSnapshot:
@@ -377,20 +354,7 @@ class Planner:
         cap = self.config.max_nodes
         prio = np.zeros(cap, dtype=np.float64)
         order = np.empty(self.size, dtype=np.int64)
-        m = K.command_priorities(
-            self.meta,
-            a["clip"],
-            a["parent"],
-            a["child"],
-            a["sib"],
-            a["depth"],
-            a["pose"],
-            a["end"],
-            self._clip_dur,
-            self.fpar,
-            prio,
-            order,
-        )
+        m = K.command_priorities(self._tree, self._prio, prio, order)
         order = order[:m]
         pos = np.full(cap, -1, dtype=np.int64)
         pos[order] = np.arange(m)
@@ -423,17 +387,8 @@ class Planner:
 
     def is_free(self, clip: int, pose: np.ndarray) -> bool:
         """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test)."""
-        return bool(
-            clip_is_free(
-                int(clip),
-                float(pose[0]),
-                float(pose[1]),
-                float(pose[2]),
-                *self._clip_args,
-                *self._world_args,
-                self._scratch,
-            )
-        )
+        x, z, h = (float(v) for v in pose[:3])
+        return bool(clip_is_free(int(clip), x, z, h, *self._coll))
 
     # -- internals -----------------------------------------------------------------------
 
@@ -461,63 +416,11 @@ class Planner:
 
     def _refresh_if_needed(self) -> None:
         if self.strategy.refresh and self._stale:
-            a = self._a
-            K.refresh(
-                self.meta,
-                a["clip"],
-                a["parent"],
-                a["child"],
-                a["sib"],
-                a["depth"],
-                a["flags"],
-                a["pose"],
-                a["end"],
-                a["base"],
-                a["logp"],
-                a["hkey"],
-                a["hnode"],
-                a["defer"],
-                self.fpar,
-                self._stat_shape,
-                self._cell_p,
-                self._trans_p,
-                self._clip_dur,
-            )
+            K.refresh(self._tree, self._prio)
         self._stale = False
 
     def _grow_tests(self, max_tests: int) -> int:
-        a = self._a
-        return int(
-            K.grow(
-                max_tests,
-                self.meta,
-                a["clip"],
-                a["parent"],
-                a["child"],
-                a["sib"],
-                a["depth"],
-                a["flags"],
-                a["pose"],
-                a["end"],
-                a["base"],
-                a["logp"],
-                a["hkey"],
-                a["hnode"],
-                a["defer"],
-                self.fpar,
-                self._stat_shape,
-                self._cell_p,
-                self._trans_p,
-                self._clip_dur,
-                self._succ_offset,
-                self._succ,
-                self._end_pose,
-                *self._clip_args,
-                *self._world_args,
-                self._scratch,
-                self._counts,
-            )
-        )
+        return int(K.grow(max_tests, self._tree, self._prio, self._graph, self._coll, self._counts))
 
     def _expand_root(self) -> int:
         a = self._a
@@ -526,34 +429,7 @@ class Planner:
         need = int(self._succ_offset[c + 1] - self._succ_offset[c])
         if self.size + need > self.config.max_nodes:
             return 0
-        tests, _ = K.expand(
-            r,
-            self.meta,
-            a["clip"],
-            a["parent"],
-            a["child"],
-            a["sib"],
-            a["depth"],
-            a["flags"],
-            a["pose"],
-            a["end"],
-            a["base"],
-            a["logp"],
-            a["hkey"],
-            a["hnode"],
-            a["defer"],
-            self.fpar,
-            self._stat_shape,
-            self._cell_p,
-            self._trans_p,
-            self._clip_dur,
-            self._succ_offset,
-            self._succ,
-            self._end_pose,
-            *self._clip_args,
-            *self._world_args,
-            self._scratch,
-        )
+        tests, _ = K.expand(r, self._tree, self._prio, self._graph, self._coll)
         return int(tests)
 
     @staticmethod

@@ -18,6 +18,12 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   longer equals the node's key.
 - ``defer (N,) int32``: leaves at the depth cut-off, re-queued when re-rooting lifts them.
 - ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (19,) float64``: see ``P_*``.
+
+The public kernels take four tuples so that argument lists stay short:
+``tree = (meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode,
+defer)``, ``prio = (fpar, stat_shape, cell_p, trans_p, clip_dur)``, ``graph = (succ_offset,
+succ, end_pose)`` and ``coll`` = the collision kernel's arguments after the pose
+(``clipset_kernel_args + CollisionWorld.kernel_args + (scratch,)``).
 """
 
 from __future__ import annotations
@@ -123,6 +129,7 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
 def node_base(
     k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
 ) -> float:
+    # The last five arguments are the ``prio`` tuple.
     """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes)."""
     s = meta[M_STRATEGY]
     if s == 2:
@@ -265,48 +272,28 @@ def free_subtree(r, meta, parent, child, sib, flags) -> int:
     return freed
 
 
+@njit(cache=True, nogil=True, inline="always")
+def next_preorder(n, r, parent, child, sib) -> int:
+    """The node after ``n`` in a pre-order walk of the subtree of ``r``; -1 when done."""
+    if child[n] >= 0:
+        return child[n]
+    while n != r and sib[n] < 0:
+        n = parent[n]
+    if n == r:
+        return -1
+    return sib[n]
+
+
 @njit(cache=True, nogil=True)
-def expand(
-    leaf,
-    meta,
-    clip,
-    parent,
-    child,
-    sib,
-    depth,
-    flags,
-    pose,
-    end,
-    base,
-    logp,
-    hkey,
-    hnode,
-    defer,
-    fpar,
-    stat_shape,
-    cell_p,
-    trans_p,
-    clip_dur,
-    succ_offset,
-    succ,
-    end_pose,
-    frame_offset,
-    hull,
-    y_range,
-    clip_hull,
-    clip_y,
-    margin,
-    boxes,
-    bounds,
-    grid_origin,
-    grid_cell,
-    grid_shape,
-    cell_start,
-    cell_items,
-    scratch,
-) -> tuple[int, int]:
+def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     """Test every successor of ``leaf``'s clip at the pose where it ends; feasible ones become
-    its children (in successor order) and are queued. Returns ``(tests, nodes added)``."""
+    its children (in successor order) and are queued. Returns ``(tests, nodes added)``.
+
+    ``tree``, ``prio``, ``graph`` and ``coll`` are the tuples ``fmt.Planner`` builds (see the
+    module glossary); ``coll`` is the collision kernel's arguments after the pose.
+    """
+    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
+    succ_offset, succ, end_pose = graph
     c = clip[leaf]
     h0 = float(pose[leaf, 2])
     cs = math.cos(h0)
@@ -325,26 +312,7 @@ def expand(
     for e in range(succ_offset[c + 1] - 1, succ_offset[c] - 1, -1):
         s = succ[e]
         tests += 1
-        if not clip_is_free(
-            s,
-            px,
-            pz,
-            ph,
-            frame_offset,
-            hull,
-            y_range,
-            clip_hull,
-            clip_y,
-            margin,
-            boxes,
-            bounds,
-            grid_origin,
-            grid_cell,
-            grid_shape,
-            cell_start,
-            cell_items,
-            scratch,
-        ):
+        if not clip_is_free(s, px, pz, ph, *coll):
             continue
         k = alloc_node(meta, sib)
         clip[k] = s
@@ -361,7 +329,7 @@ def expand(
         ez = end_pose[s, 1]
         end[k, 0] = px + ex * cs2 + ez * sn2
         end[k, 1] = pz - ex * sn2 + ez * cs2
-        b = node_base(k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur)
+        b = node_base(k, meta, clip, parent, pose, end, *prio)
         base[k] = b
         logp[k] = logp[leaf] + math.log(b)
         _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
@@ -371,51 +339,14 @@ def expand(
 
 
 @njit(cache=True, nogil=True)
-def grow(
-    max_tests,
-    meta,
-    clip,
-    parent,
-    child,
-    sib,
-    depth,
-    flags,
-    pose,
-    end,
-    base,
-    logp,
-    hkey,
-    hnode,
-    defer,
-    fpar,
-    stat_shape,
-    cell_p,
-    trans_p,
-    clip_dur,
-    succ_offset,
-    succ,
-    end_pose,
-    frame_offset,
-    hull,
-    y_range,
-    clip_hull,
-    clip_y,
-    margin,
-    boxes,
-    bounds,
-    grid_origin,
-    grid_cell,
-    grid_shape,
-    cell_start,
-    cell_items,
-    scratch,
-    counts,
-) -> int:
+def grow(max_tests, tree, prio, graph, coll, counts) -> int:
     """Expand the best leaves until ``max_tests`` tests are done (an expansion is never split).
 
     Adds the tests done and nodes added to ``counts[0]`` and ``counts[1]``; returns the stop
     reason (R_BUDGET, R_EMPTY or R_FULL).
     """
+    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
+    succ_offset = graph[0]
     cap = clip.shape[0]
     tests = 0
     while tests < max_tests:
@@ -437,45 +368,7 @@ def grow(
             heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
             counts[0] += tests
             return R_FULL
-        t, a = expand(
-            k,
-            meta,
-            clip,
-            parent,
-            child,
-            sib,
-            depth,
-            flags,
-            pose,
-            end,
-            base,
-            logp,
-            hkey,
-            hnode,
-            defer,
-            fpar,
-            stat_shape,
-            cell_p,
-            trans_p,
-            clip_dur,
-            succ_offset,
-            succ,
-            end_pose,
-            frame_offset,
-            hull,
-            y_range,
-            clip_hull,
-            clip_y,
-            margin,
-            boxes,
-            bounds,
-            grid_origin,
-            grid_cell,
-            grid_shape,
-            cell_start,
-            cell_items,
-            scratch,
-        )
+        t, a = expand(k, tree, prio, graph, coll)
         tests += t
         counts[1] += a
     counts[0] += tests
@@ -483,114 +376,57 @@ def grow(
 
 
 @njit(cache=True, nogil=True)
-def refresh(
-    meta,
-    clip,
-    parent,
-    child,
-    sib,
-    depth,
-    flags,
-    pose,
-    end,
-    base,
-    logp,
-    hkey,
-    hnode,
-    defer,
-    fpar,
-    stat_shape,
-    cell_p,
-    trans_p,
-    clip_dur,
-) -> None:
+def refresh(tree, prio) -> None:
     """Recompute every alive node's base and path priority with the current command (pre-order,
     so a parent is done before its children), then rebuild the queue of leaves."""
+    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
     r = meta[M_ROOT]
     base[r] = 1.0
     logp[r] = 0.0
-    n = r
-    while True:
-        if n != r:
-            b = node_base(
-                n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
-            )
-            base[n] = b
-            logp[n] = logp[parent[n]] + math.log(b)
-        if child[n] >= 0:
-            n = child[n]
-            continue
-        while n != r and sib[n] < 0:
-            n = parent[n]
-        if n == r:
-            break
-        n = sib[n]
     meta[M_HEAP] = 0
     meta[M_DEFER] = 0
     n = r
-    while True:
+    while n >= 0:
+        if n != r:
+            b = node_base(n, meta, clip, parent, pose, end, *prio)
+            base[n] = b
+            logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED
         if not flags[n] & EXPANDED:
             _queue(n, meta, flags, depth, logp, hkey, hnode, defer)
-        if child[n] >= 0:
-            n = child[n]
-            continue
-        while n != r and sib[n] < 0:
-            n = parent[n]
-        if n == r:
-            break
-        n = sib[n]
+        n = next_preorder(n, r, parent, child, sib)
 
 
 @njit(cache=True, nogil=True)
-def command_priorities(
-    meta, clip, parent, child, sib, depth, pose, end, clip_dur, fpar, out_p, out_order
-) -> int:
+def command_priorities(tree, prio, out_p, out_order) -> int:
     """Path priorities under command matching with the current command, for display and
     selection whatever the strategy. Fills ``out_p[k]`` for every alive node and lists the
     nodes in pre-order in ``out_order``; returns how many."""
+    meta, clip, parent, child, sib = tree[0], tree[1], tree[2], tree[3], tree[4]
+    pose, end = tree[7], tree[8]
+    fpar, clip_dur = prio[0], prio[4]
     r = meta[M_ROOT]
     out_p[r] = 1.0
     m = 0
     n = r
-    while True:
+    while n >= 0:
         out_order[m] = n
         m += 1
         if n != r:
             out_p[n] = out_p[parent[n]] * _cmd_base(n, clip, pose, end, clip_dur, fpar)
-        if child[n] >= 0:
-            n = child[n]
-            continue
-        while n != r and sib[n] < 0:
-            n = parent[n]
-        if n == r:
-            break
-        n = sib[n]
+        n = next_preorder(n, r, parent, child, sib)
     return m
 
 
 @njit(cache=True, nogil=True)
-def branch_scores(
-    meta,
-    clip,
-    parent,
-    child,
-    sib,
-    depth,
-    flags,
-    pose,
-    end,
-    clip_dur,
-    fpar,
-    max_depth,
-    out_child,
-    out_score,
-) -> int:
+def branch_scores(tree, prio, max_depth, out_child, out_score) -> int:
     """For each child of the root, a weighted sum over its subtree of command-matching path
     priorities, depth ``d`` weighted ``depth_weight ** (d - 1)``: of every node (the paper's
     sum), or with ``P_SELECT_BEST`` of the best node at each depth. A branch with no
     unexpanded node left is a proven dead end and scores almost nothing. Returns the child
     count."""
+    meta, clip, parent, child, sib, depth, flags, pose, end = tree[:9]
+    fpar, clip_dur = prio[0], prio[4]
     r = meta[M_ROOT]
     w = fpar[P_DEPTH_W]
     best_only = fpar[P_SELECT_BEST] > 0.5
@@ -604,7 +440,7 @@ def branch_scores(
         best[:] = 0.0
         open_leaf = False
         n = c
-        while True:
+        while n >= 0:
             d = depth[n] - depth[r]
             if not flags[n] & EXPANDED:
                 open_leaf = True
@@ -613,14 +449,7 @@ def branch_scores(
                 best[d] = max(best[d], lp[d])
             else:
                 total += w ** (d - 1) * lp[d]
-            if child[n] >= 0:
-                n = child[n]
-                continue
-            while n != c and sib[n] < 0:
-                n = parent[n]
-            if n == c:
-                break
-            n = sib[n]
+            n = next_preorder(n, c, parent, child, sib)
         if best_only:
             for d in range(1, max_depth + 2):
                 total += w ** (d - 1) * best[d]
@@ -636,10 +465,11 @@ def branch_scores(
 
 
 @njit(cache=True, nogil=True)
-def reroot(new_root, meta, parent, child, sib, flags, depth, logp, hkey, hnode, defer) -> int:
+def reroot(new_root, tree) -> int:
     """Make child ``new_root`` of the root the root; free the old root and the other branches in
     time proportional to what is freed; re-queue deferred leaves the move lifts above the cut-off.
     Returns the number of nodes freed."""
+    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
     old = meta[M_ROOT]
     freed = 0
     c = child[old]
