@@ -319,3 +319,27 @@ def test_capacity_cap_stops_growth() -> None:
 def test_unknown_strategy_is_an_input_error() -> None:
     with pytest.raises(InputError, match="unknown strategy"):
         Planner(toy_graph(), open_world(), strategy=9)
+
+
+def test_refresh_spread_over_deadlines_equals_a_full_refresh() -> None:
+    """A large tree's re-sort can take several short deadlines; growth waits for it, and the
+    tree then grows exactly as after a refresh done in one go."""
+    snaps = []
+    for spread in (False, True):
+        planner = Planner(toy_graph(), open_world(), PlannerConfig(max_depth=8), strategy=1)
+        planner.reset(0, np.zeros(3))
+        planner.set_command(np.array([0.0, 1.0]))
+        planner.grow(TestBudget(3000))
+        planner.set_command(np.array([1.0, 0.0]))
+        if spread:
+            waits = 0
+            while planner._walk[0] != -1:  # noqa: SLF001  (the refresh cursor)
+                report = planner.grow(Deadline(2e-4, clock=FakeClock(1e-4)))
+                assert report.tests == 0, "no growth before the re-sort is complete"
+                waits += 1
+            assert waits > 1
+        planner.grow(TestBudget(500))
+        snaps.append(planner.snapshot())
+    np.testing.assert_array_equal(snaps[0].node, snaps[1].node)
+    np.testing.assert_array_equal(snaps[0].clip, snaps[1].clip)
+    np.testing.assert_array_equal(snaps[0].growth_priority, snaps[1].growth_priority)

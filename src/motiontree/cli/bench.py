@@ -37,27 +37,19 @@ def bench(
         print(json.dumps(result, indent=1))
         return
     table = Table(title=f"motiontree bench ({result['library']}, {result['machine']})")
-    for col in (
-        "scene",
-        "boxes",
-        "kernel tests/s",
-        "oracle tests/s",
-        "growth tests/s",
-        "nodes/s",
-        "overrun p50 ms",
-        "overrun p99 ms",
-    ):
-        table.add_column(col, justify="right")
-    for s in result["scenes"]:
-        table.add_row(
-            s["scene"],
-            str(s["boxes"]),
-            f"{s['kernel_tests_per_s']:,.0f}",
-            f"{s['oracle_tests_per_s']:,.0f}",
-            f"{s['tests_per_s']:,.0f}",
-            f"{s['nodes_per_s']:,.0f}",
-            f"{s['overrun_p50_ms']:.3f}",
-            f"{s['overrun_p99_ms']:.3f}",
-        )
+    table.add_column("figure")
+    for sc in result["scenes"]:
+        table.add_column(f"{sc['scene']} ({sc['boxes']} boxes)", justify="right")
+    rows = [
+        ("kernel tests/s (one core)", "kernel_tests_per_s", "{:,.0f}"),
+        ("numpy oracle tests/s", "oracle_tests_per_s", "{:,.0f}"),
+        ("growth tests/s", "tests_per_s", "{:,.0f}"),
+        ("growth nodes/s", "nodes_per_s", "{:,.0f}"),
+        ("deadline overrun p50 ms", "overrun_p50_ms", "{:.3f}"),
+        ("deadline overrun p99 ms", "overrun_p99_ms", "{:.3f}"),
+        ("idle-loop overrun p99 ms", "idle_loop_overrun_p99_ms", "{:.3f}"),
+    ]
+    for label, key, fmt in rows:
+        table.add_row(label, *(fmt.format(sc[key]) for sc in result["scenes"]))
     Console().print(table)
     Console().print(f"bytes per node: {result['bytes_per_node']}")

@@ -9,7 +9,9 @@ Figures per scene:
 - ``oracle_tests_per_s``: the same work through the brute-force numpy oracle;
 - ``tests_per_s`` and ``nodes_per_s``: end-to-end growth with strategy bookkeeping (the
   command-matching strategy, re-sorting every frame), trees grown from free poses;
-- ``overrun_p50_ms`` / ``overrun_p99_ms``: how far wall-clock budgets are overshot;
+- ``overrun_p50_ms`` / ``overrun_p99_ms``: how far wall-clock budgets are overshot, beside
+  ``idle_loop_overrun_p99_ms``, the same for a loop that only reads the clock (on a shared
+  virtual machine stolen time alone can stall a process for milliseconds);
 - ``bytes_per_node``: memory per node of capacity.
 """
 
@@ -74,6 +76,20 @@ def _scenes(cfg: BenchConfig, tmp_dir: Path, large_map: Path | None) -> list[tup
         ("builtin:maze", load_scene("builtin:maze")),
         (path.name, load_scene(str(path), cell_m=cfg.large_map_cell_m)),
     ]
+
+
+def spin_overruns(deadline_s: float, frames: int) -> np.ndarray:
+    """Overruns ``(frames,)`` in ms of a loop that does nothing but read the clock until a
+    deadline: the floor this machine (its scheduler, a virtual machine's stolen time) puts
+    under any wall-clock budget, to read the planner's overruns against."""
+    out = np.empty(frames)
+    for i in range(frames):
+        deadline = time.perf_counter() + deadline_s
+        now = time.perf_counter()
+        while now < deadline:
+            now = time.perf_counter()
+        out[i] = (now - deadline) * 1000.0
+    return out
 
 
 def _growth(graph: Any, world: CollisionWorld, cfg: BenchConfig, rng: np.random.Generator):
@@ -146,6 +162,7 @@ def run_bench(
             if progress:
                 progress(f"{name}: tree growth")
             tests_per_s, nodes_per_s, overruns = _growth(graph, world, cfg, rng)
+            spin = spin_overruns(cfg.deadline_ms / 1000.0, cfg.deadline_frames)
             out["scenes"].append(
                 {
                     "scene": name,
@@ -160,6 +177,8 @@ def run_bench(
                     "overrun_p99_ms": float(np.percentile(overruns, 99)),
                     "overrun_max_ms": float(overruns.max()),
                     "deadline_ms": cfg.deadline_ms,
+                    "idle_loop_overrun_p99_ms": float(np.percentile(spin, 99)),
+                    "idle_loop_overrun_max_ms": float(spin.max()),
                 }
             )
     large = out["scenes"][-1]

@@ -175,7 +175,9 @@ class Planner:
         self._prio = (self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur)
         self._graph = (self._succ_offset, self._succ, self._end_pose)
         self._coll = (*self._clip_args, *self._world_args, self._scratch)
-        self._stale = True  # priorities need a refresh before the next growth (types 1, 4)
+        # Where the refresh of all priorities (types 1, 4) stands: [cursor, nodes visited].
+        self._walk = np.array([K.WALK_DONE, 0], dtype=np.int64)
+        self._rate_visits_per_s = 5e6  # first guess; measured as refreshes run
         self._rate_tests_per_s = 1e6  # first guess; measured as growth runs
         self._fallback = self._fallback_clips()
         self._started = False
@@ -249,14 +251,14 @@ class Planner:
         old = (self.fpar[K.P_UX], self.fpar[K.P_UZ], self.fpar[K.P_STAY])
         if new != old:
             self.fpar[K.P_UX], self.fpar[K.P_UZ], self.fpar[K.P_STAY] = new
-            self._stale = True
+            self._restart_refresh()
 
     def grow(self, budget: Budget) -> GrowReport:
         """Grow the tree within ``budget``; see ``budget`` for the two kinds."""
         self._require_started()
         self._counts[:] = 0
         if isinstance(budget, TestBudget):
-            self._refresh_if_needed()
+            K.refresh_step(self._tree, self._prio, self._walk, self.config.max_nodes + 1)
             reason = self._grow_tests(budget.tests)
             return GrowReport(
                 int(self._counts[0]), int(self._counts[1]), 0.0, 0.0, _REASONS[reason]
@@ -266,14 +268,13 @@ class Planner:
         clock = budget.clock
         t0 = clock()
         deadline = t0 + budget.seconds
-        self._refresh_if_needed()
         reason = K.R_BUDGET
-        now = clock()
+        now = self._refresh_until(clock, t0, deadline)
         while now < deadline:
             step_s = min(deadline - now, self.config.chunk_s)
             chunk = max(1, int(self._rate_tests_per_s * step_s))
             before = int(self._counts[0])
-            reason = self._grow_tests(chunk)
+            reason = self._grow_tests(chunk, 8 * chunk + 64)
             after = clock()
             done = int(self._counts[0]) - before
             if after > now and done > 0:
@@ -412,15 +413,33 @@ class Planner:
         r = self.root
         self.fpar[K.P_ROOT_SX], self.fpar[K.P_ROOT_SZ] = a["pose"][r, :2]
         self.fpar[K.P_ROOT_EX], self.fpar[K.P_ROOT_EZ] = a["end"][r]
-        self._stale = True
+        self._restart_refresh()
 
-    def _refresh_if_needed(self) -> None:
-        if self.strategy.refresh and self._stale:
-            K.refresh(self._tree, self._prio)
-        self._stale = False
+    def _restart_refresh(self) -> None:
+        if self.strategy.refresh:
+            self._walk[0] = K.WALK_START
 
-    def _grow_tests(self, max_tests: int) -> int:
-        return int(K.grow(max_tests, self._tree, self._prio, self._graph, self._coll, self._counts))
+    def _refresh_until(self, clock, now: float, deadline: float) -> float:  # noqa: ANN001
+        """Advance a pending priority refresh in clock-checked chunks; returns the time it
+        stopped (growth may only start once the refresh is complete)."""
+        while self._walk[0] != K.WALK_DONE and now < deadline:
+            step_s = min(deadline - now, self.config.chunk_s)
+            chunk = max(1, int(self._rate_visits_per_s * step_s))
+            before = int(self._walk[1])
+            K.refresh_step(self._tree, self._prio, self._walk, chunk)
+            after = clock()
+            done = int(self._walk[1]) - before
+            if after > now and done > 0:
+                self._rate_visits_per_s = 0.7 * self._rate_visits_per_s + 0.3 * done / (after - now)
+            now = after
+        return now
+
+    def _grow_tests(self, max_tests: int, max_pops: int = 1 << 62) -> int:
+        return int(
+            K.grow(
+                max_tests, max_pops, self._tree, self._prio, self._graph, self._coll, self._counts
+            )
+        )
 
     def _expand_root(self) -> int:
         a = self._a

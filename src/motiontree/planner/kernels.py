@@ -339,8 +339,10 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
 
 
 @njit(cache=True, nogil=True)
-def grow(max_tests, tree, prio, graph, coll, counts) -> int:
-    """Expand the best leaves until ``max_tests`` tests are done (an expansion is never split).
+def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
+    """Expand the best leaves until ``max_tests`` tests are done (an expansion is never split)
+    or ``max_pops`` heap entries have been taken (stale and cut-off entries cost no test, and a
+    wall-clock chunk must stay short even when it meets many of them).
 
     Adds the tests done and nodes added to ``counts[0]`` and ``counts[1]``; returns the stop
     reason (R_BUDGET, R_EMPTY or R_FULL).
@@ -349,7 +351,9 @@ def grow(max_tests, tree, prio, graph, coll, counts) -> int:
     succ_offset = graph[0]
     cap = clip.shape[0]
     tests = 0
-    while tests < max_tests:
+    pops = 0
+    while tests < max_tests and pops < max_pops:
+        pops += 1
         k, key = heap_pop(meta, hkey, hnode)
         if k < 0:
             counts[0] += tests
@@ -376,25 +380,79 @@ def grow(max_tests, tree, prio, graph, coll, counts) -> int:
 
 
 @njit(cache=True, nogil=True)
-def refresh(tree, prio) -> None:
-    """Recompute every alive node's base and path priority with the current command (pre-order,
-    so a parent is done before its children), then rebuild the queue of leaves."""
+def heapify(meta, hkey, hnode) -> None:
+    """Make the first ``meta[M_HEAP]`` entries a max-heap (bottom-up, linear time)."""
+    n = meta[M_HEAP]
+    for start in range(n // 2 - 1, -1, -1):
+        key = hkey[start]
+        node = hnode[start]
+        i = start
+        while True:
+            c = 2 * i + 1
+            if c >= n:
+                break
+            if c + 1 < n and hkey[c + 1] > hkey[c]:
+                c += 1
+            if hkey[c] <= key:
+                break
+            hkey[i] = hkey[c]
+            hnode[i] = hnode[c]
+            i = c
+        hkey[i] = key
+        hnode[i] = node
+
+
+WALK_DONE = -1
+WALK_START = -2
+
+
+@njit(cache=True, nogil=True)
+def refresh_step(tree, prio, walk, max_visits) -> bool:
+    """Recompute base and path priorities with the current command, resumably.
+
+    A pre-order walk from the root (parents before children) visits at most ``max_visits``
+    nodes per call; ``walk[0]`` holds where it stopped (``WALK_START`` to begin, ``WALK_DONE``
+    when finished). Leaves are collected unsorted and heapified once at the end, so growth must
+    wait until this returns True. A wall-clock budget can thus spread the refresh of a large
+    tree over several chunks, or frames, without overrunning.
+    """
     meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
     r = meta[M_ROOT]
-    base[r] = 1.0
-    logp[r] = 0.0
-    meta[M_HEAP] = 0
-    meta[M_DEFER] = 0
-    n = r
-    while n >= 0:
+    n = walk[0]
+    if n == WALK_DONE:
+        return True
+    if n == WALK_START:
+        base[r] = 1.0
+        logp[r] = 0.0
+        meta[M_HEAP] = 0
+        meta[M_DEFER] = 0
+        n = r
+    visits = 0
+    while n >= 0 and visits < max_visits:
         if n != r:
             b = node_base(n, meta, clip, parent, pose, end, *prio)
             base[n] = b
             logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED
         if not flags[n] & EXPANDED:
-            _queue(n, meta, flags, depth, logp, hkey, hnode, defer)
+            if depth[n] - depth[r] >= meta[M_MAXDEPTH]:
+                flags[n] |= DEFERRED
+                defer[meta[M_DEFER]] = n
+                meta[M_DEFER] += 1
+            else:
+                h = meta[M_HEAP]
+                hkey[h] = node_key(n, meta, depth, logp)
+                hnode[h] = n
+                meta[M_HEAP] = h + 1
         n = next_preorder(n, r, parent, child, sib)
+        visits += 1
+    walk[0] = n
+    walk[1] += visits
+    if n >= 0:
+        return False
+    walk[0] = WALK_DONE
+    heapify(meta, hkey, hnode)
+    return True
 
 
 @njit(cache=True, nogil=True)
