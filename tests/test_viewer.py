@@ -457,3 +457,17 @@ def test_demo_headless_writes_a_video_that_changes(tmp_path):
     assert max(diffs) > 2.0  # grey levels on average: the picture moves
     assert len({p.tobytes() for p in pics[::15]}) > 5
     print(f"demo 5 s took {time.perf_counter() - t0:.1f} s")
+    again = _cli(["demo", "--headless", "--seconds", "1", "--out", "x.mp4"], tmp_path)
+    assert again.returncode == 2 and "pass --force" in again.stderr, "the video is kept"
+
+
+def test_demo_without_out_keeps_an_earlier_demo(tmp_path):
+    """A second plain demo writes demo-1.mp4 next to the first one's demo.mp4."""
+    from motiontree.cli.play import _free_name
+
+    first = tmp_path / "demo.mp4"
+    assert _free_name(first) == first
+    first.write_bytes(b"earlier")
+    assert _free_name(first) == tmp_path / "demo-1.mp4"
+    (tmp_path / "demo-1.mp4").write_bytes(b"")
+    assert _free_name(first) == tmp_path / "demo-2.mp4"

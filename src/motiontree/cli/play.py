@@ -93,8 +93,13 @@ def demo(
                                     "demo.mp4), or .png for one still of the last frame. "
                                     "Implies rendering offscreen."),
     strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --out file."),
 ) -> None:
-    """The autopilot through the obstacle course: in a window, or rendered to demo.mp4."""
+    """The autopilot through the obstacle course: in a window, or rendered to demo.mp4.
+
+    An existing --out file is kept unless --force; without --out, an earlier demo.mp4 is kept
+    and the video goes to the next free demo-N.mp4.
+    """
     from motiontree.viewer.app import RendererError, display_available
     from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
     from motiontree.viewer.session import Session
@@ -111,7 +116,21 @@ def demo(
             return
         except RendererError as exc:
             console.print(f"note: {exc}; rendering a video instead")
-    _render_demo(out or Path("demo.mp4"), seconds, _strategy(strategy), console)
+    if out is None:
+        out = _free_name(Path("demo.mp4"))
+    elif out.exists() and not force:
+        raise InputError("exists; pass --force to replace it", path=str(out))
+    _render_demo(out, seconds, _strategy(strategy), console)
+
+
+def _free_name(path: Path) -> Path:
+    """``path``, or ``stem-N.suffix`` with the smallest N that names no file yet."""
+    n = 1
+    candidate = path
+    while candidate.exists():
+        candidate = path.with_name(f"{path.stem}-{n}{path.suffix}")
+        n += 1
+    return candidate
 
 
 def _render_demo(out: Path, seconds: float | None, strategy: int | str,
