@@ -169,6 +169,24 @@ def heap_push(meta, hkey, hnode, key, node) -> bool:
     return True
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _sift_down(hkey, hnode, i, n, key, node) -> None:
+    """Place ``(key, node)`` at slot ``i`` of the ``n``-entry heap, moving larger children up."""
+    while True:
+        c = 2 * i + 1
+        if c >= n:
+            break
+        if c + 1 < n and hkey[c + 1] > hkey[c]:
+            c += 1
+        if hkey[c] <= key:
+            break
+        hkey[i] = hkey[c]
+        hnode[i] = hnode[c]
+        i = c
+    hkey[i] = key
+    hnode[i] = node
+
+
 @njit(cache=True, nogil=True)
 def heap_pop(meta, hkey, hnode) -> tuple[int, float]:
     """Pop the entry with the largest key: ``(node, key)``, node -1 when empty."""
@@ -180,22 +198,7 @@ def heap_pop(meta, hkey, hnode) -> tuple[int, float]:
     n -= 1
     meta[M_HEAP] = n
     if n > 0:
-        key = hkey[n]
-        node = hnode[n]
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= n:
-                break
-            if c + 1 < n and hkey[c + 1] > hkey[c]:
-                c += 1
-            if hkey[c] <= key:
-                break
-            hkey[i] = hkey[c]
-            hnode[i] = hnode[c]
-            i = c
-        hkey[i] = key
-        hnode[i] = node
+        _sift_down(hkey, hnode, 0, n, hkey[n], hnode[n])
     return top, top_key
 
 
@@ -384,22 +387,7 @@ def heapify(meta, hkey, hnode) -> None:
     """Make the first ``meta[M_HEAP]`` entries a max-heap (bottom-up, linear time)."""
     n = meta[M_HEAP]
     for start in range(n // 2 - 1, -1, -1):
-        key = hkey[start]
-        node = hnode[start]
-        i = start
-        while True:
-            c = 2 * i + 1
-            if c >= n:
-                break
-            if c + 1 < n and hkey[c + 1] > hkey[c]:
-                c += 1
-            if hkey[c] <= key:
-                break
-            hkey[i] = hkey[c]
-            hnode[i] = hnode[c]
-            i = c
-        hkey[i] = key
-        hnode[i] = node
+        _sift_down(hkey, hnode, start, n, hkey[start], hnode[start])
 
 
 WALK_DONE = -1
