@@ -297,6 +297,8 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     """
     meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
     succ_offset, succ, end_pose = graph
+    # Unpacked once: passing the tuple on with * at every test costs a third of the speed.
+    fo, hull, yr, poly, cy, margin, boxes, bounds, go, gc, gs, cst, citems, scratch = coll
     c = clip[leaf]
     h0 = float(pose[leaf, 2])
     cs = math.cos(h0)
@@ -315,7 +317,26 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     for e in range(succ_offset[c + 1] - 1, succ_offset[c] - 1, -1):
         s = succ[e]
         tests += 1
-        if not clip_is_free(s, px, pz, ph, *coll):
+        if not clip_is_free(
+            s,
+            px,
+            pz,
+            ph,
+            fo,
+            hull,
+            yr,
+            poly,
+            cy,
+            margin,
+            boxes,
+            bounds,
+            go,
+            gc,
+            gs,
+            cst,
+            citems,
+            scratch,
+        ):
             continue
         k = alloc_node(meta, sib)
         clip[k] = s
