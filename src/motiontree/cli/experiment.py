@@ -13,6 +13,7 @@ from rich.table import Table
 
 from motiontree.cli._app import app
 from motiontree.errors import InputError
+from motiontree.planner.config import PlannerConfig
 
 experiment_app = typer.Typer(
     help="Reproduce the paper's evaluation: tree size, visited positions, versatile motions.",
@@ -102,6 +103,8 @@ _STATS = typer.Option(None, "--stats", help="Choice statistics for types 3 and 4
 _RATE = typer.Option(None, "--tests-per-ms", help="Feasibility tests per ms of spare time for "
                      "the tests budget (default: calibrated on this machine).")
 _RENDER = typer.Option(5.0, "--render-ms", help="Simulated render cost per frame (ms).")
+_MAX_DEPTH = typer.Option(PlannerConfig.max_depth, "--max-depth", help="Depth cut-off of the tree.")
+_MAX_NODES = typer.Option(PlannerConfig.max_nodes, "--max-nodes", help="Node capacity of the tree.")
 _SEED = typer.Option(0, "--seed", help="Seed of the autopilot recording.")
 _FORCE = typer.Option(False, "--force", help="Replace earlier outputs in --out.")
 
@@ -123,8 +126,8 @@ def tree_size(
                                "frame-locked: one clip frame per render frame."),
     render_ms: float = _RENDER,
     tests_per_ms: float | None = _RATE,
-    max_depth: int = typer.Option(6, "--max-depth", help="Depth cut-off of the tree."),
-    max_nodes: int = typer.Option(65536, "--max-nodes", help="Node capacity of the tree."),
+    max_depth: int = _MAX_DEPTH,
+    max_nodes: int = _MAX_NODES,
     stats: Path | None = _STATS,
     seed: int = _SEED,
     out: Path = typer.Option(..., "--out", help="Folder for tree_size.csv/.json/.png."),
@@ -163,8 +166,8 @@ def positions(
     budget: str = typer.Option("tests", "--budget", help="tests or wall."),
     render_ms: float = _RENDER,
     tests_per_ms: float | None = _RATE,
-    max_depth: int = typer.Option(6, "--max-depth", help="Depth cut-off of the tree."),
-    max_nodes: int = typer.Option(65536, "--max-nodes", help="Node capacity of the tree."),
+    max_depth: int = _MAX_DEPTH,
+    max_nodes: int = _MAX_NODES,
     stats: Path | None = _STATS,
     seed: int = _SEED,
     out: Path = typer.Option(..., "--out", help="Folder for positions.csv/.json/.png."),
