@@ -345,7 +345,7 @@ def greedy_config(config: PlannerConfig | None = None) -> PlannerConfig:
 
 def make_greedy(graph: Any, world: CollisionWorld, config: PlannerConfig | None = None) -> Planner:
     """The greedy baseline: the command-matching ``Planner`` cut to one clip of look-ahead."""
-    return Planner(graph, world, greedy_config(config), strategy=1)
+    return Planner(graph, world, greedy_config(config), strategy=1, name="greedy")
 
 
 def make_canned(graph: Any, world: CollisionWorld,

@@ -10,6 +10,7 @@ from motiontree.planner.fmt import (
     SelectStatus,
     TreeSnapshot,
 )
+from motiontree.planner.protocol import InterruptingPlanner, MotionPlanner
 from motiontree.planner.stats import ChoiceStats
 from motiontree.planner.strategies import STRATEGIES, Strategy, get_strategy
 
@@ -20,6 +21,8 @@ __all__ = [
     "ChoiceStats",
     "Deadline",
     "GrowReport",
+    "InterruptingPlanner",
+    "MotionPlanner",
     "Planner",
     "PlannerConfig",
     "SelectStatus",

@@ -82,6 +82,7 @@ class Selection:
     pose: np.ndarray  # (3,) float64 world start pose
     status: SelectStatus
     tests: int  # tests done at selection time (expanding an unexpanded root, fallbacks)
+    frame: int = 0  # clip frame to start at (``pose`` is that frame's ground pose)
 
 
 @dataclass(frozen=True)
@@ -119,9 +120,11 @@ class Planner:
         config: PlannerConfig | None = None,
         strategy: int | str | Strategy = 1,
         stats: ChoiceStats | None = None,
+        name: str | None = None,
     ) -> None:
         self.config = config or PlannerConfig()
         self.strategy = get_strategy(strategy)
+        self._name = name
         self.graph = graph
         self.clipset = graph.clipset
         self.world = world
@@ -183,6 +186,11 @@ class Planner:
         self._started = False
 
     # -- state ---------------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        """The name given, else ``fmt`` and the strategy number (``fmt1``)."""
+        return self._name or f"fmt{self.strategy.number}"
 
     @property
     def size(self) -> int:
