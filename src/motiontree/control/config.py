@@ -24,6 +24,9 @@ class ControlConfig:
     min_fps: float = 15.0
     # Frame interval of headless runs unless told otherwise (30 fps).
     interval_s: float = 1.0 / 30.0
+    # Feasibility tests per frame of a deterministic run unless told otherwise (headless runs,
+    # the experiments, the evaluation, the viewer's learning run).
+    tests_per_frame: int = 200
     # Clip frames over which joint rotations ease from the old clip into the new one; about
     # 0.2 s hides small boundary mismatches without smearing the new clip's motion.
     blend_frames: float = 6.0
