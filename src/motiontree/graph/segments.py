@@ -1,0 +1,277 @@
+"""Decision points inside clips: a motion graph cut into short segments.
+
+Glossary:
+- Source graph: any ``MotionGraph`` (the built-in one, one built from takes). Its clips last
+  1-2.5 s, and a planner over it can change course only where a clip ends.
+- Segment: frames ``[f0, f1)`` of a source clip stored as a clip of its own
+  (``motion.segment.segment_clip``). A clip of ``F`` frames is cut into
+  ``n = ceil(F / max_frames)`` nearly equal segments (cuts at ``round(k F / n)``), with
+  ``max_frames = floor(max_segment_s * fps)``. Segments of one clip follow each other by
+  *continuation* edges, so a decision can be taken at every segment end.
+- Clip-end edges: each source edge ``a -> b`` joins ``a``'s last segment to ``b``'s first.
+  When the source graph blends that edge (takes whose boundaries differ), the target is a
+  transition segment with the blend baked in instead.
+- Exit: at the end of a segment that is not its clip's last (the avatar at source frame
+  ``s`` of clip ``a``) the avatar may leave for frame ``g`` of another clip ``c`` when their
+  poses match: the mean joint distance, each frame seen from its own root ground pose, plus
+  ``velocity_weight_s`` times the mean joint velocity difference, at most ``exit_threshold_m``.
+  The target is a *transition segment*, frames ``[g, k)`` of ``c`` up to its next cut ``k``
+  with the pose offset faded out (``motion.segment.baked_transition``); it is followed by what
+  follows ``c``'s regular segment ending at ``k``. Every frame the avatar shows is thus a frame
+  of some segment, blends included, and the collision test checks exactly those frames.
+- Decision gap: the duration of a segment (regular or transition); the longest is reported
+  as ``SegmentedGraph.max_gap_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from motiontree.graph.model import MotionGraph, to_local
+from motiontree.motion.clip import BodyMargins, Clip, ClipSet
+from motiontree.motion.segment import baked_transition, segment_clip
+
+__all__ = ["SEGMENT_DEFAULTS", "SegmentConfig", "SegmentedGraph", "cut_points", "segment_graph"]
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """How a graph is cut into segments and where the avatar may leave a clip."""
+
+    max_segment_s: float = 0.2  # regular segments are at most this long (decision points)
+    max_gap_s: float = 0.25  # transition segments too: their start may move off a cut
+    min_transition_s: float = 0.1  # a blend shorter than this would pop
+    exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
+    velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
+    max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    exact_m: float = 1e-6  # clip-end edges closer than this need no baked blend
+
+
+SEGMENT_DEFAULTS = SegmentConfig()
+
+
+def cut_points(n_frames: int, max_frames: int) -> np.ndarray:
+    """Cuts ``(n + 1,)`` int64 from 0 to ``n_frames`` into ``n = ceil(n_frames / max_frames)``
+    nearly equal segments of at most ``max_frames`` frames (both at least 1)."""
+    if n_frames < 1 or max_frames < 1:
+        raise ValueError(f"need n_frames >= 1 and max_frames >= 1, got {n_frames}, {max_frames}")
+    n = math.ceil(n_frames / max_frames)
+    return np.round(np.arange(n + 1) * (n_frames / n)).astype(np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentedGraph:
+    """A source graph cut into segments (see the module glossary).
+
+    ``graph`` is an ordinary ``MotionGraph`` over the segments, so every planner runs on it
+    unchanged. Per segment ``i``: ``source_clip[i]`` (index in the source graph),
+    ``first_frame[i]`` and ``stop_frame[i]`` (the source frames it plays) and
+    ``transition[i]`` (True for a baked transition segment). Per edge ``e`` of ``graph``:
+    ``kind[e]`` is ``"continue"``, ``"clip_end"`` or ``"exit"``, and ``cost[e]`` the pose
+    distance of exits (0 elsewhere).
+    """
+
+    graph: MotionGraph
+    source: MotionGraph
+    config: SegmentConfig
+    source_clip: np.ndarray  # (S,) int64
+    first_frame: np.ndarray  # (S,) int64
+    stop_frame: np.ndarray  # (S,) int64
+    transition: np.ndarray  # (S,) bool
+    kind: tuple[str, ...]  # (E,)
+    cost: np.ndarray  # (E,) float64, metres
+
+    @property
+    def max_gap_s(self) -> float:
+        """The longest segment, seconds: no decision point is further from the next."""
+        return float(self.graph.clipset.n_frames.max() / self.graph.clipset.fps)
+
+    def counts(self) -> dict[str, int]:
+        """Segments (regular and transition) and edges of each kind."""
+        out = {
+            "segments": int((~self.transition).sum()),
+            "transition_segments": int(self.transition.sum()),
+        }
+        for k in ("continue", "clip_end", "exit"):
+            out[f"{k}_edges"] = sum(1 for x in self.kind if x == k)
+        return out
+
+
+def _local_frames(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions ``(F, J, 3)`` of every frame seen from its own root ground pose, and
+    joint velocities ``(F, J, 3)`` m/s in the same frame (the last one repeats)."""
+    pos = clip.positions.astype(np.float64)
+    n = pos.shape[0]
+    local = np.empty_like(pos)
+    vel = np.zeros_like(pos)
+    for f in range(n):
+        local[f] = to_local(pos[f], clip.root_track[f])
+        if f + 1 < n:
+            vel[f] = (to_local(pos[f + 1], clip.root_track[f]) - local[f]) * clip.fps
+        elif f > 0:
+            vel[f] = vel[f - 1]
+    return local, vel
+
+
+def _pose_distance(
+    a_pos: np.ndarray, a_vel: np.ndarray, b_pos: np.ndarray, b_vel: np.ndarray, vw: float
+) -> np.ndarray:
+    """Distances ``(N,)`` of one pose ``(J, 3)`` to poses ``(N, J, 3)`` (module glossary)."""
+    d = np.linalg.norm(b_pos - a_pos[None], axis=-1).mean(axis=-1)
+    if vw > 0.0:
+        d = d + vw * np.linalg.norm(b_vel - a_vel[None], axis=-1).mean(axis=-1)
+    return d
+
+
+def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) -> SegmentedGraph:
+    """Cut ``graph`` into segments with exits between them (see the module glossary).
+
+    ``ValueError`` when the configuration cannot give decision points that close together
+    (``max_segment_s`` below one frame, or ``max_gap_s`` below ``max_segment_s``).
+    """
+    cs = graph.clipset
+    fps = cs.fps
+    max_frames = int(math.floor(config.max_segment_s * fps + 1e-9))
+    max_gap = int(math.floor(config.max_gap_s * fps + 1e-9))
+    min_trans = max(1, int(math.ceil(config.min_transition_s * fps - 1e-9)))
+    if max_frames < 1 or max_gap < max_frames:
+        raise ValueError(
+            f"segments of at most {config.max_segment_s} s and gaps of {config.max_gap_s} s "
+            f"cannot be cut at {fps:g} fps"
+        )
+    margins = BodyMargins(side_m=cs.margin_xz)
+    clips: list[Clip] = []
+    src_clip: list[int] = []
+    first: list[int] = []
+    stop: list[int] = []
+    trans: list[bool] = []
+    cuts = [cut_points(int(n), max_frames) for n in cs.n_frames]
+    seg_index: list[np.ndarray] = []  # per source clip: segment index of each regular segment
+    for c, clip in enumerate(cs.clips):
+        ids = []
+        for k in range(len(cuts[c]) - 1):
+            f0, f1 = int(cuts[c][k]), int(cuts[c][k + 1])
+            tags = sorted(clip.tags) if k == 0 else sorted(clip.tags - {"stop"})
+            ids.append(len(clips))
+            clips.append(segment_clip(clip, f0, f1, f"{clip.name}@{f0}", tags, margins))
+            src_clip.append(c)
+            first.append(f0)
+            stop.append(f1)
+            trans.append(False)
+        seg_index.append(np.array(ids, dtype=np.int64))
+
+    edges: list[tuple[int, int]] = []
+    kinds: list[str] = []
+    costs: list[float] = []
+    # Successors of each regular segment, filled below; a transition segment ending at cut k
+    # of clip c gets the successors of c's regular segment ending there.
+    succ_of: dict[int, list[tuple[int, str, float]]] = {int(s): [] for s in range(len(clips))}
+
+    def add_transition(source: Clip, s_frame: int, c: int, g: int, k_end: int) -> int:
+        target = cs.clips[c]
+        idx = len(clips)
+        tags = sorted(target.tags - {"stop"}) if g > 0 else sorted(target.tags)
+        clips.append(
+            baked_transition(
+                source, s_frame, target, g, k_end, f"{target.name}@{g}<{source.name}@{s_frame}",
+                tags, margins,
+            )
+        )
+        src_clip.append(c)
+        first.append(g)
+        stop.append(k_end)
+        trans.append(True)
+        return idx
+
+    for chain in seg_index:
+        for k in range(len(chain) - 1):
+            succ_of[int(chain[k])].append((int(chain[k + 1]), "continue", 0.0))
+
+    # Clip-end edges.
+    blend = graph.edge_blend_frames()
+    for e, (a, b) in enumerate(graph.edges()):
+        last = int(seg_index[a][-1])
+        first_b = int(seg_index[b][0])
+        if blend[e] > 0:
+            k_end = int(cuts[b][1])
+            t = add_transition(cs.clips[a], int(cs.n_frames[a]), int(b), 0, k_end)
+            succ_of[t] = []
+            succ_of[last].append((t, "clip_end", 0.0))
+        else:
+            succ_of[last].append((first_b, "clip_end", 0.0))
+
+    # Exits at inner decision points.
+    local = [_local_frames(clip) for clip in cs.clips]
+    for a in range(cs.n_clips):
+        for k in range(1, len(cuts[a]) - 1):
+            s_frame = int(cuts[a][k])
+            here = int(seg_index[a][k - 1])
+            best: list[tuple[float, int, int, int]] = []
+            for c in range(cs.n_clips):
+                if c == a or cs.clips[c].joint_names != cs.clips[a].joint_names:
+                    continue
+                cc = cuts[c]
+                # Start frames whose next cut lies min_trans .. max_gap frames on.
+                starts = []
+                ends = []
+                for g in range(int(cs.n_frames[c])):
+                    nxt = cc[np.searchsorted(cc, g + min_trans)] if g + min_trans <= cc[-1] else -1
+                    if nxt > 0 and nxt - g <= max_gap:
+                        starts.append(g)
+                        ends.append(int(nxt))
+                if not starts:
+                    continue
+                g_arr = np.array(starts)
+                d = _pose_distance(
+                    local[a][0][s_frame], local[a][1][s_frame],
+                    local[c][0][g_arr], local[c][1][g_arr], config.velocity_weight_s,
+                )
+                i = int(np.argmin(d))
+                if d[i] <= config.exit_threshold_m:
+                    best.append((float(d[i]), c, int(g_arr[i]), ends[i]))
+            best.sort()
+            for dist, c, g, k_end in best[: config.max_exits]:
+                t = add_transition(cs.clips[a], s_frame, c, g, k_end)
+                succ_of[t] = []
+                succ_of[here].append((t, "exit", dist))
+
+    # Transition segments continue like the regular segment that ends where they end.
+    regular_ending: dict[tuple[int, int], int] = {}
+    for i in range(len(clips)):
+        if not trans[i]:
+            regular_ending[(src_clip[i], stop[i])] = i
+    for i in range(len(clips)):
+        if trans[i]:
+            twin = regular_ending[(src_clip[i], stop[i])]
+            succ_of[i] = list(succ_of[twin])
+
+    for i in range(len(clips)):
+        for j, kind, cost in succ_of[i]:
+            edges.append((i, j))
+            kinds.append(kind)
+            costs.append(cost)
+    clipset = ClipSet.from_clips(clips, margins)
+    order = np.lexsort((np.array([j for _, j in edges]), np.array([i for i, _ in edges])))
+    arr = np.array(edges, dtype=np.int64)[order]
+    seg_graph = MotionGraph.from_edges(
+        clipset,
+        arr,
+        name=f"{graph.name or 'graph'} in segments",
+        source=f"{graph.source or graph.name}",
+    )
+    kind_sorted = tuple(kinds[int(o)] for o in order)
+    cost_sorted = np.array(costs, dtype=np.float64)[order]
+    return SegmentedGraph(
+        graph=seg_graph,
+        source=graph,
+        config=config,
+        source_clip=np.array(src_clip, dtype=np.int64),
+        first_frame=np.array(first, dtype=np.int64),
+        stop_frame=np.array(stop, dtype=np.int64),
+        transition=np.array(trans, dtype=bool),
+        kind=kind_sorted,
+        cost=cost_sorted,
+    )

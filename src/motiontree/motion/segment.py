@@ -1,0 +1,241 @@
+"""Frame ranges of a clip as clips of their own, and transitions baked into them.
+
+Glossary:
+- Axes: +Y up, ground y = 0, metres, radians; heading 0 faces +Z, positive turns toward +X.
+- A clip is stored in its own start frame (root over the origin facing +Z at frame 0, see
+  ``motion.clip``). A *segment* ``[f0, f1)`` of a clip is stored the same way: its frame 0 is
+  the clip's frame ``f0``, moved and turned so the root is over the origin facing +Z. Its end
+  pose is the clip's root ground pose at ``f1`` (the clip's ``end_pose`` when ``f1`` is the
+  clip's length) seen from frame ``f0``.
+- Root-relative rotation: joint 0's rotation with the ground heading taken out,
+  ``yaw(-heading) * q_root``; blending offsets never fight the heading of the ground pose.
+- A baked transition: the frames of a target range with a pose offset added that starts at
+  the pose the avatar is leaving (root height, root-relative and local joint rotations) and
+  fades to nothing by the range's last frame. The result is a clip whose frames are exactly
+  what the avatar shows, so the collision test checks the blend itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from motiontree.motion.clip import BodyMargins, Clip, clip_from_motion, pose_compose
+from motiontree.motion.quat import (
+    quat_about_axis,
+    quat_conj,
+    quat_identity,
+    quat_mul,
+    quat_slerp,
+    quat_yaw,
+)
+from motiontree.motion.skeleton import Motion
+
+__all__ = [
+    "BlendCurve",
+    "baked_transition",
+    "clip_frame_after",
+    "pose_inverse",
+    "relative_pose",
+    "root_relative",
+    "segment_clip",
+]
+
+#: Weight of the target motion at a frame of a baked transition: ``curve(u)`` for ``u`` in
+#: ``(0, 1]``, 0 meaning all offset, 1 none; it must reach 1 at ``u = 1``.
+BlendCurve = Callable[[np.ndarray], np.ndarray]
+
+
+def _smooth(u: np.ndarray) -> np.ndarray:
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def pose_inverse(pose: np.ndarray) -> np.ndarray:
+    """Ground pose ``(3,)`` ``q`` with ``pose_compose(pose, q)`` the origin facing +Z."""
+    x, z, h = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = np.cos(h), np.sin(h)
+    return np.array([-(x * c - z * s), -(x * s + z * c), -h])
+
+
+def relative_pose(base: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Ground pose ``pose (..., 3)`` seen from ground pose ``base (3,)``: the ``d`` with
+    ``pose_compose(base, d) == pose``."""
+    pose = np.asarray(pose, dtype=np.float64)
+    c, s = np.cos(base[2]), np.sin(base[2])
+    dx = pose[..., 0] - base[0]
+    dz = pose[..., 1] - base[1]
+    return np.stack((dx * c - dz * s, dx * s + dz * c, pose[..., 2] - base[2]), axis=-1)
+
+
+def clip_frame_after(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations ``(J, 4)`` and translations ``(J, 3)`` of the frame after ``clip``'s last.
+
+    The root stands on the clip's end pose (its ground position and heading) at the last
+    frame's height; the other joints repeat the last frame. Only its root is ever read as a
+    pose (the end pose of a clip's last segment); as a blend source it is the pose a
+    successor starts from when boundaries match.
+    """
+    rot = np.array(clip.rotations[-1], dtype=np.float64)
+    trans = np.array(clip.translations[-1], dtype=np.float64)
+    turn = float(clip.end_pose[2] - clip.root_track[-1, 2])
+    rot[0] = quat_mul(quat_about_axis("Y", np.asarray(turn)), rot[0])
+    trans[0, 0] = clip.end_pose[0]
+    trans[0, 2] = clip.end_pose[1]
+    return rot, trans
+
+
+def _frames_with_after(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
+    rot_after, trans_after = clip_frame_after(clip)
+    rot = np.concatenate((np.asarray(clip.rotations, np.float64), rot_after[None]))
+    trans = np.concatenate((np.asarray(clip.translations, np.float64), trans_after[None]))
+    return rot, trans
+
+
+def _heading_offset(clip: Clip) -> float:
+    # The clip's headings are the root's yaw plus a take-specific offset (a rest pose that does
+    # not face +Z); re-cutting must keep it so that every heading stays the same.
+    off = float(clip.root_track[0, 2] - quat_yaw(np.asarray(clip.rotations[0, 0])))
+    return float((off + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def _as_clip(
+    clip: Clip,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    name: str,
+    tags: Sequence[str],
+    margins: BodyMargins,
+    source: str,
+) -> Clip:
+    n = rotations.shape[0]
+    motion = Motion(
+        joint_names=list(clip.joint_names),
+        parents=np.asarray(clip.parents, dtype=np.int64),
+        offsets=np.asarray(translations[0], dtype=np.float64),
+        channels=[() for _ in clip.joint_names],
+        fps=clip.fps,
+        rotations=rotations,
+        translations=translations,
+    )
+    return clip_from_motion(
+        motion, 0, n - 1, name, tags, margins, heading_offset_rad=_heading_offset(clip),
+        source=source,
+    )
+
+
+def segment_clip(
+    clip: Clip,
+    f0: int,
+    f1: int,
+    name: str,
+    tags: Sequence[str] | None = None,
+    margins: BodyMargins | None = None,
+) -> Clip:
+    """Frames ``[f0, f1)`` of ``clip`` as a clip in their own start frame (module glossary).
+
+    ``tags`` default to the clip's; ``margins`` to the default body margins (pass the clip
+    set's, e.g. ``BodyMargins(side_m=clipset.margin_xz)``). ``ValueError`` unless
+    ``0 <= f0 < f1 <= clip.n_frames``.
+    """
+    if not 0 <= f0 < f1 <= clip.n_frames:
+        raise ValueError(
+            f"segment {f0}-{f1} of clip {clip.name!r} needs 0 <= f0 < f1 <= {clip.n_frames}"
+        )
+    rot, trans = _frames_with_after(clip)
+    return _as_clip(
+        clip,
+        rot[f0 : f1 + 1].copy(),
+        trans[f0 : f1 + 1].copy(),
+        name,
+        sorted(clip.tags) if tags is None else tags,
+        margins or BodyMargins(),
+        f"{clip.source or clip.name}[{f0}:{f1}]",
+    )
+
+
+def root_relative(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
+    """Root-relative local rotations ``(F + 1, J, 4)`` and root heights ``(F + 1,)`` of every
+    frame of ``clip`` and the frame after its last (``clip_frame_after``)."""
+    rot, trans = _frames_with_after(clip)
+    heading = np.append(clip.root_track[:, 2], clip.end_pose[2]) - _heading_offset(clip)
+    rot = rot.copy()
+    rot[:, 0] = quat_mul(quat_about_axis("Y", -heading), rot[:, 0])
+    return rot, trans[:, 0, 1].copy()
+
+
+def baked_transition(
+    source: Clip,
+    source_frame: int,
+    target: Clip,
+    f0: int,
+    f1: int,
+    name: str,
+    tags: Sequence[str] | None = None,
+    margins: BodyMargins | None = None,
+    curve: BlendCurve = _smooth,
+) -> Clip:
+    """Frames ``[f0, f1)`` of ``target`` entered from ``source``'s frame ``source_frame``.
+
+    The avatar shows ``source`` at ``source_frame`` (``source.n_frames`` means the frame after
+    its last) and goes on with ``target`` from ``f0``. Frame ``k`` of the result is target frame
+    ``f0 + k`` plus the offset between the two poses (root height; root-relative rotation of
+    joint 0; local rotations of the others) scaled by ``1 - curve((k + 1) / (f1 - f0))``: close
+    to the source pose at first, exactly the target's by the last frame. The ground track is
+    the target's (the avatar starts where the source left it, as every transition does).
+    Same frame conventions and errors as ``segment_clip``.
+    """
+    if not 0 <= source_frame <= source.n_frames:
+        raise ValueError(
+            f"frame {source_frame} of clip {source.name!r} is outside 0-{source.n_frames}"
+        )
+    if not 0 <= f0 < f1 <= target.n_frames:
+        raise ValueError(
+            f"segment {f0}-{f1} of clip {target.name!r} needs 0 <= f0 < f1 <= {target.n_frames}"
+        )
+    if source.joint_names != target.joint_names:
+        raise ValueError(f"clips {source.name!r} and {target.name!r} have different skeletons")
+    src_rot, src_y = root_relative(source)
+    tgt_rot, tgt_y = root_relative(target)
+    off_rot = quat_mul(src_rot[source_frame], quat_conj(tgt_rot[f0]))  # (J, 4)
+    off_y = float(src_y[source_frame] - tgt_y[f0])
+    n = f1 - f0
+    w = curve(np.arange(1, n + 1, dtype=np.float64) / n)  # (n,)
+    rot, trans = _frames_with_after(target)
+    rot = rot[f0 : f1 + 1].copy()
+    trans = trans[f0 : f1 + 1].copy()
+    heading = np.append(target.root_track[:, 2], target.end_pose[2])[f0:f1] - _heading_offset(
+        target
+    )
+    ident = quat_identity(off_rot.shape[:1])
+    for k in range(n):
+        fade = quat_slerp(off_rot, ident, float(w[k]))
+        local = tgt_rot[f0 + k].copy()
+        local = quat_mul(fade, local)
+        local[0] = quat_mul(quat_about_axis("Y", heading[k]), local[0])
+        rot[k] = local
+        trans[k, 0, 1] = tgt_y[f0 + k] + off_y * (1.0 - float(w[k]))
+    return _as_clip(
+        target,
+        rot,
+        trans,
+        name,
+        sorted(target.tags) if tags is None else tags,
+        margins or BodyMargins(),
+        f"{source.source or source.name}[{source_frame}]->{target.source or target.name}"
+        f"[{f0}:{f1}]",
+    )
+
+
+def ground_pose_at(clip: Clip, frame: int) -> np.ndarray:
+    """Root ground pose ``(3,)`` of ``clip`` at ``frame`` in ``[0, n_frames]`` (clip frame)."""
+    if frame == clip.n_frames:
+        return np.asarray(clip.end_pose, dtype=np.float64).copy()
+    return np.asarray(clip.root_track[frame], dtype=np.float64).copy()
+
+
+def world_of_segment(clip_origin: np.ndarray, clip: Clip, frame: int) -> np.ndarray:
+    """World ground pose ``(3,)`` of ``clip``'s frame ``frame`` with the clip placed at
+    ``clip_origin (3,)``."""
+    return pose_compose(np.asarray(clip_origin, dtype=np.float64), ground_pose_at(clip, frame))

@@ -1,0 +1,179 @@
+"""Segments: clips cut at decision points, exits between clips, transitions baked in."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from motiontree.graph.builtin import builtin_graph
+from motiontree.graph.model import to_local
+from motiontree.graph.segments import SegmentConfig, cut_points, segment_graph
+from motiontree.motion.clip import pose_compose
+from motiontree.motion.segment import (
+    baked_transition,
+    pose_inverse,
+    relative_pose,
+    root_relative,
+    segment_clip,
+)
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return builtin_graph()
+
+
+@pytest.fixture(scope="module")
+def segmented(graph):
+    return segment_graph(graph)
+
+
+@given(st.integers(1, 400), st.integers(1, 40))
+def test_cut_points_cover_the_clip_in_short_segments(n_frames, max_frames):
+    """Cuts run from 0 to the clip's length, rise strictly and never exceed the maximum."""
+    cuts = cut_points(n_frames, max_frames)
+    assert cuts[0] == 0 and cuts[-1] == n_frames
+    gaps = np.diff(cuts)
+    assert np.all(gaps >= 1) and np.all(gaps <= max_frames)
+    assert len(gaps) == math.ceil(n_frames / max_frames)
+
+
+@given(st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-7, 7)))
+def test_pose_inverse_undoes_a_pose(pose):
+    """Composing a pose with its inverse lands on the origin facing +Z."""
+    p = np.array(pose)
+    np.testing.assert_allclose(pose_compose(p, pose_inverse(p)), 0.0, atol=1e-9)
+    q = np.array([1.0, -2.0, 0.3])
+    np.testing.assert_allclose(pose_compose(p, relative_pose(p, q)), q, atol=1e-9)
+
+
+def test_segment_holds_the_clips_frames_in_its_own_start_frame(graph):
+    """A segment's joints are the clip's frames seen from the segment's first root pose, and
+    its end pose is where the clip's root is at the segment's stop frame."""
+    clip = graph.clipset.clips[graph.names.index("walk_left_90")]
+    f0, f1 = 12, 18
+    seg = segment_clip(clip, f0, f1, "part")
+    base = clip.root_track[f0]
+    want = to_local(clip.positions[f0:f1].astype(np.float64), base)
+    np.testing.assert_allclose(seg.positions, want, atol=2e-6)
+    np.testing.assert_allclose(seg.root_track, relative_pose(base, clip.root_track[f0:f1]),
+                               atol=1e-9)
+    np.testing.assert_allclose(seg.end_pose, relative_pose(base, clip.root_track[f1]), atol=1e-9)
+    last = segment_clip(clip, 60, clip.n_frames, "tail")
+    np.testing.assert_allclose(
+        last.end_pose, relative_pose(clip.root_track[60], clip.end_pose), atol=1e-9
+    )
+
+
+def test_segment_rejects_empty_and_outside_ranges(graph):
+    clip = graph.clipset.clips[0]
+    for f0, f1 in ((3, 3), (-1, 4), (0, clip.n_frames + 1)):
+        with pytest.raises(ValueError, match="segment"):
+            segment_clip(clip, f0, f1, "x")
+
+
+def test_chained_segments_replay_the_clip(graph, segmented):
+    """Playing one clip's regular segments one after another, each placed at the end pose of
+    the one before, puts every joint where the whole clip has it."""
+    cs = segmented.graph.clipset
+    for name in ("walk_left_90", "crouch_walk", "turn_right_90"):
+        c = graph.names.index(name)
+        clip = graph.clipset.clips[c]
+        segs = np.flatnonzero((segmented.source_clip == c) & ~segmented.transition)
+        pose = np.zeros(3)
+        for s in segs:
+            seg = cs.clips[s]
+            f0 = int(segmented.first_frame[s])
+            world = to_local(seg.positions.astype(np.float64), pose_inverse(pose))
+            np.testing.assert_allclose(world, clip.positions[f0 : f0 + seg.n_frames], atol=1e-5)
+            pose = pose_compose(pose, seg.end_pose)
+        np.testing.assert_allclose(pose, clip.end_pose, atol=1e-6)
+
+
+def test_decision_points_lie_at_most_a_quarter_second_apart(segmented):
+    """Every segment, transition segments included, lasts at most 0.25 s and at least 0.1 s
+    unless its clip is shorter."""
+    assert segmented.max_gap_s <= 0.25 + 1e-9
+    n = segmented.graph.clipset.n_frames
+    assert n.min() >= 3
+
+
+def test_segmented_graph_keeps_the_source_graph_and_adds_exits(graph, segmented):
+    """Continuation edges join a clip's consecutive segments, every source edge survives as a
+    clip-end edge, exits leave clips at inner decision points, and the graph stays strongly
+    connected."""
+    g = segmented.graph
+    assert g.is_strongly_connected()
+    counts = segmented.counts()
+    assert counts["exit_edges"] > 0 and counts["transition_segments"] > 0
+    src = segmented.source_clip
+    pairs = set()
+    for (a, b), kind in zip(g.edges(), segmented.kind, strict=True):
+        if kind == "continue":
+            assert src[a] == src[b] and segmented.stop_frame[a] == segmented.first_frame[b]
+        elif kind == "clip_end":
+            assert segmented.stop_frame[a] == graph.clipset.n_frames[src[a]]
+            assert segmented.first_frame[b] == 0
+            pairs.add((int(src[a]), int(src[b])))
+        else:
+            assert segmented.transition[b]
+            assert 0 < segmented.stop_frame[a] < graph.clipset.n_frames[src[a]]
+    assert pairs == {tuple(map(int, e)) for e in graph.edges()}
+
+
+def test_exits_join_matching_poses(graph, segmented):
+    """An exit's pose distance is within the threshold and the first shown frame of the
+    transition is closer to the pose left than the unblended target frame is."""
+    cfg = segmented.config
+    exits = [i for i, k in enumerate(segmented.kind) if k == "exit"]
+    assert np.all(segmented.cost[exits] <= cfg.exit_threshold_m)
+    e = segmented.graph.edges()
+    cs = segmented.graph.clipset
+    worst = 0.0
+    checked = 0
+    for i in exits[:: max(1, len(exits) // 40)]:
+        a, b = e[i]
+        src_clip = graph.clipset.clips[segmented.source_clip[a]]
+        left = src_clip.positions[segmented.stop_frame[a]].astype(np.float64)
+        left = to_local(left, src_clip.root_track[segmented.stop_frame[a]])
+        tgt_clip = graph.clipset.clips[segmented.source_clip[b]]
+        g0 = int(segmented.first_frame[b])
+        raw = to_local(tgt_clip.positions[g0].astype(np.float64), tgt_clip.root_track[g0])
+        shown = cs.clips[b].positions[0].astype(np.float64)
+        d_shown = np.linalg.norm(shown - left, axis=-1).mean()
+        d_raw = np.linalg.norm(raw - left, axis=-1).mean()
+        if d_raw > 1e-3:
+            # The first frame keeps most of the offset (n >= 3 frames: at least 74 %).
+            assert d_shown <= 0.6 * d_raw
+            checked += 1
+        worst = max(worst, d_shown)
+    assert checked >= 10
+    assert worst < cfg.exit_threshold_m
+
+
+def test_baked_transition_ends_on_the_target_motion(graph):
+    """The blend has faded out by a transition's last frame: it equals the target's frame."""
+    cs = graph.clipset
+    a = cs.clips[graph.names.index("walk")]
+    c = cs.clips[graph.names.index("walk_left_30")]
+    t = baked_transition(a, 12, c, 10, 18, "t")
+    plain = segment_clip(c, 10, 18, "p")
+    np.testing.assert_allclose(t.positions[-1], plain.positions[-1], atol=1e-6)
+    np.testing.assert_allclose(t.end_pose, plain.end_pose, atol=1e-6)
+    _, y_a = root_relative(a)
+    _, y_t = root_relative(t)
+    _, y_c = root_relative(c)
+    # The first frame keeps most of the offset: its root height is near the source's.
+    assert abs(y_c[10] - y_a[12]) > 1e-3
+    assert abs(y_t[0] - y_a[12]) <= 0.3 * abs(y_c[10] - y_a[12])
+
+
+def test_segment_config_that_cannot_cut_is_refused(graph):
+    with pytest.raises(ValueError, match="cannot be cut"):
+        segment_graph(graph, SegmentConfig(max_segment_s=0.01))
+    with pytest.raises(ValueError, match="cannot be cut"):
+        segment_graph(graph, SegmentConfig(max_segment_s=0.3, max_gap_s=0.2))
