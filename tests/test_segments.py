@@ -177,3 +177,26 @@ def test_segment_config_that_cannot_cut_is_refused(graph):
         segment_graph(graph, SegmentConfig(max_segment_s=0.01))
     with pytest.raises(ValueError, match="cannot be cut"):
         segment_graph(graph, SegmentConfig(max_segment_s=0.3, max_gap_s=0.2))
+
+
+def test_a_graph_built_from_takes_segments_into_a_playable_graph(shared_data):
+    """A graph built from CMU takes (every clip-end edge blended) cuts into segments whose
+    decision points lie at most 0.25 s apart, with exits, strongly connected, and whose baked
+    clip-end transitions end on the target's own frames."""
+    from motiontree.graph.build import build_from_takes
+
+    files = sorted((shared_data / "cmu_bvh").glob("16_*_snu30.bvh"))[:5]
+    source = build_from_takes(files).graph
+    seg = segment_graph(source)
+    assert seg.graph.is_strongly_connected()
+    assert seg.max_gap_s <= 0.25 + 1e-9
+    counts = seg.counts()
+    assert counts["exit_edges"] > 0 and counts["clip_end_edges"] > 0
+    cs = seg.graph.clipset
+    for i in np.flatnonzero(seg.transition)[:20]:
+        target = source.clipset.clips[seg.source_clip[i]]
+        f0, f1 = int(seg.first_frame[i]), int(seg.stop_frame[i])
+        plain = segment_clip(target, f0, f1, "p", margins=None)
+        # The blended first frame's root may turn a hair differently from the target's, which
+        # turns the whole segment by as much: a tenth of a millimetre at the body's reach.
+        np.testing.assert_allclose(cs.clips[i].positions[-1], plain.positions[-1], atol=1e-4)

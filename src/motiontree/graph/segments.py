@@ -262,16 +262,27 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         name=f"{graph.name or 'graph'} in segments",
         source=f"{graph.source or graph.name}",
     )
-    kind_sorted = tuple(kinds[int(o)] for o in order)
-    cost_sorted = np.array(costs, dtype=np.float64)[order]
+    edge_info = {
+        (int(i), int(j)): (kinds[int(o)], costs[int(o)])
+        for o, (i, j) in zip(order, arr, strict=True)
+    }
+    keep = np.arange(len(clips))
+    if not seg_graph.is_strongly_connected():
+        # A clip whose every entry is a blended clip-end edge keeps its unblended first
+        # segment only as a place to start from; like every graph, keep the part that can be
+        # played on and on.
+        keep = seg_graph.largest_scc()
+        seg_graph = seg_graph.subgraph(keep)
+    e = seg_graph.edges()
+    info = [edge_info[(int(keep[a]), int(keep[b]))] for a, b in e]
     return SegmentedGraph(
         graph=seg_graph,
         source=graph,
         config=config,
-        source_clip=np.array(src_clip, dtype=np.int64),
-        first_frame=np.array(first, dtype=np.int64),
-        stop_frame=np.array(stop, dtype=np.int64),
-        transition=np.array(trans, dtype=bool),
-        kind=kind_sorted,
-        cost=cost_sorted,
+        source_clip=np.array(src_clip, dtype=np.int64)[keep],
+        first_frame=np.array(first, dtype=np.int64)[keep],
+        stop_frame=np.array(stop, dtype=np.int64)[keep],
+        transition=np.array(trans, dtype=bool)[keep],
+        kind=tuple(k for k, _ in info),
+        cost=np.array([c for _, c in info], dtype=np.float64),
     )
