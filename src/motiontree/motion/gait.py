@@ -17,7 +17,12 @@ Glossary:
   carries the body (the left swings), +1 for the left. In a steady walk it is ``-cos(phase)``.
 - Phase: the gait phase, 0 at the middle of every left swing, pi at the middle of every
   right swing, linear in time in between.
-- Boundary classes: STAND, WALK (right foot at mid-stance, left foot at mid-swing) and
+- Stride: the numbers of one steady gait (``walk_stride``, ``jog_stride``): speed, cycle,
+  swing fraction, foot placement, rockers. A jog's swings are longer than half its cycle, so
+  both feet are off the ground between steps.
+- Pivot: a planted foot may turn about its ball (``Stance.pivot``): the ball stays put, the
+  heel travels round it.
+- Boundary classes: STAND, WALK and JOG (right foot at mid-stance, left foot at mid-swing) and
   CROUCH. Every quantity a pose depends on is a function of the local geometry relative to
   the path, so a clip that ends in a class reproduces that class's pose exactly.
 """
@@ -95,6 +100,24 @@ class GaitConfig:
     walk_list_rad: float = 0.05
     walk_lean_rad: float = 0.07
     arm_swing_rad: float = 0.26
+    # Jogging: one cycle, right mid-stance to right mid-stance, with a flight between steps.
+    jog_speed_mps: float = 2.2
+    jog_cycle_s: float = 0.7
+    jog_swing_fraction: float = 0.6
+    jog_half_width_m: float = 0.055
+    jog_foot_forward_m: float = -0.05
+    jog_root_low_m: float = 0.915
+    jog_bob_m: float = -0.025  # lowest at mid-stance, highest in flight (a walk is the reverse)
+    jog_lift_m: float = 0.13
+    jog_sway_m: float = 0.012
+    jog_heel_strike_rad: float = 0.15
+    jog_toe_off_rad: float = -0.6
+    jog_heel_rocker_s: float = 0.07
+    jog_toe_rocker_s: float = 0.14
+    jog_twist_rad: float = 0.12
+    jog_lean_rad: float = 0.14
+    jog_arm_swing_rad: float = 0.42
+    jog_elbow_rad: float = 1.35
     # Crouching.
     crouch_root_m: float = 0.57
     crouch_foot_forward_m: float = 0.10
@@ -340,6 +363,73 @@ class Path:
         return yaw_rotate(np.asarray(local, dtype=np.float64), p[2]) + np.array([p[0], 0.0, p[1]])
 
 
+@dataclass(frozen=True)
+class Stride:
+    """One steady gait: speed (m/s), cycle (s), swing fraction of the cycle, foot placement
+    (m, path frame at mid-stance), swing lift and sway (m), rocker pitches (rad) and times (s).
+
+    ``sway_width_s`` None gives each swing's support bump its default width (2.5 swings);
+    a gait whose swings are longer than 0.4 cycles sets it to one cycle, so that the bumps
+    still sum to a sinusoid.
+    """
+
+    speed_mps: float
+    cycle_s: float
+    swing_fraction: float
+    half_width_m: float
+    foot_forward_m: float
+    lift_m: float
+    sway_m: float
+    heel_strike_rad: float
+    toe_off_rad: float
+    heel_rocker_s: float
+    toe_rocker_s: float
+    sway_width_s: float | None = None
+
+    @property
+    def stance_half_s(self) -> float:
+        """Half the time a foot is planted in one cycle."""
+        return 0.5 * (1.0 - self.swing_fraction) * self.cycle_s
+
+    @property
+    def boundary_half_s(self) -> float:
+        """Half the length of the boundary swing's support bump (a fifth of a cycle or less)."""
+        return 0.5 * min(self.swing_fraction, 0.4) * self.cycle_s
+
+
+def walk_stride(cfg: GaitConfig) -> Stride:
+    return Stride(
+        speed_mps=cfg.walk_speed_mps,
+        cycle_s=cfg.walk_cycle_s,
+        swing_fraction=cfg.walk_swing_fraction,
+        half_width_m=cfg.walk_half_width_m,
+        foot_forward_m=cfg.walk_foot_forward_m,
+        lift_m=cfg.walk_lift_m,
+        sway_m=cfg.walk_sway_m,
+        heel_strike_rad=cfg.heel_strike_rad,
+        toe_off_rad=cfg.toe_off_rad,
+        heel_rocker_s=cfg.heel_rocker_s,
+        toe_rocker_s=cfg.toe_rocker_s,
+    )
+
+
+def jog_stride(cfg: GaitConfig) -> Stride:
+    return Stride(
+        speed_mps=cfg.jog_speed_mps,
+        cycle_s=cfg.jog_cycle_s,
+        swing_fraction=cfg.jog_swing_fraction,
+        half_width_m=cfg.jog_half_width_m,
+        foot_forward_m=cfg.jog_foot_forward_m,
+        lift_m=cfg.jog_lift_m,
+        sway_m=cfg.jog_sway_m,
+        heel_strike_rad=cfg.jog_heel_strike_rad,
+        toe_off_rad=cfg.jog_toe_off_rad,
+        heel_rocker_s=cfg.jog_heel_rocker_s,
+        toe_rocker_s=cfg.jog_toe_rocker_s,
+        sway_width_s=cfg.jog_cycle_s,
+    )
+
+
 def _grid(n_frames: int, cfg: GaitConfig) -> np.ndarray:
     return np.arange(n_frames * PATH_SUBSTEPS + 1, dtype=np.float64) * (cfg.frame_s / PATH_SUBSTEPS)
 
@@ -386,7 +476,9 @@ class Stance:
 
     ``t_on`` None means planted before the clip; ``t_off`` None means still planted at its end.
     ``land_pitch`` > 0 lands heel first, < 0 toe first; ``off_pitch`` < 0 leaves over the toe.
-    ``lift_m``, ``sway_m`` describe the swing that lands into this stance.
+    ``lift_m``, ``sway_m`` describe the swing that lands into this stance. ``pivot``
+    ``(t0, t1, rad)`` turns the flat foot about its ball by ``rad`` between ``t0`` and ``t1``
+    (a smoothstep); ``pose`` is then the foot before the pivot.
     """
 
     pose: tuple[float, float, float]
@@ -399,6 +491,7 @@ class Stance:
     lift_m: float = 0.1
     sway_m: float = 0.0
     sway_width_s: float | None = None
+    pivot: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -454,11 +547,20 @@ def stance_state(cfg: GaitConfig, st: Stance, t: np.ndarray) -> np.ndarray:
     ball = np.array([0.0, cfg.ball_height_m - cfg.ankle_height_m, cfg.ball_forward_m])
     pivot = np.where((pitch >= 0.0)[:, None], heel, ball)  # (T, 3) foot-frame contact point
     flat_ankle = np.array([x, cfg.ankle_height_m, z])
-    yq = quat_about_axis("Y", np.full(len(t), yaw))
+    yaw_t = np.full(len(t), yaw)
+    if st.pivot is not None:
+        # The ball stays where it was before the pivot while the foot turns about it.
+        p0, p1, rad = st.pivot
+        yaw_t = yaw + rad * smoothstep((t - p0) / (p1 - p0))
+        ball_xz = np.array([x, 0.0, z]) + yaw_rotate(np.array([0.0, 0.0, cfg.ball_forward_m]), yaw)
+        reach = np.stack((np.zeros(len(t)), np.zeros(len(t)), np.full(len(t), cfg.ball_forward_m)))
+        flat_ankle = ball_xz - yaw_rotate(reach.T, yaw_t)
+        flat_ankle[:, 1] = cfg.ankle_height_m
+    yq = quat_about_axis("Y", yaw_t)
     contact = flat_ankle + quat_rotate(yq, pivot)
     ankle = contact - quat_rotate(quat_mul(yq, pitch_quat(pitch)), pivot)
     toe = np.maximum(-pitch, 0.0)  # the toes stay flat on the ground while the heel is up
-    return np.concatenate((ankle, np.full((len(t), 1), yaw), pitch[:, None], toe[:, None]), axis=1)
+    return np.concatenate((ankle, yaw_t[:, None], pitch[:, None], toe[:, None]), axis=1)
 
 
 def _state_rate(fn: Callable[[np.ndarray], np.ndarray], t: float, side: int) -> np.ndarray:
@@ -671,11 +773,14 @@ class Controls:
     """Per-clip control curves, each ``f(t) -> (T,)``; all zero where not given.
 
     ``crouch`` 0 standing .. 1 crouched; ``gait`` 0 still .. 1 full walking oscillation
-    (arm swing, pelvis twist, bob). The ``extra_*`` curves add idle life (metres, radians).
+    (arm swing, pelvis twist, bob); ``jog`` 0 walking .. 1 jogging posture (lower pelvis,
+    inverted bob, more lean, bent elbows, bigger arm swing). The ``extra_*`` curves add idle
+    life (metres, radians).
     """
 
     crouch: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
     gait: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
+    jog: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
     extra_sway: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
     extra_height: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
     extra_lean: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
@@ -683,7 +788,7 @@ class Controls:
     extra_arms: Callable[[np.ndarray], np.ndarray] = lambda t: np.zeros_like(t)
 
 
-def _lerp(a: float, b: float, w: np.ndarray) -> np.ndarray:
+def _lerp(a: float | np.ndarray, b: float | np.ndarray, w: np.ndarray) -> np.ndarray:
     return a + (b - a) * w
 
 
@@ -736,15 +841,20 @@ def synthesize(
     accel = path.sample(path.accel, t)
     c = np.clip(controls.crouch(t), 0.0, 1.0)
     g = np.clip(controls.gait(t), 0.0, 1.0)
+    j = np.clip(controls.jog(t), 0.0, 1.0)
     sigma, sway = support_signals(plans, t, float(t[-1]))
     phase = gait_phase(plans, t)
     sway = sway + controls.extra_sway(t)
 
     # Pelvis: over the path, swaying toward the support foot, bobbing with single support.
-    base = (1.0 - c) * _lerp(cfg.root_stand_m, cfg.walk_root_low_m, g) + c * cfg.crouch_root_m
-    bob = g * _lerp(cfg.walk_bob_m, cfg.crouch_bob_m, c)
+    # Jogging numbers enter as ``_lerp(walk, jog, j)``, which is the walking number exactly
+    # where ``j`` is 0.
+    root_low = _lerp(cfg.walk_root_low_m, cfg.jog_root_low_m, j)
+    base = (1.0 - c) * _lerp(cfg.root_stand_m, root_low, g) + c * cfg.crouch_root_m
+    bob = g * _lerp(_lerp(cfg.walk_bob_m, cfg.jog_bob_m, j), cfg.crouch_bob_m, c)
     height = base + bob * sigma**2 + controls.extra_height(t)
-    twist = -g * _lerp(cfg.walk_twist_rad, 0.3 * cfg.walk_twist_rad, c) * np.sin(phase)
+    twist_amp = _lerp(cfg.walk_twist_rad, cfg.jog_twist_rad, j)
+    twist = -g * _lerp(twist_amp, 0.3 * twist_amp, c) * np.sin(phase)
     lst = _lerp(cfg.walk_list_rad, 0.5 * cfg.walk_list_rad, c) * sigma * np.maximum(g, 0.3)
     lean_turn = -cfg.turn_lean * np.arctan(speed * turn / 9.81)
     tilt = _lerp(cfg.stand_tilt_rad, cfg.crouch_tilt_rad, c)
@@ -789,7 +899,7 @@ def synthesize(
 
     # Spine: lean forward by mode and acceleration, counter-rotate the shoulders, level them.
     lean = (
-        (1.0 - c) * _lerp(cfg.stand_lean_rad, cfg.walk_lean_rad, g)
+        (1.0 - c) * _lerp(cfg.stand_lean_rad, _lerp(cfg.walk_lean_rad, cfg.jog_lean_rad, j), g)
         + c * cfg.crouch_lean_rad
         + cfg.accel_lean_rad_per_mps2 * accel
         + controls.extra_lean(t)
@@ -812,10 +922,11 @@ def synthesize(
     rot[:, jm["Head"]] = quat_mul(quat_conj(q_neck), q_head)
 
     # Arms swing against the legs: the left arm is forward when the right leg is.
-    swing_amp = g * _lerp(cfg.arm_swing_rad, cfg.crouch_arm_swing_rad, c)
+    arm_amp = _lerp(cfg.arm_swing_rad, cfg.jog_arm_swing_rad, j)
+    swing_amp = g * _lerp(arm_amp, cfg.crouch_arm_swing_rad, c)
     bias = _lerp(cfg.arm_bias_rad, cfg.crouch_arm_bias_rad, c) + controls.extra_arms(t)
     abduct = _lerp(cfg.arm_abduct_rad, cfg.crouch_arm_abduct_rad, c)
-    elbow0 = _lerp(cfg.elbow_rad, cfg.crouch_elbow_rad, c)
+    elbow0 = _lerp(_lerp(cfg.elbow_rad, cfg.jog_elbow_rad, j * g), cfg.crouch_elbow_rad, c)
     for side in (LEFT, RIGHT):
         s = SIDE_SIGN[side]
         osc = -s * np.sin(phase)  # +1 when this arm is furthest forward
@@ -832,20 +943,24 @@ def synthesize(
     return make_motion(cfg, rot, root, name)
 
 
-def walk_mid_reference(cfg: GaitConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The WALK class's left mid-swing state in the path frame: value ``(6,)`` and rate ``(6,)``.
+def walk_mid_reference(
+    cfg: GaitConfig, stride: Stride | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The WALK (or ``stride``'s) class's left mid-swing state in the path frame: ``(6,)`` value
+    and ``(6,)`` rate.
 
     Taken from the default mid state of a steady straight walk, so that a straight walk built
     with it is the same as one built without.
     """
-    period = cfg.walk_cycle_s
+    st = walk_stride(cfg) if stride is None else stride
+    period = st.cycle_s
     n = int(round(2 * period * cfg.fps)) + 2
     path = path_from_rates(
-        n, cfg, lambda t: np.full_like(t, cfg.walk_speed_mps), lambda t: np.zeros_like(t)
+        n, cfg, lambda t: np.full_like(t, st.speed_mps), lambda t: np.zeros_like(t)
     )
     tb = period
-    before = walk_stance(cfg, path, LEFT, tb - 0.5 * period)
-    after = walk_stance(cfg, path, LEFT, tb + 0.5 * period)
+    before = walk_stance(cfg, path, LEFT, tb - 0.5 * period, stride=st)
+    after = walk_stance(cfg, path, LEFT, tb + 0.5 * period, stride=st)
     p0 = stance_state(cfg, before, np.array([before.t_off]))[0]
     p1 = stance_state(cfg, after, np.array([after.t_on]))[0]
     assert before.t_off is not None and after.t_on is not None
@@ -868,28 +983,31 @@ def walk_stance(
     first: bool = False,
     last: bool = False,
     ref_t: float | None = None,
+    stride: Stride | None = None,
 ) -> Stance:
-    """The walking stance of ``side`` centred at ``t_mid`` (placed relative to the path there).
+    """The walking (or ``stride``'s) stance of ``side`` centred at ``t_mid``, placed relative
+    to the path there.
 
     ``first``: planted before the clip; ``last``: still planted at its end. ``ref_t`` places
     the foot relative to the path at another time (a stop's final stance).
     """
-    period = cfg.walk_cycle_s
-    half = 0.5 * (1.0 - cfg.walk_swing_fraction) * period
+    st = walk_stride(cfg) if stride is None else stride
+    half = st.stance_half_s
     s = SIDE_SIGN[side]
     p = path.at(t_mid if ref_t is None else ref_t)
-    local = np.array([s * cfg.walk_half_width_m, 0.0, cfg.walk_foot_forward_m])
+    local = np.array([s * st.half_width_m, 0.0, st.foot_forward_m])
     world = yaw_rotate(local, p[2])
     return Stance(
         pose=(float(p[0] + world[0]), float(p[1] + world[2]), float(p[2] + s * cfg.toe_out_rad)),
         t_on=None if first else t_mid - half,
         t_off=None if last else t_mid + half,
-        land_pitch=cfg.heel_strike_rad,
-        off_pitch=cfg.toe_off_rad,
-        land_s=cfg.heel_rocker_s,
-        off_s=cfg.toe_rocker_s,
-        lift_m=cfg.walk_lift_m,
-        sway_m=cfg.walk_sway_m,
+        land_pitch=st.heel_strike_rad,
+        off_pitch=st.toe_off_rad,
+        land_s=st.heel_rocker_s,
+        off_s=st.toe_rocker_s,
+        lift_m=st.lift_m,
+        sway_m=st.sway_m,
+        sway_width_s=st.sway_width_s,
     )
 
 
