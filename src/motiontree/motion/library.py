@@ -29,8 +29,11 @@ from motiontree.motion.gait import (
     Controls,
     FootPlan,
     GaitConfig,
+    MidState,
     Path,
     Stance,
+    Stride,
+    jog_stride,
     make_motion,
     path_from_poses,
     path_from_rates,
@@ -41,12 +44,14 @@ from motiontree.motion.gait import (
     synthesize,
     walk_mid_reference,
     walk_stance,
+    walk_stride,
     window,
+    yaw_rotate,
 )
 from motiontree.motion.quat import quat_about_axis, quat_identity, quat_mul, quat_rotate, quat_yaw
 from motiontree.motion.skeleton import Motion
 
-STAND, WALK, CROUCH = "STAND", "WALK", "CROUCH"
+STAND, WALK, JOG, CROUCH = "STAND", "WALK", "JOG", "CROUCH"
 DEFAULT_GAIT = GaitConfig()
 CONTACT_HEIGHT_M = 0.03
 
@@ -80,7 +85,35 @@ CLIP_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("crouch_right", CROUCH, CROUCH, ("crouch", "walk", "turn")),
     ClipInfo("stand_up", CROUCH, STAND, ("crouch",)),
 )
-CLIP_INFO = {c.name: c for c in CLIP_TABLE}
+# The clips ``builtin:full`` adds to the 17 of ``builtin:default``.
+EXTRA_CLIP_TABLE: tuple[ClipInfo, ...] = (
+    ClipInfo("turn_left_45", STAND, STAND, ("turn", "stay")),
+    ClipInfo("turn_right_45", STAND, STAND, ("turn", "stay")),
+    ClipInfo("turn_left_180", STAND, STAND, ("turn", "stay")),
+    ClipInfo("turn_right_180", STAND, STAND, ("turn", "stay")),
+    ClipInfo("side_left", STAND, STAND, ("side",)),
+    ClipInfo("side_right", STAND, STAND, ("side",)),
+    ClipInfo("walk_back", STAND, STAND, ("back", "walk")),
+    ClipInfo("walk_left_15", WALK, WALK, ("walk", "turn")),
+    ClipInfo("walk_right_15", WALK, WALK, ("walk", "turn")),
+    ClipInfo("walk_left_45", WALK, WALK, ("walk", "turn")),
+    ClipInfo("walk_right_45", WALK, WALK, ("walk", "turn")),
+    ClipInfo("pivot_left_90", WALK, WALK, ("walk", "turn", "pivot")),
+    ClipInfo("pivot_right_90", WALK, WALK, ("walk", "turn", "pivot")),
+    ClipInfo("pivot_left_135", WALK, WALK, ("walk", "turn", "pivot")),
+    ClipInfo("pivot_right_135", WALK, WALK, ("walk", "turn", "pivot")),
+    ClipInfo("pivot_left_180", WALK, WALK, ("walk", "turn", "pivot")),
+    ClipInfo("pivot_right_180", WALK, WALK, ("walk", "turn", "pivot")),
+    ClipInfo("jog_start", STAND, JOG, ("start", "jog")),
+    ClipInfo("jog", JOG, JOG, ("jog",)),
+    ClipInfo("jog_left_30", JOG, JOG, ("jog", "turn")),
+    ClipInfo("jog_right_30", JOG, JOG, ("jog", "turn")),
+    ClipInfo("jog_stop", JOG, STAND, ("stop",)),
+    ClipInfo("walk_to_jog", WALK, JOG, ("walk", "jog")),
+    ClipInfo("jog_to_walk", JOG, WALK, ("walk", "jog")),
+)
+FULL_CLIP_TABLE = CLIP_TABLE + EXTRA_CLIP_TABLE
+CLIP_INFO = {c.name: c for c in FULL_CLIP_TABLE}
 
 
 # --- Shared pieces -------------------------------------------------------------------------
@@ -119,17 +152,20 @@ def _walk_boundary_swing(cfg: GaitConfig) -> float:
     return 0.5 * cfg.walk_swing_fraction * cfg.walk_cycle_s
 
 
-def _left_walk_plans(cfg: GaitConfig, path: Path, n_cycles: int) -> dict[str, FootPlan]:
-    """WALK -> WALK over ``n_cycles`` gait cycles along ``path``."""
-    period = cfg.walk_cycle_s
+def _left_walk_plans(
+    cfg: GaitConfig, path: Path, n_cycles: int, stride: Stride | None = None
+) -> dict[str, FootPlan]:
+    """WALK -> WALK (or ``stride``'s class to itself) over ``n_cycles`` cycles along ``path``."""
+    st = walk_stride(cfg) if stride is None else stride
+    period = st.cycle_s
     end = n_cycles * period
-    mid_v, mid_r = walk_mid_reference(cfg)
-    half = _walk_boundary_swing(cfg)
+    mid_v, mid_r = walk_mid_reference(cfg, st)
+    half = st.boundary_half_s
     right = [
-        walk_stance(cfg, path, RIGHT, k * period, first=k == 0, last=k == n_cycles)
+        walk_stance(cfg, path, RIGHT, k * period, first=k == 0, last=k == n_cycles, stride=st)
         for k in range(n_cycles + 1)
     ]
-    left = [walk_stance(cfg, path, LEFT, (k + 0.5) * period) for k in range(n_cycles)]
+    left = [walk_stance(cfg, path, LEFT, (k + 0.5) * period, stride=st) for k in range(n_cycles)]
     return {
         LEFT: FootPlan(
             LEFT,
@@ -138,11 +174,86 @@ def _left_walk_plans(cfg: GaitConfig, path: Path, n_cycles: int) -> dict[str, Fo
             trail=place_mid(path, end, mid_v, mid_r),
             lead_swing=(-half, half),
             trail_swing=(end - half, end + half),
-            lead_sway=cfg.walk_sway_m,
-            trail_sway=cfg.walk_sway_m,
+            lead_sway=st.sway_m,
+            trail_sway=st.sway_m,
         ),
         RIGHT: FootPlan(RIGHT, right),
     }
+
+
+def _left_plan(
+    cfg: GaitConfig,
+    path: Path,
+    stances: list[Stance],
+    lead: Stride | None = None,
+    trail: Stride | None = None,
+) -> FootPlan:
+    """The left foot's plan, starting (``lead``) and ending (``trail``) in the half swing of
+    that stride's class (WALK or JOG) where given."""
+    plan = FootPlan(LEFT, stances)
+    for st, at_end in ((lead, False), (trail, True)):
+        if st is None:
+            continue
+        mid_v, mid_r = walk_mid_reference(cfg, st)
+        half = st.boundary_half_s
+        t = path.end_s if at_end else 0.0
+        if at_end:
+            plan.trail, plan.trail_swing, plan.trail_sway = (
+                place_mid(path, t, mid_v, mid_r),
+                (t - half, t + half),
+                st.sway_m,
+            )
+        else:
+            plan.lead, plan.lead_swing, plan.lead_sway = (
+                place_mid(path, t, mid_v, mid_r),
+                (t - half, t + half),
+                st.sway_m,
+            )
+    return plan
+
+
+def _blend(a: Stride, b: Stride, w: float) -> Stride:
+    """The stride ``w`` of the way from ``a`` to ``b`` (every number linear; sway widths kept
+    only when both have one)."""
+    mix = {
+        f: (1.0 - w) * getattr(a, f) + w * getattr(b, f)
+        for f in a.__dataclass_fields__
+        if f != "sway_width_s"
+    }
+    width = None
+    if a.sway_width_s is not None and b.sway_width_s is not None:
+        width = (1.0 - w) * a.sway_width_s + w * b.sway_width_s
+    return Stride(**mix, sway_width_s=width)
+
+
+def _stride_stance(
+    cfg: GaitConfig,
+    path: Path,
+    side: str,
+    t_on: float | None,
+    t_off: float | None,
+    land: Stride,
+    leave: Stride,
+    ref_t: float,
+) -> Stance:
+    """A stance placed by ``land``'s numbers at ``ref_t``, landing by ``land``'s rocker and
+    leaving by ``leave``'s."""
+    return posed_stance(
+        cfg,
+        path,
+        side,
+        ref_t,
+        land.half_width_m,
+        land.foot_forward_m,
+        t_on,
+        t_off,
+        land_pitch=land.heel_strike_rad,
+        off_pitch=leave.toe_off_rad,
+        land_s=land.heel_rocker_s,
+        off_s=leave.toe_rocker_s,
+        lift_m=land.lift_m,
+        sway_m=land.sway_m,
+    )
 
 
 # --- Clip builders (each returns the Motion with one extra frame) --------------------------
@@ -162,23 +273,32 @@ def _idle(cfg: GaitConfig) -> Motion:
     return synthesize(cfg, n, path, _still_plans(cfg, path, False), ctl, "idle")
 
 
-def _turn_in_place(cfg: GaitConfig, sign: float, name: str) -> Motion:
-    """A 90 degree turn on the spot in three steps, the foot on the turning side first."""
-    n = _frames(1.4, cfg)
+def _turn_in_place(
+    cfg: GaitConfig, sign: float, name: str, angle_rad: float = 0.5 * np.pi, seconds: float = 1.4
+) -> Motion:
+    """A turn on the spot by ``angle_rad`` in three steps, the foot on the turning side first.
+
+    The 90 degree turn takes 1.4 s; other turns keep its step pattern with the times scaled
+    by ``seconds / 1.4``.
+    """
+    n = _frames(seconds, cfg)
     end = n * cfg.frame_s
-    total = sign * 0.5 * np.pi
+    total = sign * angle_rad
+    k = seconds / 1.4
 
     def pose(t: np.ndarray) -> np.ndarray:
-        h = total * smoothstep((t - 0.08) / 1.12)
+        h = total * smoothstep((t - 0.08 * k) / (1.12 * k))
         return np.stack((np.zeros_like(t), np.zeros_like(t), h), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
     lead, other = (LEFT, RIGHT) if sign > 0 else (RIGHT, LEFT)
+    # A quicker turn rolls its feet quicker too, so that no rocker starts before the clip.
+    quick = min(k, 1.0)
     step = {
         "land_pitch": 0.06,
         "off_pitch": -0.25,
-        "land_s": 0.1,
-        "off_s": 0.15,
+        "land_s": 0.1 * quick,
+        "off_s": 0.15 * quick,
         "lift_m": 0.07,
         "sway_m": 0.035,
     }
@@ -197,20 +317,20 @@ def _turn_in_place(cfg: GaitConfig, sign: float, name: str) -> Motion:
         lead: FootPlan(
             lead,
             [
-                _still_stance(cfg, path, lead, 0.0, False, t_off=0.15, **step),
-                Stance(open_pose, 0.50, 0.97, **step),  # type: ignore[arg-type]
-                _still_stance(cfg, path, lead, end, False, t_on=1.22, **step),
+                _still_stance(cfg, path, lead, 0.0, False, t_off=0.15 * k, **step),
+                Stance(open_pose, 0.50 * k, 0.97 * k, **step),  # type: ignore[arg-type]
+                _still_stance(cfg, path, lead, end, False, t_on=1.22 * k, **step),
             ],
         ),
         other: FootPlan(
             other,
             [
-                _still_stance(cfg, path, other, 0.0, False, t_off=0.55, **step),
-                _still_stance(cfg, path, other, end, False, t_on=0.92, **step),
+                _still_stance(cfg, path, other, 0.0, False, t_off=0.55 * k, **step),
+                _still_stance(cfg, path, other, end, False, t_on=0.92 * k, **step),
             ],
         ),
     }
-    ctl = Controls(gait=lambda t: 0.2 * window((t - 0.1) / 1.2))
+    ctl = Controls(gait=lambda t: 0.2 * window((t - 0.1 * k) / (1.2 * k)))
     return synthesize(cfg, n, path, plans, ctl, name)
 
 
@@ -341,12 +461,16 @@ def _walk_stop(cfg: GaitConfig) -> Motion:
     return synthesize(cfg, n, path, plans, ctl, "walk_stop")
 
 
-def _walk(cfg: GaitConfig, turn_rad: float, n_cycles: int, slow: float, name: str) -> Motion:
-    """WALK -> WALK turning by ``turn_rad`` (left positive); the turn rate is 0 at both ends."""
-    period = cfg.walk_cycle_s
+def _walk(
+    cfg: GaitConfig, turn_rad: float, n_cycles: int, slow: float, name: str, jog: bool = False
+) -> Motion:
+    """WALK -> WALK (JOG -> JOG if ``jog``) turning by ``turn_rad`` (left positive); the turn
+    rate is 0 at both ends."""
+    st = jog_stride(cfg) if jog else walk_stride(cfg)
+    period = st.cycle_s
     n = _frames(n_cycles * period, cfg)
     end = n * cfg.frame_s
-    v = cfg.walk_speed_mps
+    v = st.speed_mps
 
     def speed(t: np.ndarray) -> np.ndarray:
         return v * (1.0 - slow * window(t / end))
@@ -355,8 +479,11 @@ def _walk(cfg: GaitConfig, turn_rad: float, n_cycles: int, slow: float, name: st
         return 2.0 * turn_rad / end * window(t / end)
 
     path = path_from_rates(n, cfg, speed, turn)
-    ctl = Controls(gait=lambda t: np.ones_like(t))
-    return synthesize(cfg, n, path, _left_walk_plans(cfg, path, n_cycles), ctl, name)
+    if jog:
+        ctl = Controls(gait=lambda t: np.ones_like(t), jog=lambda t: np.ones_like(t))
+    else:
+        ctl = Controls(gait=lambda t: np.ones_like(t))
+    return synthesize(cfg, n, path, _left_walk_plans(cfg, path, n_cycles, st), ctl, name)
 
 
 def _crouch_change(cfg: GaitConfig, down: bool) -> Motion:
@@ -464,6 +591,306 @@ def _crouch_walk(cfg: GaitConfig, turn_rad: float, name: str) -> Motion:
     return synthesize(cfg, n, path, plans, ctl, name)
 
 
+def _sidestep(cfg: GaitConfig, sign: float, name: str) -> Motion:
+    """STAND -> STAND one step sideways (left if ``sign`` > 0): the near foot opens, the far
+    foot closes beside it; the legs never cross."""
+    n = _frames(0.9, cfg)
+    end = n * cfg.frame_s
+    dist = 0.3
+
+    def pose(t: np.ndarray) -> np.ndarray:
+        x = sign * dist * smoothstep((t - 0.05) / 0.72)
+        return np.stack((x, np.zeros_like(t), np.zeros_like(t)), axis=-1)
+
+    path = path_from_poses(n, cfg, pose)
+    near, far = (LEFT, RIGHT) if sign > 0 else (RIGHT, LEFT)
+    step = {"land_pitch": -0.08, "land_s": 0.08, "lift_m": 0.06, "sway_m": 0.03, "off_s": 0.1}
+    plans = {
+        near: FootPlan(
+            near,
+            [
+                _still_stance(cfg, path, near, 0.0, False, t_off=0.1, off_pitch=-0.15, **step),
+                _still_stance(cfg, path, near, end, False, t_on=0.38, **step),
+            ],
+        ),
+        far: FootPlan(
+            far,
+            [
+                _still_stance(cfg, path, far, 0.0, False, t_off=0.44, off_pitch=-0.2, **step),
+                _still_stance(cfg, path, far, end, False, t_on=0.76, **step),
+            ],
+        ),
+    }
+    ctl = Controls(gait=lambda t: 0.25 * window((t - 0.04) / 0.8))
+    return synthesize(cfg, n, path, plans, ctl, name)
+
+
+def _walk_back(cfg: GaitConfig) -> Motion:
+    """STAND -> STAND: four steps backwards (right, left, right, left closing), 1 m in 1.9 s."""
+    n = _frames(1.9, cfg)
+    end = n * cfg.frame_s
+    dist = 1.0
+
+    def pose(t: np.ndarray) -> np.ndarray:
+        z = -dist * smoothstep((t - 0.1) / 1.6)
+        return np.stack((np.zeros_like(t), z, np.zeros_like(t)), axis=-1)
+
+    path = path_from_poses(n, cfg, pose)
+    # Backwards the toes land first and the heel leaves last.
+    step = {
+        "land_pitch": -0.25,
+        "off_pitch": 0.15,
+        "land_s": 0.12,
+        "off_s": 0.12,
+        "lift_m": 0.07,
+        "sway_m": 0.03,
+    }
+    times = [(0.15, 0.5), (0.55, 0.9), (0.95, 1.3), (1.35, 1.68)]  # (lift, land) per step
+    plans = {}
+    for side, (first, second) in ((RIGHT, (0, 2)), (LEFT, (1, 3))):
+        on, off = times[first][1], times[second][0]
+        plans[side] = FootPlan(
+            side,
+            [
+                _still_stance(cfg, path, side, 0.0, False, None, times[first][0], **step),
+                _still_stance(cfg, path, side, 0.5 * (on + off), False, on, off, **step),
+                _still_stance(cfg, path, side, end, False, times[second][1], None, **step),
+            ],
+        )
+    ctl = Controls(gait=lambda t: 0.4 * window((t - 0.1) / 1.65))
+    return synthesize(cfg, n, path, plans, ctl, "walk_back")
+
+
+def _gait_change(cfg: GaitConfig, to_jog: bool) -> Motion:
+    """WALK -> JOG (``to_jog``) or JOG -> WALK in one cycle: the speed, cadence and posture
+    change over one right step while both feet land where the blended stride puts them."""
+    walk, jog = walk_stride(cfg), jog_stride(cfg)
+    a, b = (walk, jog) if to_jog else (jog, walk)
+    n = _frames(0.5 * (a.cycle_s + b.cycle_s), cfg)
+    end = n * cfg.frame_s
+
+    def ramp(t: np.ndarray) -> np.ndarray:
+        return smoothstep(t / end)
+
+    def speed(t: np.ndarray) -> np.ndarray:
+        return a.speed_mps + (b.speed_mps - a.speed_mps) * ramp(t)
+
+    path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
+    mid = _blend(a, b, 0.5)
+    l_on = 0.5 * a.swing_fraction * a.cycle_s
+    l_off = end - 0.5 * b.swing_fraction * b.cycle_s
+    left = _stride_stance(cfg, path, LEFT, l_on, l_off, mid, b, 0.5 * (l_on + l_off))
+    left = replace(left, land_pitch=a.heel_strike_rad, land_s=a.heel_rocker_s)
+    # The right foot leaves as the old gait's does and lands as the new gait's does.
+    r_first = walk_stance(cfg, path, RIGHT, 0.0, first=True, stride=a)
+    r_last = walk_stance(cfg, path, RIGHT, end, last=True, stride=b)
+    plans = {
+        LEFT: _left_plan(cfg, path, [left], lead=a, trail=b),
+        RIGHT: FootPlan(
+            RIGHT,
+            [
+                replace(r_first, off_pitch=mid.toe_off_rad),
+                replace(r_last, lift_m=mid.lift_m, sway_m=mid.sway_m),
+            ],
+        ),
+    }
+    ctl = Controls(
+        gait=lambda t: np.ones_like(t), jog=ramp if to_jog else (lambda t: 1.0 - ramp(t))
+    )
+    return synthesize(cfg, n, path, plans, ctl, "walk_to_jog" if to_jog else "jog_to_walk")
+
+
+def _jog_start(cfg: GaitConfig) -> Motion:
+    """STAND -> JOG in two steps (left, right) and the left's half swing."""
+    jog = jog_stride(cfg)
+    n = _frames(1.1, cfg)
+    end = n * cfg.frame_s
+    v = jog.speed_mps
+    ramp = (0.05, end - 0.2)
+
+    def speed(t: np.ndarray) -> np.ndarray:
+        return v * smoothstep((t - ramp[0]) / ramp[1])
+
+    path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
+    half_cycle = 0.5 * jog.cycle_s
+    l_mid = end - half_cycle
+    l_on = l_mid - jog.stance_half_s
+    r_off = l_on - 0.03
+    plans = {
+        LEFT: _left_plan(
+            cfg,
+            path,
+            [
+                _still_stance(cfg, path, LEFT, 0.0, False, t_off=0.3, off_pitch=-0.4, off_s=0.2),
+                replace(walk_stance(cfg, path, LEFT, l_mid, stride=jog), t_on=l_on, lift_m=0.1),
+            ],
+            trail=jog,
+        ),
+        RIGHT: FootPlan(
+            RIGHT,
+            [
+                _still_stance(
+                    cfg,
+                    path,
+                    RIGHT,
+                    0.0,
+                    False,
+                    t_off=r_off,
+                    off_pitch=jog.toe_off_rad,
+                    off_s=jog.toe_rocker_s + 0.06,
+                ),
+                walk_stance(cfg, path, RIGHT, end, last=True, stride=jog),
+            ],
+        ),
+    }
+    ctl = Controls(gait=lambda t: speed(t) / v, jog=lambda t: speed(t) / v)
+    return synthesize(cfg, n, path, plans, ctl, "jog_start")
+
+
+def _jog_stop(cfg: GaitConfig) -> Motion:
+    """JOG -> STAND in three steps (right, left, right closing) after the left lands."""
+    jog = jog_stride(cfg)
+    n = _frames(1.4, cfg)
+    end = n * cfg.frame_s
+    v = jog.speed_mps
+    stop_s = 0.95
+
+    def speed(t: np.ndarray) -> np.ndarray:
+        return v * (1.0 - smoothstep(t / stop_s))
+
+    path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
+    brake = _blend(jog, walk_stride(cfg), 0.5)
+    l1 = (0.5 * jog.swing_fraction * jog.cycle_s, 0.56)  # (land, lift) of each stance
+    r1 = (0.62, 0.86)
+    l_final, r_final = 0.95, 1.18
+    land = {"land_s": 0.12, "lift_m": 0.07, "sway_m": 0.03}
+    plans = {
+        LEFT: _left_plan(
+            cfg,
+            path,
+            [
+                _stride_stance(cfg, path, LEFT, l1[0], l1[1], jog, brake, 0.5 * sum(l1)),
+                _still_stance(cfg, path, LEFT, end, False, t_on=l_final, land_pitch=0.15, **land),
+            ],
+            lead=jog,
+        ),
+        RIGHT: FootPlan(
+            RIGHT,
+            [
+                walk_stance(cfg, path, RIGHT, 0.0, first=True, stride=jog),
+                _stride_stance(cfg, path, RIGHT, r1[0], r1[1], brake, brake, 0.5 * sum(r1)),
+                _still_stance(cfg, path, RIGHT, end, False, t_on=r_final, land_pitch=0.08, **land),
+            ],
+        ),
+    }
+    ctl = Controls(gait=lambda t: speed(t) / v, jog=lambda t: speed(t) / v)
+    return synthesize(cfg, n, path, plans, ctl, "jog_stop")
+
+
+def _pivot_path(
+    cfg: GaitConfig,
+    n: int,
+    turn_rad: float,
+    span: tuple[float, float],
+    radius_m: float,
+    brake_s: float,
+) -> Path:
+    """A walk that brakes to a stop in ``brake_s``, turns by ``turn_rad`` over ``span``
+    seconds and walks off again in ``brake_s``. While it turns the body circles a point
+    ``radius_m`` to its left (so it moves backwards when it turns right)."""
+    end = n * cfg.frame_s
+    v = cfg.walk_speed_mps
+    a, b = span
+
+    def turn(t: np.ndarray) -> np.ndarray:
+        return 2.0 * turn_rad / (b - a) * window((t - a) / (b - a))
+
+    def speed(t: np.ndarray) -> np.ndarray:
+        brake = 1.0 - smoothstep(t / brake_s)
+        go = smoothstep((t - (end - brake_s)) / brake_s)
+        return v * (brake + go) + radius_m * turn(t)
+
+    return path_from_rates(n, cfg, speed, turn)
+
+
+def _pivot_stance(
+    cfg: GaitConfig,
+    t_on: float,
+    t_off: float,
+    ball: np.ndarray,
+    yaw_on: float,
+    yaw_off: float,
+) -> Stance:
+    """A walking stance planted with its ball at ``ball (3,)`` (world, metres), turning about
+    it from yaw ``yaw_on`` to ``yaw_off`` (rad) between the landing and the lift rockers."""
+    reach = yaw_rotate(np.array([0.0, 0.0, cfg.ball_forward_m]), yaw_on)
+    ankle = ball - reach
+    return Stance(
+        pose=(float(ankle[0]), float(ankle[2]), float(yaw_on)),
+        t_on=t_on,
+        t_off=t_off,
+        land_pitch=cfg.heel_strike_rad,
+        off_pitch=cfg.toe_off_rad,
+        land_s=cfg.heel_rocker_s,
+        off_s=cfg.toe_rocker_s,
+        lift_m=cfg.walk_lift_m,
+        sway_m=cfg.walk_sway_m,
+        pivot=(t_on + cfg.heel_rocker_s, t_off - cfg.toe_rocker_s, float(yaw_off - yaw_on)),
+    )
+
+
+def _beside(cfg: GaitConfig, path: Path, side: str, t: float) -> MidState:
+    """A mid-swing state at time ``t`` beside the body on ``side``, moving with the path, so
+    that the swing goes round with the body rather than straight across under it."""
+    local = np.array([SIDE_SIGN[side] * 0.14, 0.0, 0.05])
+    h = 1e-4
+    at = [path.place(t + d, local) for d in (-h, 0.0, h)]
+    value = np.zeros(6)
+    value[:3] = at[1]
+    value[1] = cfg.ankle_height_m + cfg.walk_lift_m
+    value[3] = float(path.at(t)[2]) - SIDE_SIGN[side] * cfg.toe_out_rad
+    value[4] = cfg.swing_mid_pitch_rad
+    rate = np.zeros(6)
+    rate[:3] = (at[2] - at[0]) / (2 * h)
+    rate[1] = 0.0
+    rate[3] = float(path.sample(path.turn, t))
+    return MidState(t, value, rate)
+
+
+def _pivot(cfg: GaitConfig, turn_rad: float, seconds: float, name: str) -> Motion:
+    """WALK -> WALK turning by ``turn_rad`` (left positive) over a planted left foot.
+
+    The left foot lands, the body slows and turns over it while the foot pivots on its ball,
+    and the right foot steps round into the new direction. Turning left this is a spin turn
+    (the body circles the foot, forwards); turning right a step turn (the hips swing back
+    round the foot so that it stays on the body's left and the legs never cross).
+    """
+    n = _frames(seconds, cfg)
+    end = n * cfg.frame_s
+    walk = walk_stride(cfg)
+    l_on = 0.5 * walk.swing_fraction * walk.cycle_s
+    l_off = end - l_on
+    span = (0.1, end - 0.15)
+    path = _pivot_path(cfg, n, turn_rad, span, walk.half_width_m, 0.4)
+    ball = path.place(0.5 * sum(span), np.array([walk.half_width_m, 0.0, 0.0]))
+    h = path.at(np.array([l_on, l_off]))[:, 2] + cfg.toe_out_rad
+    pivot = _pivot_stance(cfg, l_on, l_off, ball, h[0], h[1])
+    r_off = walk.stance_half_s
+    r_first = walk_stance(cfg, path, RIGHT, 0.0, first=True)
+    r_last = walk_stance(cfg, path, RIGHT, end, last=True)
+    plans = {
+        LEFT: _left_plan(cfg, path, [pivot], lead=walk, trail=walk),
+        # The right foot lands pointing its final way while the hips are still turning.
+        RIGHT: FootPlan(
+            RIGHT,
+            [r_first, replace(r_last, t_on=end - 0.45)],
+            mids={1: _beside(cfg, path, RIGHT, 0.5 * (r_off + end - 0.45))},
+        ),
+    }
+    ctl = Controls(gait=lambda t: 1.0 - 0.5 * window(t / end))
+    return synthesize(cfg, n, path, plans, ctl, name)
+
+
 def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
     """Synthesise the clip called ``name`` (see ``CLIP_TABLE``) with ``cfg``, in its start frame.
 
@@ -488,6 +915,30 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
         "crouch_left": lambda: _crouch_walk(cfg, 45 * deg, "crouch_left"),
         "crouch_right": lambda: _crouch_walk(cfg, -45 * deg, "crouch_right"),
         "stand_up": lambda: _crouch_change(cfg, False),
+        "turn_left_45": lambda: _turn_in_place(cfg, 1.0, "turn_left_45", 45 * deg, 0.9),
+        "turn_right_45": lambda: _turn_in_place(cfg, -1.0, "turn_right_45", 45 * deg, 0.9),
+        "turn_left_180": lambda: _turn_in_place(cfg, 1.0, "turn_left_180", 180 * deg, 1.8),
+        "turn_right_180": lambda: _turn_in_place(cfg, -1.0, "turn_right_180", 180 * deg, 1.8),
+        "side_left": lambda: _sidestep(cfg, 1.0, "side_left"),
+        "side_right": lambda: _sidestep(cfg, -1.0, "side_right"),
+        "walk_back": lambda: _walk_back(cfg),
+        "walk_left_15": lambda: _walk(cfg, 15 * deg, 1, 0.02, "walk_left_15"),
+        "walk_right_15": lambda: _walk(cfg, -15 * deg, 1, 0.02, "walk_right_15"),
+        "walk_left_45": lambda: _walk(cfg, 45 * deg, 1, 0.08, "walk_left_45"),
+        "walk_right_45": lambda: _walk(cfg, -45 * deg, 1, 0.08, "walk_right_45"),
+        "pivot_left_90": lambda: _pivot(cfg, 90 * deg, 1.2, "pivot_left_90"),
+        "pivot_right_90": lambda: _pivot(cfg, -90 * deg, 1.2, "pivot_right_90"),
+        "pivot_left_135": lambda: _pivot(cfg, 135 * deg, 1.3, "pivot_left_135"),
+        "pivot_right_135": lambda: _pivot(cfg, -135 * deg, 1.3, "pivot_right_135"),
+        "pivot_left_180": lambda: _pivot(cfg, 180 * deg, 1.4, "pivot_left_180"),
+        "pivot_right_180": lambda: _pivot(cfg, -180 * deg, 1.4, "pivot_right_180"),
+        "jog_start": lambda: _jog_start(cfg),
+        "jog": lambda: _walk(cfg, 0.0, 1, 0.0, "jog", jog=True),
+        "jog_left_30": lambda: _walk(cfg, 30 * deg, 1, 0.0, "jog_left_30", jog=True),
+        "jog_right_30": lambda: _walk(cfg, -30 * deg, 1, 0.0, "jog_right_30", jog=True),
+        "jog_stop": lambda: _jog_stop(cfg),
+        "walk_to_jog": lambda: _gait_change(cfg, True),
+        "jog_to_walk": lambda: _gait_change(cfg, False),
     }
     return to_start_frame(builders[name]())
 
@@ -508,39 +959,37 @@ def to_start_frame(motion: Motion) -> Motion:
 
 
 @cache
-def _motions() -> tuple[tuple[str, Motion], ...]:
-    out = []
-    for c in CLIP_TABLE:
-        m = build_motion(c.name)
-        for arr in (m.rotations, m.translations, m.offsets, m.parents, m.is_end_site):
-            arr.setflags(write=False)  # shared by every caller through the cache
-        out.append((c.name, m))
-    return tuple(out)
+def _motion(name: str) -> Motion:
+    m = build_motion(name)
+    for arr in (m.rotations, m.translations, m.offsets, m.parents, m.is_end_site):
+        arr.setflags(write=False)  # shared by every caller through the cache
+    return m
 
 
-def builtin_motions() -> dict[str, Motion]:
+def _table(full: bool) -> tuple[ClipInfo, ...]:
+    return FULL_CLIP_TABLE if full else CLIP_TABLE
+
+
+def builtin_motions(full: bool = False) -> dict[str, Motion]:
     """Every built-in clip as a ``Motion`` with one extra last frame (the successor's first).
 
+    The 17 clips of ``CLIP_TABLE``, or with ``full`` every clip of ``FULL_CLIP_TABLE``.
     Deterministic and cached; the dict is new on every call, the motions (read-only arrays)
     are shared.
     """
-    return dict(_motions())
+    return {c.name: _motion(c.name) for c in _table(full)}
 
 
 @cache
-def _clips() -> tuple[Clip, ...]:
-    motions = dict(_motions())
-    return tuple(
-        clip_from_motion(
-            motions[c.name], 0, motions[c.name].n_frames - 1, c.name, c.tags, source="builtin"
-        )
-        for c in CLIP_TABLE
-    )
+def _clip(name: str) -> Clip:
+    m = _motion(name)
+    return clip_from_motion(m, 0, m.n_frames - 1, name, CLIP_INFO[name].tags, source="builtin")
 
 
-def builtin_clips() -> list[Clip]:
-    """The 17 built-in clips in ``CLIP_TABLE`` order (cached; deterministic)."""
-    return list(_clips())
+def builtin_clips(full: bool = False) -> list[Clip]:
+    """The 17 built-in clips in ``CLIP_TABLE`` order, or with ``full`` all of
+    ``FULL_CLIP_TABLE`` (the 17 first); cached and deterministic."""
+    return [_clip(c.name) for c in _table(full)]
 
 
 def builtin_skeleton() -> Motion:
@@ -552,7 +1001,7 @@ def builtin_skeleton() -> Motion:
 
 
 def boundary_class(name: str, which: str) -> str:
-    """The boundary class (``STAND``, ``WALK``, ``CROUCH``) a clip starts or ends in."""
+    """The boundary class (``STAND``, ``WALK``, ``JOG``, ``CROUCH``) a clip starts or ends in."""
     info = CLIP_INFO[name]
     return info.start if which == "start" else info.end
 
