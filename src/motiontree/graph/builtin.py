@@ -4,8 +4,11 @@ Glossary:
 - Every built-in clip starts and ends in one of a few shared boundary poses (standing,
   mid-gait walking, crouching). A clip may follow another when the first's end boundary is
   the second's start boundary, so built-in transitions need no blending.
-- ``builtin:default`` joins each clip to every clip (itself included) whose start boundary
-  matches its end boundary, found by boundary pose distance (metres, mean over joints).
+- ``builtin:default`` joins each of the 17 clips of ``library.CLIP_TABLE`` to every clip
+  (itself included) whose start boundary matches its end boundary, found by boundary pose
+  distance (metres, mean over joints).
+- ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 17
+  first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
 """
 
 from __future__ import annotations
@@ -19,18 +22,18 @@ from motiontree.graph.model import Boundary, MotionGraph, boundary_distances, bo
 from motiontree.graph.spec import DEFAULTS
 from motiontree.motion.clip import ClipSet
 
-BUILTIN_GRAPHS = ("default",)
+BUILTIN_GRAPHS = ("default", "full")
 
 
 @cache
-def builtin_boundaries() -> tuple[Boundary, ...]:
-    """Boundary poses of the built-in clips, in ``builtin_clips()`` order."""
+def builtin_boundaries(full: bool = False) -> tuple[Boundary, ...]:
+    """Boundary poses of the built-in clips, in ``builtin_clips(full)`` order."""
     from motiontree.motion import library
 
-    motions = library.builtin_motions()
+    motions = library.builtin_motions(full)
     return tuple(
         boundary_from_motion(motions[c.name], 0, motions[c.name].n_frames - 1, c)
-        for c in library.builtin_clips()
+        for c in library.builtin_clips(full)
     )
 
 
@@ -44,9 +47,10 @@ def builtin_graph(name: str = "default") -> MotionGraph:
         )
     from motiontree.motion import library
 
-    clipset = ClipSet.from_clips(library.builtin_clips())
-    dist = boundary_distances(builtin_boundaries())
+    full = name == "full"
+    clipset = ClipSet.from_clips(library.builtin_clips(full))
+    dist = boundary_distances(builtin_boundaries(full))
     edges = np.argwhere(dist < DEFAULTS.builtin_match_m)
     return MotionGraph.from_edges(
-        clipset, edges, name="built-in default graph", source=f"builtin:{name}"
+        clipset, edges, name=f"built-in {name} graph", source=f"builtin:{name}"
     )
