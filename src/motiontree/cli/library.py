@@ -17,7 +17,7 @@ app.add_typer(library_app, name="library")
 def _clips_named(names: list[str] | None):  # type: ignore[no-untyped-def]
     from motiontree.motion.library import builtin_clips
 
-    clips = builtin_clips()
+    clips = builtin_clips(full=True)
     if not names:
         return clips
     known = {c.name: c for c in clips}
@@ -29,49 +29,72 @@ def _clips_named(names: list[str] | None):  # type: ignore[no-untyped-def]
     return [known[n] for n in names]
 
 
+SHOW_HEADERS = (
+    "clip",
+    "from",
+    "to",
+    "frames",
+    "s",
+    "dx",
+    "dz",
+    "turn",
+    "head top",
+    "slide max",
+    "slide mean",
+    "tags",
+)
+
+
+def library_rows() -> list[tuple[str, ...]]:
+    """One row of ``SHOW_HEADERS`` per built-in clip (``FULL_CLIP_TABLE`` order), measured."""
+    from motiontree.motion.library import CLIP_INFO, builtin_clips, clip_stats
+
+    rows: list[tuple[str, ...]] = []
+    for clip in builtin_clips(full=True):
+        s = clip_stats(clip)
+        info = CLIP_INFO[clip.name]
+        rows.append(
+            (
+                clip.name,
+                info.start,
+                info.end,
+                str(s.frames),
+                f"{s.duration_s:.2f}",
+                f"{s.displacement_m[0]:+.2f}",
+                f"{s.displacement_m[1]:+.2f}",
+                f"{s.turn_deg:+.1f}",
+                f"{s.head_top_min_m:.2f}-{s.head_top_max_m:.2f}",
+                f"{100 * s.slide_max_m:.2f}",
+                f"{100 * s.slide_mean_m:.2f}",
+                ",".join(info.tags),
+            )
+        )
+    return rows
+
+
 @library_app.command("show")
-def show() -> None:
+def show(
+    markdown: bool = typer.Option(
+        False, "--markdown", help="Print a Markdown table (the one in docs/LIBRARY.md)."
+    ),
+) -> None:
     """Print the built-in clips with measured displacement, turn, head height and foot sliding."""
     from rich.console import Console
     from rich.table import Table
 
-    from motiontree.motion.library import CLIP_INFO, builtin_clips, clip_stats
-
+    rows = library_rows()
+    if markdown:
+        print("| " + " | ".join(SHOW_HEADERS) + " |")
+        print("|" + "---|" * len(SHOW_HEADERS))
+        for row in rows:
+            print("| " + " | ".join(row) + " |")
+        return
     table = Table(title="built-in motion library (30 fps; metres, degrees, cm)")
-    headers = (
-        "clip",
-        "from",
-        "to",
-        "frames",
-        "s",
-        "dx",
-        "dz",
-        "turn",
-        "head top",
-        "slide max",
-        "slide mean",
-        "tags",
-    )
-    for col in headers:
+    for col in SHOW_HEADERS:
         left = col in ("clip", "from", "to", "tags")
         table.add_column(col, justify="left" if left else "right", no_wrap=True)
-    for clip in builtin_clips():
-        s = clip_stats(clip)
-        info = CLIP_INFO[clip.name]
-        table.add_row(
-            clip.name,
-            info.start,
-            info.end,
-            str(s.frames),
-            f"{s.duration_s:.2f}",
-            f"{s.displacement_m[0]:+.2f}",
-            f"{s.displacement_m[1]:+.2f}",
-            f"{s.turn_deg:+.1f}",
-            f"{s.head_top_min_m:.2f}-{s.head_top_max_m:.2f}",
-            f"{100 * s.slide_max_m:.2f}",
-            f"{100 * s.slide_mean_m:.2f}",
-            ",".join(info.tags),
-        )
+    for row in rows:
+        table.add_row(*row)
     console = Console()
     if not console.is_terminal:
         # Piped output has no width to fit; keep every row on one line.
@@ -89,7 +112,7 @@ def export(
     from motiontree.motion.library import builtin_motions
 
     clips = _clips_named(clip)
-    motions = builtin_motions()
+    motions = builtin_motions(full=True)
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
