@@ -435,16 +435,18 @@ def key_sequences(draw: st.DrawFn, max_segments: int = 6):
 
 # library
 @st.composite
-def builtin_clip_chains(draw: st.DrawFn, max_len: int = 6) -> list[str]:
-    """Names of built-in clips in an order the boundary classes allow (each ends where the
-    next starts), beginning with any clip."""
-    from motiontree.motion.library import CLIP_TABLE
+def builtin_clip_chains(draw: st.DrawFn, max_len: int = 6, full: bool = False) -> list[str]:
+    """Names of built-in clips (the 17 of ``CLIP_TABLE``, or with ``full`` every clip) in an
+    order the boundary classes allow (each ends where the next starts), beginning with any
+    clip."""
+    from motiontree.motion.library import CLIP_TABLE, FULL_CLIP_TABLE
 
-    chain = [draw(st.sampled_from([c.name for c in CLIP_TABLE]))]
-    by_name = {c.name: c for c in CLIP_TABLE}
+    table = FULL_CLIP_TABLE if full else CLIP_TABLE
+    chain = [draw(st.sampled_from([c.name for c in table]))]
+    by_name = {c.name: c for c in table}
     for _ in range(draw(st.integers(1, max_len - 1))):
         end = by_name[chain[-1]].end
-        chain.append(draw(st.sampled_from([c.name for c in CLIP_TABLE if c.start == end])))
+        chain.append(draw(st.sampled_from([c.name for c in table if c.start == end])))
     return chain
 
 

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 
 from motiontree.cli import main
+from motiontree.graph import load_graph, validate_graph
 from motiontree.motion import library
 from motiontree.motion.bvh import read_bvh
 from motiontree.motion.clip import pose_compose, to_world
@@ -36,18 +37,53 @@ CONTRACT = {
     "crouch_right": ("CROUCH", "CROUCH", {"crouch", "walk", "turn"}),
     "stand_up": ("CROUCH", "STAND", {"crouch"}),
 }
+# The clips builtin:full adds.
+EXTRA = {
+    "turn_left_45": ("STAND", "STAND", {"turn", "stay"}),
+    "turn_right_45": ("STAND", "STAND", {"turn", "stay"}),
+    "turn_left_180": ("STAND", "STAND", {"turn", "stay"}),
+    "turn_right_180": ("STAND", "STAND", {"turn", "stay"}),
+    "side_left": ("STAND", "STAND", {"side"}),
+    "side_right": ("STAND", "STAND", {"side"}),
+    "walk_back": ("STAND", "STAND", {"back", "walk"}),
+    "walk_left_15": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_right_15": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_left_45": ("WALK", "WALK", {"walk", "turn"}),
+    "walk_right_45": ("WALK", "WALK", {"walk", "turn"}),
+    "pivot_left_90": ("WALK", "WALK", {"walk", "turn", "pivot"}),
+    "pivot_right_90": ("WALK", "WALK", {"walk", "turn", "pivot"}),
+    "pivot_left_135": ("WALK", "WALK", {"walk", "turn", "pivot"}),
+    "pivot_right_135": ("WALK", "WALK", {"walk", "turn", "pivot"}),
+    "pivot_left_180": ("WALK", "WALK", {"walk", "turn", "pivot"}),
+    "pivot_right_180": ("WALK", "WALK", {"walk", "turn", "pivot"}),
+    "jog_start": ("STAND", "JOG", {"start", "jog"}),
+    "jog": ("JOG", "JOG", {"jog"}),
+    "jog_left_30": ("JOG", "JOG", {"jog", "turn"}),
+    "jog_right_30": ("JOG", "JOG", {"jog", "turn"}),
+    "jog_stop": ("JOG", "STAND", {"stop"}),
+    "walk_to_jog": ("WALK", "JOG", {"walk", "jog"}),
+    "jog_to_walk": ("JOG", "WALK", {"walk", "jog"}),
+}
+FULL = {**CONTRACT, **EXTRA}
 CROUCHED = ("crouch_idle", "crouch_walk", "crouch_left", "crouch_right")
-STEPPING = [n for n in CONTRACT if n not in ("idle", "crouch_idle", "crouch_down", "stand_up")]
+STILL = ("idle", "crouch_idle", "crouch_down", "stand_up")
+STEPPING = [n for n in FULL if n not in STILL]
+# Name -> signed turn in degrees (left positive) for every clip named after its turn.
+NAMED_TURNS = {
+    n: (1 if "_left_" in n else -1) * int(n.rsplit("_", 1)[1])
+    for n in FULL
+    if ("_left_" in n or "_right_" in n)
+}
 
 
 @pytest.fixture(scope="module")
 def clips() -> dict[str, library.Clip]:
-    return {c.name: c for c in library.builtin_clips()}
+    return {c.name: c for c in library.builtin_clips(full=True)}
 
 
 @pytest.fixture(scope="module")
 def motions() -> dict[str, library.Motion]:
-    return library.builtin_motions()
+    return library.builtin_motions(full=True)
 
 
 @pytest.fixture(scope="module")
@@ -63,9 +99,12 @@ def _to_local(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def test_every_contract_clip_exists_with_its_tags_and_classes(clips) -> None:
-    """All 17 clips are there, in no other names, with the contract's tags and classes."""
-    assert sorted(clips) == sorted(CONTRACT)
-    for name, (start, end, tags) in CONTRACT.items():
+    """The default library is the 17 clips, the full one adds the extra clips after them;
+    in no other names, with the contract's tags and classes."""
+    assert [c.name for c in library.builtin_clips()] == list(CONTRACT)
+    assert list(library.builtin_motions()) == list(CONTRACT)
+    assert list(clips) == list(FULL)
+    for name, (start, end, tags) in FULL.items():
         assert clips[name].tags == frozenset(tags), name
         assert library.boundary_class(name, "start") == start
         assert library.boundary_class(name, "end") == end
@@ -100,21 +139,54 @@ def test_boundary_poses_match_between_connected_clips(clips, world) -> None:
     assert pairs == 6 * 6 + 6 * 6 + 5 * 5  # STAND, WALK and CROUCH ends times starts
 
 
+def _class_pairs(table: dict[str, tuple[str, str, set[str]]]) -> set[tuple[str, str]]:
+    return {(a, b) for a in table for b in table if table[a][1] == table[b][0]}
+
+
+def test_builtin_full_joins_every_class_pair_at_the_1e8_m_level(clips, world) -> None:
+    """builtin:full has an edge a -> b exactly when a ends in b's start class, and over every
+    such edge the poses meet within 5e-8 m at every joint (float64 forward kinematics)."""
+    g = load_graph("builtin:full")
+    edges = {(g.names[a], g.names[b]) for a, b in g.edges()}
+    assert edges == _class_pairs(FULL)
+    assert g.n_clips == 41 and g.n_edges() == 535
+    worst = 0.0
+    for a, b in edges:
+        end_pos = _to_local(world[a][-1], clips[a].end_pose)
+        worst = max(worst, float(np.abs(end_pos - world[b][0]).max()))
+    assert worst < 5e-8
+
+
+def test_builtin_graphs_are_strongly_connected_and_default_is_unchanged() -> None:
+    """Both built-in graphs are one strong component; builtin:default keeps its 17 clips and
+    97 transitions."""
+    default, full = load_graph("builtin:default"), load_graph("builtin:full")
+    assert default.is_strongly_connected() and full.is_strongly_connected()
+    assert default.names == tuple(CONTRACT) and default.n_edges() == 97
+    assert full.names[:17] == default.names
+    assert validate_graph("builtin:full") == []
+
+
 def test_boundary_classes_are_distinct_poses(world) -> None:
-    """STAND, WALK and CROUCH differ by far more than a matching tolerance (mean > 4 cm)."""
-    first = {"STAND": world["idle"][0], "WALK": world["walk"][0], "CROUCH": world["crouch_idle"][0]}
+    """STAND, WALK, JOG and CROUCH differ by far more than a matching tolerance (mean > 4 cm)."""
+    first = {
+        "STAND": world["idle"][0],
+        "WALK": world["walk"][0],
+        "JOG": world["jog"][0],
+        "CROUCH": world["crouch_idle"][0],
+    }
     names = list(first)
     for i, a in enumerate(names):
         for b in names[i + 1 :]:
             assert np.linalg.norm(first[a] - first[b], axis=-1).mean() > 0.04, (a, b)
 
 
-@given(chain=builtin_clip_chains(), start=ground_poses(1, 3.0))
+@given(chain=builtin_clip_chains(full=True), start=ground_poses(1, 3.0))
 @settings(max_examples=40)
 def test_chained_clips_meet_in_the_world(chain, start) -> None:
     """Played one after another from any pose, consecutive clips join without a jump."""
-    clips = {c.name: c for c in library.builtin_clips()}
-    motions = library.builtin_motions()
+    clips = {c.name: c for c in library.builtin_clips(full=True)}
+    motions = library.builtin_motions(full=True)
     pose = start[0]
     for a, b in zip(chain[:-1], chain[1:], strict=True):
         last = to_world(motions[a].world_positions()[-1], pose)
@@ -138,12 +210,12 @@ def _slides(pos: np.ndarray, names: tuple[str, ...], height_m: float) -> list[fl
 
 
 @pytest.mark.parametrize("name", STEPPING)
-def test_planted_feet_slide_less_than_2_cm_per_step(clips, name) -> None:
-    """While a ball of the foot is within 3 cm of the floor it travels under 2 cm."""
+def test_planted_feet_slide_less_than_1_5_mm_per_step(clips, name) -> None:
+    """While a ball of the foot is within 3 cm of the floor it travels under 1.5 mm."""
     clip = clips[name]
     slides = _slides(clip.positions, clip.joint_names, 0.03)
     assert len(slides) >= 3, "the clip should put feet down"
-    assert max(slides) < 0.02
+    assert max(slides) < 0.0015
     np.testing.assert_allclose(
         sorted(slides), sorted(library.foot_slides(clip.positions, clip.joint_names))
     )
@@ -199,6 +271,122 @@ def test_walks_travel_and_turn_as_named(clips) -> None:
         assert np.abs(clips[name].end_pose).max() < 1e-9
 
 
+@pytest.mark.parametrize("name", sorted(NAMED_TURNS))
+def test_every_turning_clip_turns_by_its_name(clips, name) -> None:
+    """A clip called ``*_left_N`` or ``*_right_N`` turns N degrees that way (within 3)."""
+    assert np.rad2deg(clips[name].end_pose[2]) == pytest.approx(NAMED_TURNS[name], abs=3)
+
+
+def test_turns_on_the_spot_stay_on_the_spot(clips) -> None:
+    """45 and 180 degree turns on the spot end within 5 cm of where they began, quickly for 45."""
+    for side in ("left", "right"):
+        for angle in (45, 180):
+            c = clips[f"turn_{side}_{angle}"]
+            assert np.hypot(*c.end_pose[:2]) < 0.05, c.name
+        assert clips[f"turn_{side}_45"].duration_s < 1.0
+
+
+def test_pivots_turn_sharply_in_little_room(clips) -> None:
+    """A pivot turn while walking ends within 0.6 m of where it began (an arc of the same
+    angle at walking speed needs 1.6 m), in under 1.5 s."""
+    for name in clips:
+        if name.startswith("pivot_"):
+            assert np.hypot(*clips[name].end_pose[:2]) < 0.6, name
+            assert clips[name].duration_s < 1.5, name
+    assert np.hypot(*clips["walk_left_90"].end_pose[:2]) > 2.0
+
+
+def _run_of(low: np.ndarray, frame: int) -> tuple[int, int]:
+    s = e = frame
+    while s > 0 and low[s - 1]:
+        s -= 1
+    while e < len(low) and low[e]:
+        e += 1
+    return s, e
+
+
+@pytest.mark.parametrize("name", [n for n in EXTRA if n.startswith("pivot_")])
+def test_pivot_turns_the_body_over_a_planted_left_foot(clips, name) -> None:
+    """During its longest contact the left ball of the foot stays within 1 mm while the foot
+    turns through most of the clip's turn and its heel (the ankle) swings round by more than
+    10 cm."""
+    clip = clips[name]
+    names = list(clip.joint_names)
+    ball = clip.positions[:, names.index("LeftToeBase")].astype(np.float64)
+    ankle = clip.positions[:, names.index("LeftFoot")].astype(np.float64)
+    toe_end = clip.positions[:, names.index("LeftToeBase_End")].astype(np.float64)
+    low = ball[:, 1] < 0.03
+    s, e = _run_of(low, len(low) // 2)
+    assert e - s > 0.5 * len(low)
+    assert np.linalg.norm(ball[s:e, [0, 2]] - ball[s, [0, 2]], axis=1).max() < 1e-3
+    along = toe_end[:, [0, 2]] - ankle[:, [0, 2]]
+    yaw = np.unwrap(np.arctan2(along[s:e, 0], along[s:e, 1]))
+    turned = np.rad2deg(yaw[-1] - yaw[0])
+    assert 0.6 < turned / np.rad2deg(clip.end_pose[2]) < 1.05
+    assert np.linalg.norm(ankle[s:e, [0, 2]] - ankle[s, [0, 2]], axis=1).max() > 0.1
+
+
+def _lateral_gap(clip) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Per frame, how far the left ankle is to the left of the right one along the hips, m."""
+    names = list(clip.joint_names)
+    p = clip.positions.astype(np.float64)
+    hips = p[:, names.index("LeftUpLeg"), [0, 2]] - p[:, names.index("RightUpLeg"), [0, 2]]
+    hips /= np.linalg.norm(hips, axis=1, keepdims=True)
+    feet = p[:, names.index("LeftFoot"), [0, 2]] - p[:, names.index("RightFoot"), [0, 2]]
+    return np.sum(feet * hips, axis=1)
+
+
+def test_sidesteps_and_backward_walk_move_as_named(clips) -> None:
+    """Sidesteps move 0.3 m to their side in under a second without crossing the legs;
+    walking backwards covers 1 m straight back; neither turns."""
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        c = clips[f"side_{side}"]
+        assert sign * c.end_pose[0] == pytest.approx(0.3, abs=0.02)
+        assert abs(c.end_pose[1]) < 0.02 and abs(c.end_pose[2]) < 1e-9
+        assert c.duration_s < 1.0
+        assert _lateral_gap(c).min() > 0.15
+    back = clips["walk_back"]
+    assert back.end_pose[1] == pytest.approx(-1.0, abs=0.05)
+    assert abs(back.end_pose[0]) < 0.02 and abs(back.end_pose[2]) < 1e-9
+    assert _lateral_gap(back).min() > 0.15
+
+
+def _speed(clip) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return np.linalg.norm(np.diff(clip.root_track[:, :2], axis=0), axis=1) * clip.fps
+
+
+def _airborne(clip) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Per frame: both feet (heel and ball) more than 1 cm above their standing heights."""
+    names = list(clip.joint_names)
+    p = clip.positions.astype(np.float64)
+    cfg = library.DEFAULT_GAIT
+    up = []
+    for side in ("Left", "Right"):
+        ball = p[:, names.index(f"{side}ToeBase"), 1] - cfg.ball_height_m
+        ankle = p[:, names.index(f"{side}Foot"), 1] - cfg.ankle_height_m
+        up.append(np.minimum(ball, ankle) > 0.01)
+    return up[0] & up[1]
+
+
+def test_jog_runs_with_a_flight_and_changes_from_and_to_walking(clips) -> None:
+    """The jog runs at 2.2 m/s in a 0.7 s cycle with both feet off the ground between steps
+    (a walk never leaves the ground); walk_to_jog and jog_to_walk go between the speeds."""
+    jog = clips["jog"]
+    assert jog.duration_s == pytest.approx(0.7)
+    assert np.allclose(_speed(jog), 2.2, atol=0.02)
+    assert _airborne(jog).sum() >= 2
+    assert not _airborne(clips["walk"]).any()
+    up, down = _speed(clips["walk_to_jog"]), _speed(clips["jog_to_walk"])
+    assert up[0] == pytest.approx(1.32, abs=0.02) and up[-1] == pytest.approx(2.2, abs=0.02)
+    assert down[0] == pytest.approx(2.2, abs=0.02) and down[-1] == pytest.approx(1.32, abs=0.02)
+    assert np.all(np.diff(up) > -1e-6) and np.all(np.diff(down) < 1e-6)
+    start, stop = _speed(clips["jog_start"]), _speed(clips["jog_stop"])
+    assert start[0] < 0.05 and stop[-1] < 0.05
+    for name in ("jog", "jog_left_30", "jog_right_30"):
+        head = clips[name].aabb[:, 4]
+        assert 1.6 < head.min() and head.max() < 1.7, name  # a jog runs a little lower
+
+
 def test_crouch_walk_moves_at_crouching_speed(clips) -> None:
     """Crouched steps cover ground at 0.6-0.8 m/s in their middle and stop at both ends."""
     track = clips["crouch_walk"].root_track
@@ -235,10 +423,11 @@ def test_knees_bend_forward_only(motions) -> None:
 
 def test_library_is_deterministic() -> None:
     """Building a clip again gives the same numbers."""
-    a = library.build_motion("walk_left_30")
-    b = library.builtin_motions()["walk_left_30"]
-    assert np.array_equal(a.rotations, b.rotations)
-    assert np.array_equal(a.translations, b.translations)
+    for name in ("walk_left_30", "pivot_right_135"):
+        a = library.build_motion(name)
+        b = library.builtin_motions(full=True)[name]
+        assert np.array_equal(a.rotations, b.rotations)
+        assert np.array_equal(a.translations, b.translations)
 
 
 def test_skeleton_is_a_bvh_style_humanoid() -> None:
@@ -285,7 +474,7 @@ def test_export_writes_bvh_files_that_read_back(monkeypatch, capsys, tmp_path: P
     code, out, err = run_cli(monkeypatch, capsys, "library", "export", str(tmp_path / "bvh"))
     assert code == 0, err
     files = sorted((tmp_path / "bvh").glob("*.bvh"))
-    assert [f.stem for f in files] == sorted(CONTRACT)
+    assert [f.stem for f in files] == sorted(FULL)
     for f in files:
         m = read_bvh(f)
         clip = clips[f.stem]
@@ -300,18 +489,40 @@ def test_show_lists_every_clip(monkeypatch, capsys) -> None:
     monkeypatch.setenv("COLUMNS", "200")
     code, out, _ = run_cli(monkeypatch, capsys, "library", "show")
     assert code == 0
-    for name in CONTRACT:
+    for name in FULL:
         assert name in out
 
 
+def test_docs_table_is_the_generated_one(monkeypatch, capsys) -> None:
+    """The clip table in docs/LIBRARY.md is what ``library show --markdown`` prints now."""
+    code, out, _ = run_cli(monkeypatch, capsys, "library", "show", "--markdown")
+    assert code == 0
+    lines = out.splitlines()
+    assert len(lines) == 2 + len(FULL)
+    doc = (Path(__file__).parents[1] / "docs" / "LIBRARY.md").read_text().splitlines()
+    start = doc.index(lines[0])
+    assert doc[start : start + len(lines)] == lines
+
+
 def test_render_writes_a_png(monkeypatch, capsys, tmp_path: Path) -> None:
-    """``library render --clip walk`` writes walk.png."""
+    """``library render --clip walk --clip pivot_left_180`` writes a PNG for each."""
     code, _, err = run_cli(
-        monkeypatch, capsys, "library", "render", str(tmp_path), "--clip", "walk", "--frames", "3"
+        monkeypatch,
+        capsys,
+        "library",
+        "render",
+        str(tmp_path),
+        "--clip",
+        "walk",
+        "--clip",
+        "pivot_left_180",
+        "--frames",
+        "3",
     )
     assert code == 0, err
-    png = tmp_path / "walk.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ("walk", "pivot_left_180"):
+        png = tmp_path / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_unknown_clip_is_one_error_line(monkeypatch, capsys, tmp_path: Path) -> None:
