@@ -1,4 +1,9 @@
-"""The built-in motion library: 17 clips synthesised procedurally (no capture data ships).
+"""The built-in motion library: 41 clips synthesised procedurally (no capture data ships).
+
+``CLIP_TABLE`` lists the 17 clips of ``builtin:default``; ``FULL_CLIP_TABLE`` adds
+``EXTRA_CLIP_TABLE`` (jog, tight and pivot turns, sidesteps, backward walk) for
+``builtin:full``. ``builtin_clips()`` and ``builtin_motions()`` give the 17, and with
+``full=True`` all 41.
 
 Glossary:
 - Axes: +Y up, ground y = 0, metres, seconds, radians; heading 0 faces +Z and a positive
@@ -6,12 +11,15 @@ Glossary:
 - Skeleton: 26 joints (21 with channels, 5 BVH End Sites named ``<Parent>_End``) of a 1.75 m
   adult at 30 fps; the rest pose stands facing +Z with the arms hanging.
 - Boundary classes: ``STAND`` (still, feet under the hips, arms down), ``WALK`` (mid-gait at
-  1.32 m/s: right foot at mid-stance, left foot passing it) and ``CROUCH`` (crouched still,
-  skull top below 1.2 m). Each clip starts in one class and ends in one; the Motion of a clip
-  has one frame more than the clip, and that frame is the pose every successor starts in.
+  1.32 m/s: right foot at mid-stance, left foot passing it), ``JOG`` (the same phase of a
+  2.2 m/s jog) and ``CROUCH`` (crouched still, skull top below 1.2 m). Each clip starts in
+  one class and ends in one; the Motion of a clip has one frame more than the clip, and that
+  frame is the pose every successor starts in.
 - Motions are stored in their clip's start frame (root over the origin facing +Z at frame 0).
 - Foot sliding: for each contiguous run of frames in which a foot's ball (``ToeBase``) is
-  below ``CONTACT_HEIGHT_M``, the largest horizontal distance from where the run began.
+  below ``CONTACT_HEIGHT_M``, the largest horizontal distance from where the run began. A
+  pivot turns the foot about its ball, so its heel travels while its ball (and its slide)
+  stays put.
 """
 
 from __future__ import annotations
@@ -892,7 +900,8 @@ def _pivot(cfg: GaitConfig, turn_rad: float, seconds: float, name: str) -> Motio
 
 
 def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
-    """Synthesise the clip called ``name`` (see ``CLIP_TABLE``) with ``cfg``, in its start frame.
+    """Synthesise the clip called ``name`` (see ``FULL_CLIP_TABLE``) with ``cfg``, in its
+    start frame.
 
     The Motion has one frame more than the clip. ``KeyError`` for an unknown name.
     """
