@@ -326,6 +326,24 @@ def test_pivot_turns_the_body_over_a_planted_left_foot(clips, name) -> None:
     assert np.linalg.norm(ankle[s:e, [0, 2]] - ankle[s, [0, 2]], axis=1).max() > 0.1
 
 
+@pytest.mark.parametrize("name", STEPPING)
+def test_feet_never_point_further_from_the_hips_than_a_hip_turns(clips, name) -> None:
+    """Seen from above, each foot (ankle to toe tip) points within 50 degrees of the pelvis's
+    facing in every frame: turns pivot or step rather than wring the legs."""
+    clip = clips[name]
+    names = list(clip.joint_names)
+    p = clip.positions.astype(np.float64)
+    hips = p[:, names.index("LeftUpLeg"), [0, 2]] - p[:, names.index("RightUpLeg"), [0, 2]]
+    facing = np.arctan2(hips[:, 0], hips[:, 1]) - 0.5 * np.pi
+    for side in ("Left", "Right"):
+        foot = (
+            p[:, names.index(f"{side}ToeBase_End"), [0, 2]]
+            - p[:, names.index(f"{side}Foot"), [0, 2]]
+        )
+        off = np.angle(np.exp(1j * (np.arctan2(foot[:, 0], foot[:, 1]) - facing)))
+        assert np.rad2deg(np.abs(off)).max() < 50.0, side
+
+
 def _lateral_gap(clip) -> np.ndarray:  # type: ignore[no-untyped-def]
     """Per frame, how far the left ankle is to the left of the right one along the hips, m."""
     names = list(clip.joint_names)

@@ -282,12 +282,19 @@ def _idle(cfg: GaitConfig) -> Motion:
 
 
 def _turn_in_place(
-    cfg: GaitConfig, sign: float, name: str, angle_rad: float = 0.5 * np.pi, seconds: float = 1.4
+    cfg: GaitConfig,
+    sign: float,
+    name: str,
+    angle_rad: float = 0.5 * np.pi,
+    seconds: float = 1.4,
+    pivot: bool = False,
 ) -> Motion:
     """A turn on the spot by ``angle_rad`` in three steps, the foot on the turning side first.
 
     The 90 degree turn takes 1.4 s; other turns keep its step pattern with the times scaled
-    by ``seconds / 1.4``.
+    by ``seconds / 1.4``. With ``pivot`` the two planted feet of the middle of the turn (the
+    other foot before its step, the lead foot opened out) turn on their balls with the body,
+    so that a half turn does not twist the legs by more than a hip allows.
     """
     n = _frames(seconds, cfg)
     end = n * cfg.frame_s
@@ -321,21 +328,34 @@ def _turn_in_place(
         -off1[0] * s1 + off1[2] * c1,
         h1 + s * cfg.toe_out_rad + 0.1 * sign,
     )
+    opened = Stance(open_pose, 0.50 * k, 0.97 * k, **step)  # type: ignore[arg-type]
+    waiting = _still_stance(cfg, path, other, 0.0, False, t_off=0.55 * k, **step)
+    if pivot:
+        # Each foot turns from the body's heading at its landing to that at its lift.
+        for_lead = path.at(np.array([0.50 * k, 0.97 * k]))[:, 2]
+        yaw0 = float(for_lead[0]) + s * cfg.toe_out_rad
+        ball = np.array([open_pose[0], 0.0, open_pose[1]]) + yaw_rotate(
+            np.array([0.0, 0.0, cfg.ball_forward_m]), open_pose[2]
+        )
+        opened = replace(
+            opened,
+            pose=_ankle_behind(cfg, ball, yaw0),
+            pivot=(0.5 * k + step["land_s"], 0.97 * k - step["off_s"], float(np.diff(for_lead)[0])),
+        )
+        turned = float(path.at(0.55 * k)[2])
+        waiting = replace(waiting, pivot=(0.08 * k, 0.55 * k - step["off_s"], turned))
     plans = {
         lead: FootPlan(
             lead,
             [
                 _still_stance(cfg, path, lead, 0.0, False, t_off=0.15 * k, **step),
-                Stance(open_pose, 0.50 * k, 0.97 * k, **step),  # type: ignore[arg-type]
+                opened,
                 _still_stance(cfg, path, lead, end, False, t_on=1.22 * k, **step),
             ],
         ),
         other: FootPlan(
             other,
-            [
-                _still_stance(cfg, path, other, 0.0, False, t_off=0.55 * k, **step),
-                _still_stance(cfg, path, other, end, False, t_on=0.92 * k, **step),
-            ],
+            [waiting, _still_stance(cfg, path, other, end, False, t_on=0.92 * k, **step)],
         ),
     }
     ctl = Controls(gait=lambda t: 0.2 * window((t - 0.1 * k) / (1.2 * k)))
@@ -821,6 +841,12 @@ def _pivot_path(
     return path_from_rates(n, cfg, speed, turn)
 
 
+def _ankle_behind(cfg: GaitConfig, ball: np.ndarray, yaw: float) -> tuple[float, float, float]:
+    """The flat foot pose ``(x, z, yaw)`` whose ball is at ``ball (3,)`` (world, metres)."""
+    ankle = ball - yaw_rotate(np.array([0.0, 0.0, cfg.ball_forward_m]), yaw)
+    return (float(ankle[0]), float(ankle[2]), float(yaw))
+
+
 def _pivot_stance(
     cfg: GaitConfig,
     t_on: float,
@@ -831,10 +857,8 @@ def _pivot_stance(
 ) -> Stance:
     """A walking stance planted with its ball at ``ball (3,)`` (world, metres), turning about
     it from yaw ``yaw_on`` to ``yaw_off`` (rad) between the landing and the lift rockers."""
-    reach = yaw_rotate(np.array([0.0, 0.0, cfg.ball_forward_m]), yaw_on)
-    ankle = ball - reach
     return Stance(
-        pose=(float(ankle[0]), float(ankle[2]), float(yaw_on)),
+        pose=_ankle_behind(cfg, ball, yaw_on),
         t_on=t_on,
         t_off=t_off,
         land_pitch=cfg.heel_strike_rad,
@@ -926,8 +950,8 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
         "stand_up": lambda: _crouch_change(cfg, False),
         "turn_left_45": lambda: _turn_in_place(cfg, 1.0, "turn_left_45", 45 * deg, 0.9),
         "turn_right_45": lambda: _turn_in_place(cfg, -1.0, "turn_right_45", 45 * deg, 0.9),
-        "turn_left_180": lambda: _turn_in_place(cfg, 1.0, "turn_left_180", 180 * deg, 1.8),
-        "turn_right_180": lambda: _turn_in_place(cfg, -1.0, "turn_right_180", 180 * deg, 1.8),
+        "turn_left_180": lambda: _turn_in_place(cfg, 1.0, "turn_left_180", 180 * deg, 1.8, True),
+        "turn_right_180": lambda: _turn_in_place(cfg, -1.0, "turn_right_180", 180 * deg, 1.8, True),
         "side_left": lambda: _sidestep(cfg, 1.0, "side_left"),
         "side_right": lambda: _sidestep(cfg, -1.0, "side_right"),
         "walk_back": lambda: _walk_back(cfg),
