@@ -742,15 +742,14 @@ def _jog_start(cfg: GaitConfig) -> Motion:
     path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
     half_cycle = 0.5 * jog.cycle_s
     l_mid = end - half_cycle
-    l_on = l_mid - jog.stance_half_s
-    r_off = l_on - 0.03
+    r_off = l_mid - jog.stance_half_s - 0.03  # just before the left lands
     plans = {
         LEFT: _left_plan(
             cfg,
             path,
             [
                 _still_stance(cfg, path, LEFT, 0.0, False, t_off=0.3, off_pitch=-0.4, off_s=0.2),
-                replace(walk_stance(cfg, path, LEFT, l_mid, stride=jog), t_on=l_on, lift_m=0.1),
+                replace(walk_stance(cfg, path, LEFT, l_mid, stride=jog), lift_m=0.1),
             ],
             trail=jog,
         ),
