@@ -856,12 +856,28 @@ auto = true
 
 
 def test_unknown_builtin_clip_is_an_error_listing_the_library(tmp_path: Path) -> None:
-    """A misspelt built-in name gets a suggestion and the list of built-in clips."""
+    """A misspelt built-in name gets a suggestion and the list of every built-in clip."""
+    from motiontree.motion.library import FULL_CLIP_TABLE
+
     spec = write_spec(tmp_path, "[[clip]]\nname = 'w'\nbuiltin = 'wlak'\n", header="")
     (p,) = validate_graph(spec)
     assert p.kind == "unknown-builtin" and p.severity == "error"
     assert p.message.startswith("clip 'w': no built-in clip named 'wlak' (did you mean 'walk'?)")
-    assert p.message.endswith(", ".join(sorted(_CONTRACT)))
+    assert p.message.endswith(", ".join(sorted(c.name for c in FULL_CLIP_TABLE)))
+
+
+def test_spec_may_name_clips_of_the_full_library(tmp_path: Path) -> None:
+    """A spec may use the clips only builtin:full holds (pivots, jog): they load as built."""
+    spec = write_spec(
+        tmp_path,
+        "[[clip]]\nname = 'p'\nbuiltin = 'pivot_left_90'\n"
+        "[[clip]]\nname = 'j'\nbuiltin = 'jog'\n"
+        "[[transition]]\nfrom = 'j'\nto = 'j'\n",
+        header="",
+    )
+    g = load_graph(spec)
+    assert g.names == ("p", "j")
+    assert abs(g.clipset.clips[0].turn_rad - math.pi / 2) < math.radians(3)
 
 
 def test_spec_mixing_builtin_clips_and_a_real_cmu_take_loads(

@@ -436,7 +436,7 @@ def _suggest(name: str, known: set[str] | list[str]) -> str:
 def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
     from motiontree.motion import library
 
-    motions = library.builtin_motions()
+    motions = library.builtin_motions(full=True)
     if cs.builtin not in motions:
         known = sorted(motions)
         raise _ClipProblem(
@@ -445,7 +445,7 @@ def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
             f"{_suggest(str(cs.builtin), known)}; built-in clips are: {', '.join(known)}",
         )
     motion = motions[cs.builtin]
-    base = next(c for c in library.builtin_clips() if c.name == cs.builtin)
+    base = next(c for c in library.builtin_clips(full=True) if c.name == cs.builtin)
     tags = base.tags if cs.tags is None else frozenset(cs.tags)
     heading = math.radians(cs.heading_offset_deg)
     if abs(motion.fps - fps) > 1e-6:
