@@ -1,4 +1,5 @@
-"""The control layer: the per-frame step, cameras, playback, input, autopilot, record/replay.
+"""The control layer: the per-frame step, the one frame loop (``FrameDriver``), cameras,
+playback, input, autopilot, record/replay.
 
 Camera space everywhere here: ``x`` right on the screen, ``y`` up the screen (away from the
 camera on the ground); world ground vectors are ``(x, z)`` metres, +Y up. See
@@ -15,6 +16,14 @@ from motiontree.control.config import (
     ControlConfig,
 )
 from motiontree.control.controller import Controller, FrameState
+from motiontree.control.driver import (
+    TRAJECTORY_COLUMNS,
+    AutopilotCommands,
+    Command,
+    CommandSource,
+    FrameDriver,
+    LogCommands,
+)
 from motiontree.control.input import (
     DIRECTION_KEYS,
     best_direction,
@@ -27,7 +36,6 @@ from motiontree.control.playback import Playback, PoseSample
 from motiontree.control.recording import CommandLog, CommandRecord, read_commands, write_commands
 from motiontree.control.runner import (
     OUTPUT_FILES,
-    TRAJECTORY_COLUMNS,
     RunResult,
     check_output_dir,
     read_trajectory,
@@ -44,15 +52,20 @@ __all__ = [
     "OUTPUT_FILES",
     "TRAJECTORY_COLUMNS",
     "Autopilot",
+    "AutopilotCommands",
     "AutopilotConfig",
     "AutopilotDecision",
     "BudgetSpec",
     "CameraRig",
+    "Command",
     "CommandLog",
     "CommandRecord",
+    "CommandSource",
     "ControlConfig",
     "Controller",
+    "FrameDriver",
     "FrameState",
+    "LogCommands",
     "NavGrid",
     "Playback",
     "PoseSample",

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +35,11 @@ from motiontree.control.playback import Playback
 from motiontree.errors import InputError
 from motiontree.planner import Budget, GrowReport, Selection, SelectStatus
 from motiontree.scene.collision import frame_aabbs_world
+
+if TYPE_CHECKING:
+    from motiontree.graph import MotionGraph
+    from motiontree.planner import MotionPlanner
+    from motiontree.scene import Scene
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,7 +76,8 @@ class Controller:
     """Drives playback, the planner and the camera rig one frame at a time.
 
     ``graph`` is a ``MotionGraph``, ``scene`` a ``Scene`` (start pose, cameras), ``planner`` a
-    ``motiontree.planner.Planner`` over the same graph and the scene's collision world.
+    ``MotionPlanner`` (e.g. ``motiontree.planner.Planner``) over the same graph and the scene's
+    collision world.
     ``start_clip`` (index) overrides the start clip (default: the first feasible clip tagged
     with one of ``config.start_tags``, else the first feasible clip). ``clip_path`` replays a
     recorded choice of clips: at each clip end the next index of it is forced (path replay);
@@ -82,9 +88,9 @@ class Controller:
 
     def __init__(
         self,
-        graph: Any,
-        scene: Any,
-        planner: Any,
+        graph: MotionGraph,
+        scene: Scene,
+        planner: MotionPlanner,
         config: ControlConfig = CONTROL_DEFAULTS,
         start_clip: int | None = None,
         clip_path: Iterable[int] | None = None,
@@ -138,7 +144,7 @@ class Controller:
         """World ground pose ``(3,)`` of the root as last shown."""
         return self.playback.sample().ground if self.last is None else self.last.root[[0, 2, 3]]
 
-    def set_planner(self, planner: Any) -> None:
+    def set_planner(self, planner: MotionPlanner) -> None:
         """Hand control to another planner (e.g. another strategy) without a jump: its tree
         starts from the clip now playing, where it started. ``ValueError`` from the planner if
         that clip collides in its world."""

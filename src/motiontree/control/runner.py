@@ -37,19 +37,21 @@ from motiontree.control.config import (
     ControlConfig,
 )
 from motiontree.control.controller import Controller
-from motiontree.control.input import keys_to_command
+from motiontree.control.driver import (
+    INT_COLUMNS,
+    STR_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    AutopilotCommands,
+    FrameDriver,
+    LogCommands,
+)
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.errors import InputError
+from motiontree.graph import MotionGraph, load_graph
+from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
+from motiontree.scene import Scene, load_scene
+from motiontree.scene.collision import CollisionWorld
 
-TRAJECTORY_COLUMNS: tuple[str, ...] = (
-    "frame", "t", "clip",
-    "root_x", "root_y", "root_z", "heading",
-    "aabb_min_x", "aabb_min_y", "aabb_min_z", "aabb_max_x", "aabb_max_y", "aabb_max_z",
-    "tree_size", "camera",
-    "command_x", "command_z", "tests", "forced_stop", "hold",
-)
-_INT_COLUMNS = ("frame", "tree_size", "tests", "forced_stop", "hold")
-_STR_COLUMNS = ("clip", "camera")
 OUTPUT_FILES = ("trajectory.csv", "commands.jsonl", "summary.json")
 
 
@@ -98,19 +100,12 @@ def trajectory_collisions(
     return hit, out
 
 
-def _load(scene: Any, graph: Any) -> tuple[Any, Any]:
-    if isinstance(scene, str):
-        from motiontree.scene import load_scene
-
-        scene = load_scene(scene)
-    if isinstance(graph, str):
-        from motiontree.graph import load_graph
-
-        graph = load_graph(graph)
-    return scene, graph
+def _load(scene: Scene | str, graph: MotionGraph | str) -> tuple[Scene, MotionGraph]:
+    return (load_scene(scene) if isinstance(scene, str) else scene,
+            load_graph(graph) if isinstance(graph, str) else graph)
 
 
-def _clip_indices(graph: Any, names: Sequence[str | int]) -> list[int]:
+def _clip_indices(graph: MotionGraph, names: Sequence[str | int]) -> list[int]:
     out = []
     for n in names:
         if isinstance(n, int | np.integer):
@@ -124,8 +119,8 @@ def _clip_indices(graph: Any, names: Sequence[str | int]) -> list[int]:
 
 
 def run_headless(
-    scene: Any,
-    graph: Any = "builtin:default",
+    scene: Scene | str,
+    graph: MotionGraph | str = "builtin:default",
     strategy: int | str = 1,
     budget: BudgetSpec | None = None,
     *,
@@ -133,14 +128,14 @@ def run_headless(
     autopilot: bool = False,
     seconds: float = 60.0,
     seed: int = 0,
-    stats: Any = None,
-    planner_config: Any = None,
+    stats: ChoiceStats | str | Path | None = None,
+    planner_config: PlannerConfig | None = None,
     control_config: ControlConfig = CONTROL_DEFAULTS,
     autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
     clip_path: Sequence[str | int] | None = None,
     stop_at_goal: bool = True,
     progress: Callable[[int, int], None] | None = None,
-    planner_factory: Callable[[Any, Any], Any] | None = None,
+    planner_factory: Callable[[MotionGraph, CollisionWorld], MotionPlanner] | None = None,
 ) -> RunResult:
     """Run the frame loop without a window and return the trajectory, commands and summary.
 
@@ -152,23 +147,22 @@ def run_headless(
     ``ChoiceStats`` (or its JSON path) for strategies 3 and 4. ``clip_path``: clip names (or
     indices) forced at successive clip ends (path replay). ``progress(frame, max_frames)`` is
     called now and then. ``planner_factory(graph, world)``, when given, makes the planner
-    instead (any object with the ``Planner`` methods the ``Controller`` calls: ``reset``,
-    ``set_command``, ``select_next``, ``grow``, ``size``); ``strategy``, ``stats`` and
+    instead (any ``MotionPlanner``); ``strategy``, ``stats`` and
     ``planner_config`` are then unused and the summary names the object's ``name``. Nothing is
     printed or written.
     """
-    from motiontree.planner import ChoiceStats, Planner
-    from motiontree.scene.collision import CollisionWorld
-
     if (commands is None) == (not autopilot):
         raise ValueError("drive the run with the autopilot or with commands (exactly one)")
     if not (math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"seconds must be a positive number, got {seconds}")
-    spec = budget if budget is not None else BudgetSpec(interval_s=1.0 / 30.0, tests=200)
+    spec = budget if budget is not None else BudgetSpec(
+        interval_s=control_config.interval_s, tests=control_config.tests_per_frame
+    )
     scene, graph = _load(scene, graph)
     if isinstance(stats, str | Path):
         stats = ChoiceStats.load(stats)
     world = CollisionWorld(scene.boxes, scene.bounds)
+    planner: MotionPlanner
     if planner_factory is not None:
         planner = planner_factory(graph, world)
     else:
@@ -180,75 +174,23 @@ def run_headless(
     log = CommandLog(commands) if commands is not None else None
     if log is not None:
         max_frames = min(max_frames, int(math.floor(log.end_s / dt + 1e-9)) + 1)
-    pilot = (
-        Autopilot(scene, autopilot_config, np.random.default_rng(seed)) if autopilot else None
+    source = (
+        AutopilotCommands(Autopilot(scene, autopilot_config, np.random.default_rng(seed)))
+        if autopilot else LogCommands(log) if log is not None else None
     )
-
-    cols: dict[str, list[Any]] = {c: [] for c in TRAJECTORY_COLUMNS}
-    records: list[CommandRecord] = []
-    played = [ctrl.clipset.names[ctrl.playback.clip]]
-    choices: list[tuple[float, float, str, str]] = []
-    grow_s = 0.0
-    overruns: list[float] = []
-    reached_t: float | None = None
-    switches = 0
-    names = ctrl.clipset.names
+    driver = FrameDriver(ctrl, spec.budget, source, step_s=dt, record=True)
     wall0 = time.perf_counter()
-    every = max(1, max_frames // 200)
-    for k in range(max_frames):
-        frame_t0 = time.perf_counter()
-        t = k * dt
-        if pilot is not None:
-            ground = ctrl.ground_pose
-            dec = pilot.decide(t, ground[:2], ctrl.rig.active_yaw)
-            keys = dec.keys
-            cmd = keys_to_command(keys)
-        else:
-            assert log is not None
-            rec = log.at(t)
-            keys = rec.keys
-            cmd = np.array(rec.command, dtype=np.float64)
-        camera_name = ctrl.rig.active_name
-        other = time.perf_counter() - frame_t0
-        st = ctrl.step(cmd, spec.budget(other), dt)
-        records.append(
-            CommandRecord(k, t, (float(cmd[0]), float(cmd[1])), tuple(keys), camera_name)
-        )
-        if st.started:
-            sel = st.selection
-            assert sel is not None
-            prev = played[-1]
-            for c in st.started:
-                choices.append((float(sel.pose[0]), float(sel.pose[1]), prev, names[c]))
-                prev = names[c]
-            played.extend(names[c] for c in st.started)
-        switches += int(st.camera_switched)
-        grow_s += st.report.time_s
-        overruns.append(st.report.overrun_s)
-        r, b = st.root, st.aabb
-        row = (
-            st.frame, t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3], b[4],
-            b[5], st.tree_size, st.camera, st.command_world[0], st.command_world[1],
-            st.report.tests + st.select_tests, int(st.forced_stop), int(st.hold),
-        )
-        for c, v in zip(TRAJECTORY_COLUMNS, row, strict=True):
-            cols[c].append(v)
-        if progress is not None and k % every == 0:
-            progress(k, max_frames)
-        if scene.goal_reached(float(r[0]), float(r[2])) and reached_t is None:
-            reached_t = t
-            if stop_at_goal:
-                break
+    driver.run(max_frames, stop_at_goal=stop_at_goal, progress=progress)
     wall_s = time.perf_counter() - wall0
-    if progress is not None:
-        progress(max_frames, max_frames)
 
-    traj = _columns_to_arrays(cols)
+    traj = driver.trajectory()
+    played = driver.clips_played
+    overruns = driver.overruns_s
+    reached_t = driver.reached_t
+    names = ctrl.clipset.names
     hit, out = trajectory_collisions(traj, scene.boxes, scene.bounds)
     n = len(traj["frame"])
     xz = np.stack((traj["root_x"], traj["root_z"]), axis=1)
-    from motiontree.planner import get_strategy
-
     strat = get_strategy(strategy) if planner_factory is None else None
     summary: dict[str, Any] = {
         "scene": getattr(scene, "source", "") or getattr(scene, "name", ""),
@@ -273,29 +215,18 @@ def run_headless(
         "clip_changes": len(played) - 1,
         "tests_total": int(np.sum(traj["tests"])),
         "mean_tests_per_frame": float(np.mean(traj["tests"])) if n else 0.0,
-        "mean_grow_ms": 1e3 * grow_s / max(1, n),
+        "mean_grow_ms": 1e3 * driver.grow_s / max(1, n),
         "overrun_p99_ms": 1e3 * float(np.percentile(overruns, 99)) if overruns else 0.0,
         "max_overrun_ms": 1e3 * max(overruns, default=0.0),
-        "camera_switches": switches,
+        "camera_switches": driver.camera_switches,
         "path_length_m": float(np.hypot(*np.diff(xz, axis=0).T).sum()) if n > 1 else 0.0,
         "wall_s": wall_s,
         "sim_fps": n / wall_s if wall_s > 0 else None,
-        "autopilot_replans": pilot.replans if pilot is not None else None,
+        "autopilot_replans": (source.autopilot.replans if isinstance(source, AutopilotCommands)
+                              else None),
         "clip_names": list(names),
     }
-    return RunResult(traj, records, summary, played, choices)
-
-
-def _columns_to_arrays(cols: dict[str, list[Any]]) -> dict[str, np.ndarray]:
-    out: dict[str, np.ndarray] = {}
-    for c, vals in cols.items():
-        if c in _STR_COLUMNS:
-            out[c] = np.array(vals, dtype=object)
-        elif c in _INT_COLUMNS:
-            out[c] = np.array(vals, dtype=np.int64)
-        else:
-            out[c] = np.array(vals, dtype=np.float64)
-    return out
+    return RunResult(traj, driver.records or [], summary, played, driver.choices)
 
 
 def write_trajectory(path: str | Path, trajectory: dict[str, np.ndarray]) -> None:
@@ -331,9 +262,9 @@ def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for c, vals in cols.items():
         try:
-            if c in _STR_COLUMNS:
+            if c in STR_COLUMNS:
                 out[c] = np.array(vals, dtype=object)
-            elif c in _INT_COLUMNS:
+            elif c in INT_COLUMNS:
                 out[c] = np.array([int(v) for v in vals], dtype=np.int64)
             else:
                 out[c] = np.array([float(v) for v in vals], dtype=np.float64)

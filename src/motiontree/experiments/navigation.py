@@ -33,6 +33,9 @@ from motiontree.control import (
     CommandRecord,
     ControlConfig,
     Controller,
+    FrameDriver,
+    FrameState,
+    LogCommands,
     RunResult,
     read_commands,
     read_trajectory,
@@ -48,7 +51,8 @@ from motiontree.experiments.config import (
     CalibrationConfig,
     NavigationConfig,
 )
-from motiontree.planner import ChoiceStats, Deadline, PlannerConfig, TestBudget
+from motiontree.planner import ChoiceStats, Deadline, Planner, PlannerConfig, TestBudget
+from motiontree.scene.collision import CollisionWorld
 
 _REASON_CODES = {"budget": 0, "empty": 1, "full": 2}
 # Headless replays do not draw: skip forward kinematics.
@@ -277,9 +281,6 @@ def replay(
     Runs until the log ends (or ``stop_frame``, inclusive, or the goal). ``on_frame(k, state)``
     sees every ``FrameState``. Deterministic for a ``tests`` budget.
     """
-    from motiontree.planner import Planner
-    from motiontree.scene.collision import CollisionWorld
-
     if mode not in REPLAY_MODES:
         raise InputError(f"unknown replay mode {mode!r}; choose path or closed")
     if timing not in TIMINGS:
@@ -311,15 +312,8 @@ def replay(
     root = np.zeros((n, 4), dtype=np.float64)
     clip = np.empty(n, dtype=object)
     cmd_w = np.zeros((n, 2), dtype=np.float64)
-    reached = False
-    every = max(1, n // 100)
-    k = 0
-    for k in range(n):
-        t0 = time.perf_counter()
-        rec = log.at(k * step_s)
-        cmd = np.array(rec.command, dtype=np.float64)
-        other = time.perf_counter() - t0
-        st = ctrl.step(cmd, budget.for_frame(other), step_s)
+
+    def keep(k: int, st: FrameState) -> None:
         size[k] = st.tree_size
         added[k] = st.report.nodes_added
         changed[k] = st.clip_changed
@@ -332,15 +326,12 @@ def replay(
         cmd_w[k] = st.command_world
         if on_frame is not None:
             on_frame(k, st)
-        if progress is not None and k % every == 0:
-            progress(k, n)
-        if scene.goal_reached(float(st.root[0]), float(st.root[2])):
-            reached = True
-            if stop_at_goal:
-                break
-    m = k + 1
-    if progress is not None:
-        progress(n, n)
+
+    driver = FrameDriver(ctrl, budget.for_frame, LogCommands(log), step_s=step_s,
+                         keep_rows=False)
+    m = driver.run(n, stop_at_goal=stop_at_goal, on_frame=keep, progress=progress,
+                   progress_steps=100)
+    reached = driver.reached_t is not None
     return ReplayResult(
         size[:m], added[:m], changed[:m], tests[:m], grow_s[:m], reason[:m], ts[:m], root[:m],
         clip[:m], cmd_w[:m],

@@ -28,10 +28,12 @@ from motiontree.control import (
     AUTOPILOT_DEFAULTS,
     CONTROL_DEFAULTS,
     Autopilot,
+    AutopilotCommands,
     BudgetSpec,
-    CommandRecord,
+    Command,
     ControlConfig,
     Controller,
+    FrameDriver,
     FrameState,
     frame_budget,
     keys_to_command,
@@ -40,7 +42,9 @@ from motiontree.control import (
     write_commands,
 )
 from motiontree.errors import InputError
-from motiontree.planner import ChoiceStats, Planner, get_strategy
+from motiontree.graph import MotionGraph, load_graph
+from motiontree.planner import Budget, ChoiceStats, Planner, PlannerConfig, Strategy, get_strategy
+from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 
@@ -85,8 +89,8 @@ class Session:
 
     def __init__(
         self,
-        scene: Any,
-        graph: Any = "builtin:default",
+        scene: Scene | str,
+        graph: MotionGraph | str = "builtin:default",
         strategy: int | str = 1,
         *,
         min_fps: float = VIEWER_DEFAULTS.min_fps,
@@ -96,13 +100,11 @@ class Session:
         stats: ChoiceStats | None = None,
         record_dir: str | Path = ".",
         intro: str = "",
-        planner_config: Any = None,
+        planner_config: PlannerConfig | None = None,
         control_config: ControlConfig = CONTROL_DEFAULTS,
         config: ViewerConfig = VIEWER_DEFAULTS,
+        keep_trajectory: bool = False,
     ) -> None:
-        from motiontree.graph import load_graph
-        from motiontree.scene import load_scene
-
         if not (math.isfinite(min_fps) and min_fps >= control_config.min_fps):
             raise InputError(f"the frame rate must be at least {control_config.min_fps:g} fps, "
                              f"got {min_fps:g}")
@@ -123,40 +125,75 @@ class Session:
             self.stats = self.learn_stats()
         planner = Planner(self.graph, self.world, planner_config, strategy=strat,
                           stats=self.stats)
-        self.controller = Controller(self.graph, self.scene, planner, control_config)
-        self.autopilot: Autopilot | None = (
-            Autopilot(self.scene, AUTOPILOT_DEFAULTS, np.random.default_rng(seed))
-            if autopilot else None
+        controller = Controller(self.graph, self.scene, planner, control_config)
+        # The caller measures the frame's other work (drawing, input) and passes it to tick.
+        self.driver = FrameDriver(
+            controller, self._budget, step_s=self.interval_s if self.deterministic else None,
+            max_dt_s=config.max_dt_s, keep_rows=keep_trajectory, clock=None,
         )
+        if autopilot:
+            self.autopilot = Autopilot(self.scene, AUTOPILOT_DEFAULTS,
+                                       np.random.default_rng(seed))
         self.keys: set[str] = set()
-        self.autopilot_keys: tuple[str, ...] = ()  # what the autopilot held last frame
         self.stick = np.zeros(2, dtype=np.float64)
         self.paused = False
         self._pending_steps = 0
         self.manual_camera: int | None = None
         self._manual_visited = 0
         self.recording_path: Path | None = None
-        self._records: list[CommandRecord] = []
-        self._record_start: tuple[int, float] = (0, 0.0)
-        self.last: FrameState | None = None
         self.last_stats: FrameStats | None = None
         self.message = ""
         self._message_until = -1.0
-        self.frames = 0
-        self._tree_sum = 0
-        self.reached_t: float | None = None
         if intro:
             self.say(intro, config.intro_s)
 
     # -- state ---------------------------------------------------------------------------
 
-    @property
-    def planner(self) -> Planner:
-        return self.controller.planner
+    def _budget(self, other_work_s: float) -> Budget:
+        return frame_budget(self.interval_s, other_work_s, tests=self.tests_per_frame,
+                            min_fps=self.control_config.min_fps)
 
     @property
-    def strategy(self) -> Any:
+    def controller(self) -> Controller:
+        return self.driver.controller
+
+    @property
+    def planner(self) -> Planner:
+        planner = self.controller.planner
+        assert isinstance(planner, Planner)
+        return planner
+
+    @property
+    def strategy(self) -> Strategy:
         return self.planner.strategy
+
+    @property
+    def autopilot(self) -> Autopilot | None:
+        """The simulated player while it steers, else None (the player has the controls)."""
+        src = self.driver.source
+        return src.autopilot if isinstance(src, AutopilotCommands) else None
+
+    @autopilot.setter
+    def autopilot(self, pilot: Autopilot | None) -> None:
+        self.driver.source = AutopilotCommands(pilot) if pilot is not None else None
+
+    @property
+    def autopilot_keys(self) -> tuple[str, ...]:
+        """The keys the autopilot held last frame (none when the player steered it)."""
+        cmd = self.driver.last_command
+        return cmd.keys if cmd is not None and self.autopilot is not None else ()
+
+    @property
+    def last(self) -> FrameState | None:
+        return self.driver.last
+
+    @property
+    def frames(self) -> int:
+        return self.driver.frames
+
+    @property
+    def reached_t(self) -> float | None:
+        return self.driver.reached_t
 
     @property
     def deterministic(self) -> bool:
@@ -175,7 +212,7 @@ class Session:
 
     @property
     def mean_tree_size(self) -> float:
-        return self._tree_sum / self.frames if self.frames else 0.0
+        return self.driver.mean_tree_size
 
     def say(self, text: str, seconds: float = 2.5) -> None:
         """Show ``text`` on the HUD for ``seconds`` of simulation time."""
@@ -209,12 +246,12 @@ class Session:
             self.autopilot = None
             self.say("you have the controls")
 
-    def command(self) -> tuple[np.ndarray, tuple[str, ...]]:
+    def command(self) -> Command:
         """The player's camera-space command ``(2,)`` and the keys that make it."""
         if self.keys:
             keys = tuple(sorted(self.keys))
-            return keys_to_command(keys), keys
-        return self.stick.copy(), ()
+            return Command(keys_to_command(keys), keys)
+        return Command(self.stick.copy(), ())
 
     def toggle_autopilot(self) -> None:
         if self.autopilot is None:
@@ -259,8 +296,8 @@ class Session:
     def learn_stats(self) -> ChoiceStats:
         """Choice statistics from one autopilot run through this scene (strategies 3, 4)."""
         res = run_headless(
-            self.scene, self.graph, 1, BudgetSpec(interval_s=1.0 / 30.0,
-                                                  tests=self.config.headless_tests),
+            self.scene, self.graph, 1, BudgetSpec(interval_s=CONTROL_DEFAULTS.interval_s,
+                                                  tests=CONTROL_DEFAULTS.tests_per_frame),
             autopilot=True, seconds=self.config.demo_seconds, seed=self.seed,
             planner_config=self.planner_config, control_config=self.control_config,
         )
@@ -292,7 +329,7 @@ class Session:
         if self.recording_path is None:
             self.record_dir.mkdir(parents=True, exist_ok=True)
             self.recording_path = next_free_path(self.record_dir, self.config.record_pattern)
-            self._records = []
+            self.driver.start_recording()
             self.say(f"recording commands to {self.recording_path.name}")
             return self.recording_path
         return self.stop_recording()
@@ -302,9 +339,10 @@ class Session:
         path = self.recording_path
         if path is None:
             return None
-        write_commands(path, self._records)
+        records = self.driver.stop_recording()
+        write_commands(path, records)
         self.recording_path = None
-        self.say(f"wrote {len(self._records)} frames of commands to {path.name}")
+        self.say(f"wrote {len(records)} frames of commands to {path.name}")
         return path
 
     # -- the frame -----------------------------------------------------------------------
@@ -318,27 +356,13 @@ class Session:
                 return None
             self._pending_steps -= 1
             dt_s = self.interval_s
-        ctrl = self.controller
-        first = ctrl.last is None
-        dt = 0.0 if first else min(max(float(dt_s), 0.0), self.config.max_dt_s)
-        t_next = 0.0 if first else (
-            ctrl.frame * self.interval_s if self.deterministic else ctrl.t + dt
-        )
-        if self.deterministic and not first:
-            dt = self.interval_s
         if self.manual_camera is not None:
-            ctrl.rig.select(self.manual_camera)
-        if self.autopilot is not None:
-            keys = self.autopilot.decide(t_next, ctrl.ground_pose[:2], ctrl.rig.active_yaw).keys
-            self.autopilot_keys = tuple(keys)
-            cmd = keys_to_command(keys)
-        else:
-            cmd, keys = self.command()
-        camera_name = ctrl.rig.active_name
-        budget = frame_budget(self.interval_s, other_work_s, tests=self.tests_per_frame,
-                              min_fps=self.control_config.min_fps)
-        state = ctrl.step(cmd, budget, dt)
+            self.controller.rig.select(self.manual_camera)
+        reached_before = self.reached_t is not None
+        state = self.driver.tick(dt_s, None if self.autopilot is not None else self.command(),
+                                 other_work_s)
         rep = state.report
+        budget = self.driver.last_budget
         self.last_stats = FrameStats(
             self.deterministic,
             0.0 if self.deterministic else float(getattr(budget, "seconds", 0.0)),
@@ -346,21 +370,8 @@ class Session:
             rep.time_s,
             rep.tests,
         )
-        if self.recording_path is not None:
-            if not self._records:
-                self._record_start = (state.frame, state.t)
-            f0, t0 = self._record_start
-            self._records.append(CommandRecord(
-                state.frame - f0, state.t - t0, (float(cmd[0]), float(cmd[1])), tuple(keys),
-                camera_name,
-            ))
-        self.frames += 1
-        self._tree_sum += state.tree_size
-        if self.reached_t is None and self.scene.goal_reached(float(state.root[0]),
-                                                              float(state.root[2])):
-            self.reached_t = state.t
+        if not reached_before and self.reached_t is not None:
             self.say(f"goal reached after {state.t:.1f} s", 4.0)
-        self.last = state
         return state
 
     def summary(self) -> dict[str, Any]:
