@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from motiontree.cli import main
@@ -64,7 +64,7 @@ def test_no_executed_frame_overlaps_an_obstacle(scene, segments, strategy_budget
                               commands=_records(segments), seconds=8.0, stop_at_goal=False)
     except InputError as exc:  # a start where no clip fits is the scene's problem, not a run's
         assert "no clip can start" in str(exc)
-        return
+        assume(False)
     assert _rows_colliding(result.trajectory, scene.boxes, scene.bounds) == []
     assert result.summary["collisions"] == 0 and result.summary["out_of_bounds"] == 0
 

@@ -14,7 +14,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from motiontree.control import camera_to_world, read_commands
+from motiontree.control import (
+    TRAJECTORY_COLUMNS,
+    BudgetSpec,
+    camera_to_world,
+    read_commands,
+    run_headless,
+)
 from motiontree.viewer.app import RendererError, ViewerApp, _pick_pipe
 from motiontree.viewer.avatar import body_part, bone_segments
 from motiontree.viewer.coords import from_panda, to_panda
@@ -373,6 +379,31 @@ def test_frame_task_gives_the_planner_the_spare_time(viewer, monkeypatch):
     viewer._last_plan_end = now[0] - 0.050  # a slow frame: nothing left for the planner
     viewer._frame_task(Task())
     assert session.last_stats.budget_s == 0.0
+
+
+def test_session_and_run_headless_drive_the_same_frame_loop(tmp_path):
+    """Under a test budget, the viewer's session steered by the autopilot gives run_headless's
+    trajectory and command log to the bit, and its recording replays to the same trajectory."""
+    kw = {"seconds": 5.0, "stop_at_goal": False}
+    ref = run_headless("builtin:obstacles", "builtin:default", 1,
+                       BudgetSpec(interval_s=DT, tests=TESTS), autopilot=True, seed=5, **kw)
+    s = _session(autopilot=True, seed=5, min_fps=1.0 / DT, keep_trajectory=True,
+                 record_dir=tmp_path)
+    log = s.toggle_recording()
+    for _ in range(ref.frames):
+        s.tick(DT)
+    s.stop_recording()
+    traj = s.driver.trajectory()
+    for c in TRAJECTORY_COLUMNS:
+        assert np.array_equal(traj[c], ref.trajectory[c]), c
+    assert read_commands(log) == ref.commands
+    again = run_headless("builtin:obstacles", "builtin:default", 1,
+                         BudgetSpec(interval_s=DT, tests=TESTS), commands=read_commands(log),
+                         **kw)
+    for c in TRAJECTORY_COLUMNS:
+        assert np.array_equal(again.trajectory[c], ref.trajectory[c]), c
+    assert s.summary()["frames"] == ref.summary["frames"]
+    assert s.mean_tree_size == ref.summary["mean_tree_size"]
 
 
 def test_status_lines_use_tests_or_milliseconds():

@@ -1,8 +1,8 @@
 """The planner's budget for one frame: the spare time of the frame, or a fixed test count.
 
 Glossary:
-- Frame interval: seconds between frames at the user's minimal frame rate (15 fps at the
-  least, so the interval is at most 1/15 s = 66.7 ms).
+- Frame interval: seconds between frames at the user's minimal frame rate (at least
+  ``ControlConfig.min_fps``, 15 fps: the interval is at most 1/15 s = 66.7 ms).
 - Other work: seconds the frame spent on everything but the planner (rendering, input,
   playback). The spare time is ``interval - other work``, never below zero.
 - A ``TestBudget(n)`` grants ``n`` feasibility tests whatever the clock says: runs with it are
@@ -18,12 +18,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.planner import Budget, Deadline, TestBudget
 
-MIN_FPS = 15.0
 
-
-def check_interval(interval_s: float, min_fps: float = MIN_FPS) -> float:
+def check_interval(interval_s: float, min_fps: float = CONTROL_DEFAULTS.min_fps) -> float:
     """``interval_s`` if it is a positive frame interval no longer than ``1 / min_fps``.
 
     Raises ``ValueError`` otherwise.
@@ -44,7 +43,7 @@ def frame_budget(
     *,
     tests: int | None = None,
     budget_s: float | None = None,
-    min_fps: float = MIN_FPS,
+    min_fps: float = CONTROL_DEFAULTS.min_fps,
     clock: Callable[[], float] = time.perf_counter,
 ) -> Budget:
     """The planner's budget for one frame.
@@ -73,7 +72,7 @@ class BudgetSpec:
     ``interval - render - the measured time of the frame's other work``.
     """
 
-    interval_s: float = 1.0 / 30.0
+    interval_s: float = CONTROL_DEFAULTS.interval_s
     render_s: float = 0.0
     tests: int | None = None
     budget_s: float | None = None

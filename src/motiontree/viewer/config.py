@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from motiontree.control.config import CONTROL_DEFAULTS
+
 RGBA = tuple[float, float, float, float]
 
 
@@ -49,7 +51,7 @@ class ViewerConfig:
     # A real frame longer than this (a hiccup) advances the simulation by this much only.
     max_dt_s: float = 0.1
     # Offscreen runs grow the tree by a fixed test count per frame so the video is reproducible.
-    headless_tests: int = 200
+    headless_tests: int = CONTROL_DEFAULTS.tests_per_frame
     # The demo: scene, how long the run may last, and how long to keep filming at the goal.
     demo_scene: str = "builtin:obstacles"
     demo_seconds: float = 75.0
