@@ -33,7 +33,7 @@ from motiontree.errors import InputError
 from motiontree.motion.clip import ClipSet, clip_from_motion, pose_compose
 from motiontree.motion.quat import quat_about_axis, quat_identity
 from motiontree.motion.skeleton import Motion, forward_kinematics
-from motiontree.planner import Deadline, GrowReport, Selection, SelectStatus, TestBudget
+from motiontree.planner import Deadline, GrowReport, GrowStop, Selection, SelectStatus, TestBudget
 
 # -- hand-made clips -----------------------------------------------------------------------
 
@@ -108,7 +108,7 @@ class ScriptedPlanner:
 
     def grow(self, budget: object) -> GrowReport:
         self.budgets.append(budget)
-        return GrowReport(0, 0, 0.0, 0.0, "budget")
+        return GrowReport(0, 0, 0.0, 0.0, GrowStop.BUDGET)
 
     def select_next(self, force_clip: int | None = None) -> Selection:
         clip = self.script[self.k % len(self.script)] if force_clip is None else force_clip

@@ -40,6 +40,7 @@ from motiontree.motion.clip import pose_compose
 from motiontree.planner import (
     Budget,
     GrowReport,
+    GrowStop,
     Planner,
     PlannerConfig,
     Selection,
@@ -276,7 +277,7 @@ class CannedPlanner:
         self._u = np.asarray(u_world, dtype=np.float64).reshape(2).copy()
 
     def grow(self, budget: Budget) -> GrowReport:  # noqa: ARG002  (no tree to grow)
-        return GrowReport(0, 0, 0.0, 0.0, "empty")
+        return GrowReport(0, 0, 0.0, 0.0, GrowStop.EMPTY)
 
     def select_next(self, force_clip: int | None = None) -> Selection:
         """The table's clip when it is free, else a forced stop (idle), else hold."""

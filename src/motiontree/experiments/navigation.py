@@ -51,10 +51,17 @@ from motiontree.experiments.config import (
     CalibrationConfig,
     NavigationConfig,
 )
-from motiontree.planner import ChoiceStats, Deadline, Planner, PlannerConfig, TestBudget
+from motiontree.planner import (
+    ChoiceStats,
+    Deadline,
+    GrowStop,
+    Planner,
+    PlannerConfig,
+    TestBudget,
+)
 from motiontree.scene.collision import CollisionWorld
 
-_REASON_CODES = {"budget": 0, "empty": 1, "full": 2}
+_REASON_CODES = {GrowStop.BUDGET: 0, GrowStop.EMPTY: 1, GrowStop.FULL: 2}
 # Headless replays do not draw: skip forward kinematics.
 _REPLAY_CONTROL = ControlConfig(draw_joints=False)
 
@@ -368,7 +375,7 @@ def calibrate_tests_per_ms(
     for _ in range(max(1, config.repeats)):
         res = replay(scene, graph, nav, strategy=config.strategy, budget=budget, mode=mode,
                      planner_config=pc, stop_at_goal=False)
-        ok = res.reason == _REASON_CODES["budget"]
+        ok = res.reason == _REASON_CODES[GrowStop.BUDGET]
         n = int(res.tests[ok].sum())
         ms = float(res.grow_s[ok].sum()) * 1e3
         if n == 0 or ms <= 0:

@@ -5,6 +5,7 @@ from motiontree.planner.config import PlannerConfig
 from motiontree.planner.fmt import (
     BYTES_PER_NODE,
     GrowReport,
+    GrowStop,
     Planner,
     Selection,
     SelectStatus,
@@ -21,6 +22,7 @@ __all__ = [
     "ChoiceStats",
     "Deadline",
     "GrowReport",
+    "GrowStop",
     "InterruptingPlanner",
     "MotionPlanner",
     "Planner",

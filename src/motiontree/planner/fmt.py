@@ -52,7 +52,17 @@ BYTES_PER_NODE = sum(
     for shape, dt in _NODE_FIELDS.values()
 )
 
-_REASONS = {K.R_BUDGET: "budget", K.R_EMPTY: "empty", K.R_FULL: "full"}
+
+
+class GrowStop(enum.StrEnum):
+    """Why one ``grow`` call stopped; the values are what JSON and CSV output write."""
+
+    BUDGET = "budget"  # the budget ran out
+    EMPTY = "empty"  # nothing left to expand (every leaf is cut off)
+    FULL = "full"  # the node capacity is reached
+
+
+_REASONS = {K.R_BUDGET: GrowStop.BUDGET, K.R_EMPTY: GrowStop.EMPTY, K.R_FULL: GrowStop.FULL}
 
 
 class SelectStatus(enum.Enum):
@@ -71,7 +81,7 @@ class GrowReport:
     nodes_added: int
     time_s: float  # by the budget's clock (0 for a test budget's clock-free run)
     overrun_s: float  # past the deadline; 0 for a test budget
-    reason: str  # "budget", "empty" (nothing left to expand) or "full" (capacity)
+    reason: GrowStop
 
 
 @dataclass(frozen=True)

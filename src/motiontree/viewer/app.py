@@ -41,6 +41,7 @@ from panda3d.core import (
 )
 
 from motiontree.errors import InputError
+from motiontree.planner import GrowStop
 from motiontree.viewer.avatar import Avatar
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
@@ -429,7 +430,7 @@ class ViewerApp(ShowBase):
         self.draw(state)
         if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
             self.request_quit()
-        finished_early = state is None or state.report.reason != "budget"
+        finished_early = state is None or state.report.reason is not GrowStop.BUDGET
         if finished_early:
             rest = self.session.interval_s - (time.perf_counter() - now)
             if rest > 0:
