@@ -28,10 +28,23 @@ import numpy as np
 class CameraLike(Protocol):
     """What the rig reads from a scene camera (``motiontree.scene.Camera`` has it)."""
 
-    name: str
-    position: np.ndarray  # (3,) float64, metres
-    target: np.ndarray  # (3,) float64, metres
-    region: np.ndarray  # (4,) float64 (minx, minz, maxx, maxz), metres
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def position(self) -> np.ndarray:
+        """(3,) float64, metres."""
+        ...
+
+    @property
+    def target(self) -> np.ndarray:
+        """(3,) float64, metres."""
+        ...
+
+    @property
+    def region(self) -> np.ndarray:
+        """(4,) float64 (minx, minz, maxx, maxz), metres."""
+        ...
 
 
 def camera_yaw(position: np.ndarray, target: np.ndarray) -> float:

@@ -234,8 +234,8 @@ class FrameDriver:
                 b[4], b[5], st.tree_size, st.camera, st.command_world[0], st.command_world[1],
                 st.report.tests + st.select_tests, int(st.forced_stop), int(st.hold),
             )
-            for c, v in zip(TRAJECTORY_COLUMNS, row, strict=True):
-                self.rows[c].append(v)
+            for name, v in zip(TRAJECTORY_COLUMNS, row, strict=True):
+                self.rows[name].append(v)
         self.goal_now = bool(self.controller.scene.goal_reached(float(r[0]), float(r[2])))
         if self.goal_now and self.reached_t is None:
             self.reached_t = t

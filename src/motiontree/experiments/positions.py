@@ -24,7 +24,7 @@ from motiontree.errors import InputError
 from motiontree.experiments.config import PositionsConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, ReplayResult, replay
 from motiontree.experiments.tree_size import planner_config
-from motiontree.planner import ChoiceStats, get_strategy
+from motiontree.planner import ChoiceStats, Planner, get_strategy
 
 COLUMNS: tuple[str, ...] = (
     "strategy", "strategy_name", "frame", "t", "node", "parent", "depth", "clip",
@@ -151,7 +151,9 @@ def run_positions(
         if res.frames <= frame:
             raise InputError(f"frame {frame} lies past the end of the navigation "
                              f"({res.frames} frames at {cfg.interval_ms:g} ms)")
-        snap = res.controller.planner.snapshot()
+        planner = res.controller.planner
+        assert isinstance(planner, Planner)  # replay grows the tree
+        snap = planner.snapshot()
         info["t"] = float(res.t[-1])
         info["root"] = [float(v) for v in res.root[-1]]
         info["clip"] = str(res.clip[-1])

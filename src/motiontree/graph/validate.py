@@ -64,7 +64,7 @@ def graph_problems(graph: MotionGraph, where: str | None = None) -> list[Problem
 
     groups: dict[tuple[object, ...], list[str]] = {}
     for clip in graph.clipset.clips:
-        key = (clip.joint_names, tuple(np.asarray(clip.parents).tolist()))
+        key: tuple[object, ...] = (clip.joint_names, tuple(np.asarray(clip.parents).tolist()))
         groups.setdefault(key, []).append(clip.name)
     if len(groups) > 1:
         ranked = sorted(groups.items(), key=lambda kv: -len(kv[1]))

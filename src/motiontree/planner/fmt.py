@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,9 @@ from motiontree.scene.collision import (
     clip_is_free,
     clipset_kernel_args,
 )
+
+if TYPE_CHECKING:
+    from motiontree.graph import MotionGraph
 
 _NODE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "clip": ((), np.int32),
@@ -123,9 +127,11 @@ class Planner:
     ``STRATEGIES``; the statistics strategies (3, 4) need ``stats``.
     """
 
+    _a: dict[str, np.ndarray]  # node field name -> (max_nodes, ...) array, see _NODE_FIELDS
+
     def __init__(
         self,
-        graph,  # noqa: ANN001  (MotionGraph; the graph layer is imported by callers)
+        graph: MotionGraph,
         world: CollisionWorld,
         config: PlannerConfig | None = None,
         strategy: int | str | Strategy = 1,

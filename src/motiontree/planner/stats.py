@@ -73,7 +73,7 @@ class ChoiceStats:
     def from_choices(
         records: Iterable[tuple[float, float, str, str]],
         clip_names: Sequence[str],
-        bounds: Sequence[float],
+        bounds: Sequence[float] | np.ndarray,
         cell_m: float = 2.0,
         smoothing: float = 0.5,
     ) -> ChoiceStats:

@@ -307,6 +307,7 @@ class ViewerApp(ShowBase):
             self._focus = self._focus + a * (want - self._focus)
         self._view_index = idx
         look = self._focus
+        assert look is not None  # set on the cut above
         eye = look + (pos - target)
         self._eye = eye
         self.camera.setPos(Point3(*to_panda(eye)))

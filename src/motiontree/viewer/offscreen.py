@@ -193,7 +193,7 @@ def render_run(
                     if k > 1:
                         comps = 4 if fmt == "bgra" else 3
                         raw = np.frombuffer(buf, dtype=np.uint8).reshape(bh, bw, comps)
-                        buf = memoryview(downsample(raw, k))
+                        buf = downsample(raw, k).data
                     if writer is None:
                         writer = _video_writer(out, (w, h), fmt, config)
                     writer.send(buf)

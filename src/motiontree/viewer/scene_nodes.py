@@ -146,7 +146,8 @@ class SceneNodes:
         m = cfg.surround_margin_m
         xs = (bx0 - m, bx0, bx1, bx1 + m)
         ys = (-bz1 - m, -bz1, -bz0, -bz0 + m)
-        parts_v, parts_t = [], []
+        parts_v: list[np.ndarray] = []
+        parts_t: list[np.ndarray] = []
         for i in range(3):
             for j in range(3):
                 if i == 1 and j == 1:
