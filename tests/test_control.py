@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 from pathlib import Path
@@ -459,12 +460,65 @@ def test_unplayable_start_is_an_input_error():
         Controller(SimpleNamespace(clipset=cs), toy_scene(), Refusing(cs, [0]))
 
 
-def test_package_never_imports_display_libraries():
-    """The control layer stays engine-agnostic: no panda3d or matplotlib imports."""
-    root = Path(__file__).resolve().parents[1] / "src" / "motiontree" / "control"
-    for f in root.glob("*.py"):
-        text = f.read_text()
-        assert "panda3d" not in text and "matplotlib" not in text, f.name
+# The core packages in ARCHITECTURE.md's order: each may import only those before it.
+CORE_LAYERS = ("motion", "graph", "scene", "planner", "control")
+NOT_IN_CORE = ("panda3d", "matplotlib", "motiontree.viewer", "motiontree.experiments",
+               "motiontree.cli")
+
+
+def _imported_modules(source: str, module: str) -> list[tuple[int, str]]:
+    """``(line, absolute name)`` of every import statement in ``source``, the module named
+    ``module`` (a package's ``__init__`` as ``pkg.__init__``; relative imports resolved;
+    ``from m import n`` counts as ``m.n``), in line order."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out.extend((node.lineno, a.name) for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            parts = module.split(".")
+            base = ".".join(parts[: len(parts) - node.level]) if node.level else ""
+            mod = ".".join(p for p in (base, node.module or "") if p)
+            out.extend((node.lineno, f"{mod}.{a.name}") for a in node.names)
+    return sorted(out)
+
+
+def _layering_problems(source: str, module: str) -> list[str]:
+    """What in ``source``, the core module named ``module``, breaks the layering rules."""
+    layer = CORE_LAYERS.index(module.split(".")[1])
+    above = [f"motiontree.{p}" for p in CORE_LAYERS[layer + 1 :]]
+    bad = []
+    for line, mod in _imported_modules(source, module):
+        for banned in (*NOT_IN_CORE, *above):
+            if mod == banned or mod.startswith(banned + "."):
+                bad.append(f"line {line}: {mod}")
+    return bad
+
+
+def test_layering_checker_sees_upward_relative_and_display_imports():
+    """The checker flags an upward import (absolute or relative), a display library and a
+    lazy import inside a function, and accepts imports of lower layers."""
+    src = ("import numpy as np\nfrom motiontree.motion import clip\nfrom .. import planner\n"
+           "from motiontree.control.driver import FrameDriver\n"
+           "def f():\n    import matplotlib.pyplot as plt\n")
+    assert _layering_problems(src, "motiontree.scene.model") == [
+        "line 3: motiontree.planner", "line 4: motiontree.control.driver.FrameDriver",
+        "line 6: matplotlib.pyplot",
+    ]
+
+
+def test_core_packages_import_no_display_library_and_nothing_above_them():
+    """motion, graph, scene, planner and control never import panda3d, matplotlib, the viewer,
+    the experiments or the CLI, nor a core package above them (ARCHITECTURE.md's order); read
+    from every module's import statements, lazy and TYPE_CHECKING ones included."""
+    src = Path(__file__).resolve().parents[1] / "src" / "motiontree"
+    problems, seen = [], 0
+    for pkg in CORE_LAYERS:
+        for f in sorted((src / pkg).rglob("*.py")):
+            rel = f.relative_to(src.parent).with_suffix("")
+            seen += 1
+            problems += [f"{rel}: {p}" for p in _layering_problems(f.read_text(),
+                                                                  ".".join(rel.parts))]
+    assert seen > 30 and problems == []
 
 
 def test_builtin_clip_changes_are_continuous_and_stay_in_the_checked_boxes():
