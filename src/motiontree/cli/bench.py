@@ -1,4 +1,7 @@
-"""``motiontree bench``: collision kernel and tree growth speed on this machine."""
+"""``motiontree bench``: collision kernel and tree growth speed on this machine.
+
+The benchmarks are imported when the command runs, not at start.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""``motiontree evaluate``: every planner on Moving AI benchmark problems; ``evaluate-plots``."""
+"""``motiontree evaluate``: every planner on Moving AI benchmark problems; ``evaluate-plots``.
+
+The evaluation and its plots (matplotlib) are imported when a command runs, not at start.
+"""
 
 from __future__ import annotations
 

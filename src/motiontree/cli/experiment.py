@@ -1,4 +1,8 @@
-"""``motiontree experiment ...``: the paper's evaluation, headless, CSV first, plots from CSV."""
+"""``motiontree experiment ...``: the paper's evaluation, headless, CSV first, plots from CSV.
+
+Each command imports its experiment when it runs, so matplotlib (through the figures) and
+the viewer load only for the commands that draw or render.
+"""
 
 from __future__ import annotations
 

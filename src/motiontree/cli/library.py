@@ -1,4 +1,8 @@
-"""``motiontree library ...``: list, export and draw the built-in procedural motion library."""
+"""``motiontree library ...``: list, export and draw the built-in procedural motion library.
+
+Each command imports the library (about 0.1 s) and matplotlib when it runs, so the other
+commands start without them.
+"""
 
 from __future__ import annotations
 

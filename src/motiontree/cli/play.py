@@ -7,10 +7,14 @@ from typing import Any
 
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from motiontree.cli._app import app
 from motiontree.errors import InputError
+from motiontree.planner import ChoiceStats
+from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
+from motiontree.viewer.session import Session
 
 
 def _strategy(text: str) -> int | str:
@@ -37,7 +41,8 @@ def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) 
     return t
 
 
-def _play_window(session: Any, title: str, seconds: float | None = None) -> None:
+def _play_window(session: Session, title: str, seconds: float | None = None) -> None:
+    # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import ViewerApp
 
     viewer = ViewerApp(session)
@@ -69,10 +74,8 @@ def play(
                                     "recorded with R."),
 ) -> None:
     """Steer the avatar in a window: arrows/WASD relative to the camera, the tree drawn live."""
-    from motiontree.planner import ChoiceStats
+    # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import display_available
-    from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
-    from motiontree.viewer.session import Session
 
     if not display_available():
         raise InputError("no display to open a window on (DISPLAY is not set); "
@@ -100,9 +103,8 @@ def demo(
     An existing --out file is kept unless --force; without --out, an earlier demo.mp4 is kept
     and the video goes to the next free demo-N.mp4.
     """
+    # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import RendererError, display_available
-    from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
-    from motiontree.viewer.session import Session
 
     if seconds is not None and not seconds > 0:
         raise InputError(f"--seconds must be positive, got {seconds}")
@@ -135,9 +137,7 @@ def _free_name(path: Path) -> Path:
 
 def _render_demo(out: Path, seconds: float | None, strategy: int | str,
                  console: Console) -> None:
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-    from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
+    # The renderer (Panda3D, the video encoder) loads only when a video is made.
     from motiontree.viewer.offscreen import demo_session, render_run
 
     session = demo_session(strategy=strategy)

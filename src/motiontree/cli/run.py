@@ -12,7 +12,11 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.control import BudgetSpec, check_output_dir, read_commands, run_headless, write_run
 from motiontree.errors import InputError
+from motiontree.graph import load_graph
+from motiontree.planner import ChoiceStats
+from motiontree.scene import load_scene
 
 # Runs shorter than this (wall clock) finish before a progress bar would be worth drawing.
 _PROGRESS_AFTER_S = 2.0
@@ -107,17 +111,6 @@ def run(
     force: bool = typer.Option(False, "--force", help="Replace earlier output files in --out."),
 ) -> None:
     """Run the avatar without a window and write its trajectory, commands and summary."""
-    from motiontree.control import (
-        BudgetSpec,
-        check_output_dir,
-        read_commands,
-        run_headless,
-        write_run,
-    )
-    from motiontree.graph import load_graph
-    from motiontree.planner import ChoiceStats
-    from motiontree.scene import load_scene
-
     if autopilot == (commands is not None):
         raise InputError("choose exactly one driver: --autopilot or --commands LOG")
     if budget_tests is not None and budget_ms is not None:

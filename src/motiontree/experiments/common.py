@@ -20,6 +20,9 @@ from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
 
+import numba
+import numpy
+
 from motiontree.control import write_run
 from motiontree.errors import InputError
 from motiontree.experiments.config import (
@@ -43,9 +46,6 @@ Progress = Callable[[int, int], None]
 
 def machine_info() -> dict[str, Any]:
     """``uname -a`` (as ``os.uname`` gives it), the processor count and the Python version."""
-    import numba
-    import numpy
-
     u = os.uname()
     return {
         "uname": f"{u.sysname} {u.nodename} {u.release} {u.version} {u.machine}",

@@ -15,6 +15,7 @@ or display is touched.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,9 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from PIL import Image
 
+from motiontree.control import read_trajectory
 from motiontree.errors import InputError
 from motiontree.experiments.tree_size import read_tree_size_csv
 
@@ -50,10 +53,6 @@ def read_table(path: str | Path) -> list[dict[str, str]]:
 def _save(fig: Figure, out: str | Path) -> Path:
     """Write ``fig`` as a PNG with a 256-colour palette: plots have few colours, and the
     palette keeps the committed figures small."""
-    import io
-
-    from PIL import Image
-
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
@@ -67,8 +66,6 @@ def _save(fig: Figure, out: str | Path) -> Path:
 
 def shrink_png(src: str | Path, out: str | Path) -> Path:
     """Copy the picture ``src`` to ``out`` as a 256-colour PNG (rendered stills for the docs)."""
-    from PIL import Image
-
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with Image.open(src) as img:
@@ -302,8 +299,6 @@ def plot_versatile(csv_path: str | Path, poses_path: str | Path, scene: Any,
                    out_dir: str | Path, trajectory_path: str | Path | None = None) -> list[Path]:
     """One still per pass (``still_<obstacle>.png``) and all of them in ``versatile.png``;
     ``trajectory_path``: the run's ``trajectory.csv`` for the tracks."""
-    from motiontree.control import read_trajectory
-
     rows = read_table(csv_path)
     poses = read_table(poses_path)
     traj = read_trajectory(trajectory_path) if trajectory_path is not None else None

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -361,8 +361,6 @@ def calibrate_tests_per_ms(
     ``{"tests_per_ms", "repeats_tests_per_ms", "frames", "tests", "grow_ms", ...}`` for the
     configuration file.
     """
-    from dataclasses import replace
-
     pc = replace(base or PlannerConfig(), max_depth=config.max_depth)
     cmds = tuple(r for r in navigation.commands if r.t <= config.seconds) or navigation.commands[:1]
     nav = Navigation(cmds, navigation.clip_path, navigation.source)

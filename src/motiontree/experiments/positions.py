@@ -21,10 +21,19 @@ from typing import Any
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.experiments.common import (
+    check_outputs,
+    resolve_navigation,
+    resolve_rate,
+    resolve_stats,
+    write_config,
+)
 from motiontree.experiments.config import PositionsConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, ReplayResult, replay
-from motiontree.experiments.tree_size import planner_config
+from motiontree.experiments.tree_size import planner_config, write_rows
+from motiontree.graph import load_graph
 from motiontree.planner import ChoiceStats, Planner, get_strategy
+from motiontree.scene import load_scene
 
 COLUMNS: tuple[str, ...] = (
     "strategy", "strategy_name", "frame", "t", "node", "parent", "depth", "clip",
@@ -189,17 +198,8 @@ def positions_experiment(
 ) -> dict[str, Any]:
     """The whole experiment: ``positions.csv``, ``positions.json`` (resolved configuration and
     the chosen frame) and ``positions.png`` in ``out_dir``."""
-    from motiontree.experiments.common import (
-        check_outputs,
-        resolve_navigation,
-        resolve_rate,
-        resolve_stats,
-        write_config,
-    )
+    # matplotlib (through figures) loads only when a figure is drawn
     from motiontree.experiments.figures import plot_positions
-    from motiontree.experiments.tree_size import write_rows
-    from motiontree.graph import load_graph
-    from motiontree.scene import load_scene
 
     if not cfg.strategies:
         raise InputError("give at least one strategy")

@@ -23,12 +23,25 @@ from pathlib import Path
 from typing import Any
 
 from motiontree.errors import InputError
+from motiontree.experiments.common import (
+    check_outputs,
+    resolve_navigation,
+    resolve_rate,
+    resolve_stats,
+    write_config,
+)
 from motiontree.experiments.config import (
     NAVIGATION_DEFAULTS,
     POSITIONS_DEFAULTS,
     TREE_SIZE_DEFAULTS,
     VERSATILE_DEFAULTS,
 )
+from motiontree.experiments.positions import positions_experiment
+from motiontree.experiments.record_stats import build_stats
+from motiontree.experiments.tree_size import tree_size_experiment
+from motiontree.experiments.versatile import versatile_experiment
+from motiontree.graph import load_graph
+from motiontree.scene import load_scene
 
 # A depth cut-off no tree of these runs reaches: growth is limited by budget or capacity only.
 NO_CUTOFF_DEPTH = 64
@@ -82,20 +95,6 @@ def run_suite(
 ) -> dict[str, Any]:
     """Run every experiment into ``out_dir`` (one sub-folder each), write ``suite.json`` and the
     report's figures (also copied into ``figures_dir`` when given)."""
-    from motiontree.experiments.common import (
-        check_outputs,
-        resolve_navigation,
-        resolve_rate,
-        resolve_stats,
-        write_config,
-    )
-    from motiontree.experiments.positions import positions_experiment
-    from motiontree.experiments.record_stats import build_stats
-    from motiontree.experiments.tree_size import tree_size_experiment
-    from motiontree.experiments.versatile import versatile_experiment
-    from motiontree.graph import load_graph
-    from motiontree.scene import load_scene
-
     if not slow_factor >= 1:
         raise InputError(f"--slow-factor must be at least 1, got {slow_factor}")
     out = check_outputs(out_dir, ("suite.json",), force)
@@ -165,6 +164,7 @@ def run_suite(
 def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None) -> list[Path]:
     """The report's figures from a suite folder's CSVs, into ``suite_dir/figures`` (and copied
     into ``figures_dir``)."""
+    # matplotlib (through figures) loads only when a figure is drawn
     from motiontree.experiments.figures import plot_tree_size_panels, shrink_png
 
     root = Path(suite_dir)
@@ -201,8 +201,6 @@ def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None)
 
 
 def _config_scene(folder: Path, scene: str | None) -> Any:
-    from motiontree.scene import load_scene
-
     if scene is not None:
         return load_scene(scene)
     for name in ("positions.json", "versatile.json"):
@@ -219,6 +217,7 @@ def replot(folder: str | Path, scene: str | None = None,
            figures_dir: str | Path | None = None) -> list[Path]:
     """Redraw every figure an experiment left in ``folder`` from its CSVs (a suite folder:
     the report's figures too, also copied into ``figures_dir`` when given)."""
+    # matplotlib (through figures) loads only when a figure is drawn
     from motiontree.experiments.figures import plot_positions, plot_tree_size, plot_versatile
 
     root = Path(folder)

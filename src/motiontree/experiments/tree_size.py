@@ -27,9 +27,18 @@ from typing import Any
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.experiments.common import (
+    check_outputs,
+    resolve_navigation,
+    resolve_rate,
+    resolve_stats,
+    write_config,
+)
 from motiontree.experiments.config import TreeSizeConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, replay
+from motiontree.graph import load_graph
 from motiontree.planner import ChoiceStats, PlannerConfig, get_strategy
+from motiontree.scene import load_scene
 
 COLUMNS: tuple[str, ...] = (
     "strategy", "interval_ms", "mode", "budget", "mean_tree_size", "std_tree_size", "frames",
@@ -196,16 +205,8 @@ def tree_size_experiment(
     """The whole experiment: navigation, statistics, calibration, the replays, then
     ``tree_size.csv``, the resolved configuration ``tree_size.json`` and ``tree_size.png`` in
     ``out_dir``. Returns ``{"rows", "paths", "config"}``."""
-    from motiontree.experiments.common import (
-        check_outputs,
-        resolve_navigation,
-        resolve_rate,
-        resolve_stats,
-        write_config,
-    )
+    # figures imports this module (a cycle) and matplotlib: loaded only when drawing
     from motiontree.experiments.figures import plot_tree_size
-    from motiontree.graph import load_graph
-    from motiontree.scene import load_scene
 
     check_config(cfg)
     if commands is not None and not Path(commands).is_file():

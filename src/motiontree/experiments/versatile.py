@@ -20,14 +20,20 @@ Glossary:
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from motiontree.control import BudgetSpec, ControlConfig, run_headless, write_run
 from motiontree.errors import InputError
+from motiontree.experiments.common import check_outputs, write_config
 from motiontree.experiments.config import VersatileConfig
 from motiontree.experiments.navigation import FrameBudget, navigation_from_run, replay
+from motiontree.experiments.tree_size import write_rows
+from motiontree.graph import load_graph
+from motiontree.scene import load_scene
 
 COLUMNS: tuple[str, ...] = (
     "obstacle", "kind", "time", "clip", "head_height", "pass", "frame", "x", "z", "heading",
@@ -137,10 +143,6 @@ def run_versatile(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], Any]:
     """The autopilot run, its passes (``COLUMNS`` rows) and the poses at those moments
     (``POSE_COLUMNS`` rows); also returns the run (``RunResult``)."""
-    from dataclasses import replace
-
-    from motiontree.control import BudgetSpec, ControlConfig, run_headless
-
     spec = BudgetSpec(interval_s=cfg.interval_ms / 1e3, tests=cfg.tests)
     run = run_headless(scene, graph, cfg.strategy, spec, autopilot=True, seconds=cfg.seconds,
                        seed=cfg.seed, progress=progress)
@@ -185,8 +187,7 @@ def render_offscreen(cfg: VersatileConfig, passes: list[dict[str, Any]],
     Raises whatever the viewer raises when it cannot render here (no Panda3D, no display
     module); the caller falls back to the matplotlib stills.
     """
-    from dataclasses import replace
-
+    # The viewer (Panda3D, an optional extra) loads only when rendered stills are asked for.
     from motiontree.viewer import offscreen
     from motiontree.viewer.config import VIEWER_DEFAULTS
     from motiontree.viewer.session import Session
@@ -221,12 +222,8 @@ def versatile_experiment(
     """The autopilot run on ``cfg.scene`` (saved in ``run/``), ``versatile.csv`` (one row per
     obstacle passed), ``versatile_poses.csv``, the resolved configuration, the matplotlib stills
     and, when the viewer can render offscreen here, rendered stills, all in ``out_dir``."""
-    from motiontree.control import write_run
-    from motiontree.experiments.common import check_outputs, write_config
+    # matplotlib (through figures) loads only when a figure is drawn
     from motiontree.experiments.figures import plot_versatile
-    from motiontree.experiments.tree_size import write_rows
-    from motiontree.graph import load_graph
-    from motiontree.scene import load_scene
 
     if renderer not in RENDERERS:
         raise InputError(f"unknown renderer {renderer!r}; choose {', '.join(RENDERERS)}")

@@ -25,6 +25,7 @@ BUILTIN_GRAPHS = ("default",)
 @cache
 def builtin_boundaries() -> tuple[Boundary, ...]:
     """Boundary poses of the built-in clips, in ``builtin_clips()`` order."""
+    # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
     motions = library.builtin_motions()
@@ -42,6 +43,7 @@ def builtin_graph(name: str = "default") -> MotionGraph:
             f"unknown built-in graph {name!r}; built-in graphs are: "
             + ", ".join(f"builtin:{g}" for g in BUILTIN_GRAPHS)
         )
+    # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
     clipset = ClipSet.from_clips(library.builtin_clips())

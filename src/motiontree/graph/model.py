@@ -229,6 +229,7 @@ class MotionGraph:
         Nodes carry ``index``, ``n_frames``, ``duration_s`` and ``tags``; edges ``blend_frames``.
         Raises ``ModuleNotFoundError`` when networkx is absent (it is not a dependency).
         """
+        # networkx is optional (not a dependency).
         import networkx as nx
 
         g = nx.DiGraph(name=self.name)

@@ -147,6 +147,7 @@ def local_minima(
     side so that minima at block edges see all their neighbours; memory stays proportional to
     ``block_rows * Nb`` however long the takes are.
     """
+    # scipy.ndimage takes about 0.4 s to import; only graph building needs it.
     from scipy.ndimage import minimum_filter
 
     na = len(a.frame)

@@ -12,6 +12,7 @@ Glossary:
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import tomllib
@@ -30,6 +31,7 @@ from motiontree.graph.model import (
     boundary_distances,
     boundary_from_motion,
 )
+from motiontree.motion import detect_tpose, read_bvh, units
 from motiontree.motion.clip import Clip, ClipSet, clip_from_motion
 from motiontree.motion.skeleton import Motion
 
@@ -320,8 +322,6 @@ def read_take(path: Path, scale: str | float, fps: float) -> Take:
 
     Raises ``InputError`` for a file that cannot be read.
     """
-    from motiontree.motion import detect_tpose, read_bvh, units
-
     motion = read_bvh(path)
     file_frames, file_fps = motion.n_frames, float(motion.fps)
     tpose = detect_tpose(motion)
@@ -339,8 +339,6 @@ def _resample_covering(motion: Motion, fps: float) -> Motion:
     frame's time; that frame may be a clip's end frame, so hold the last frame a little
     longer before resampling and cut the result at the last source time.
     """
-    from motiontree.motion import units
-
     ratio = fps / motion.fps
     n_keep = int(math.floor((motion.n_frames - 1) * ratio + 1e-9)) + 1
     pad = [motion.n_frames - 1] * (math.ceil(1.0 / ratio) + 1)
@@ -427,13 +425,12 @@ class _ClipProblem(Exception):
 
 
 def _suggest(name: str, known: set[str] | list[str]) -> str:
-    import difflib
-
     close = difflib.get_close_matches(name, sorted(known), n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
+    # The procedural library (about 0.1 s to import) loads only when a built-in clip is built.
     from motiontree.motion import library
 
     motions = library.builtin_motions()
@@ -539,7 +536,7 @@ def load_graph(spec: str | Path) -> MotionGraph:
     """
     text = str(spec)
     if text.startswith("builtin:"):
-        from motiontree.graph.builtin import builtin_graph
+        from motiontree.graph.builtin import builtin_graph  # builtin imports this module
 
         return builtin_graph(text.removeprefix("builtin:"))
     graph, problems = build_graph(parse_spec(spec))

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.graph.builtin import builtin_graph
 from motiontree.graph.model import MotionGraph, Problem
 from motiontree.graph.spec import build_graph, parse_spec
 
@@ -102,8 +103,6 @@ def check_spec(spec: str | Path) -> tuple[MotionGraph | None, list[Problem]]:
     text = str(spec)
     try:
         if text.startswith("builtin:"):
-            from motiontree.graph.builtin import builtin_graph
-
             graph: MotionGraph | None = builtin_graph(text.removeprefix("builtin:"))
             problems: list[Problem] = []
         else:

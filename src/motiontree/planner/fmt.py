@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from motiontree.errors import InputError
 from motiontree.planner import kernels as K
 from motiontree.planner.budget import Budget, Deadline, TestBudget
 from motiontree.planner.config import PlannerConfig
@@ -146,8 +147,6 @@ class Planner:
         self.world = world
         cs = self.clipset
         if self.strategy.needs_stats and stats is None:
-            from motiontree.errors import InputError
-
             raise InputError(
                 f"strategy {self.strategy.number} ({self.strategy.name}) needs a statistics file"
             )

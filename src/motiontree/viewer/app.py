@@ -45,7 +45,9 @@ from motiontree.planner import GrowStop
 from motiontree.viewer.avatar import Avatar
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
+from motiontree.viewer.gamepad import Gamepad
 from motiontree.viewer.hud import Hud
+from motiontree.viewer.offscreen import write_png
 from motiontree.viewer.overlay import TreeOverlay
 from motiontree.viewer.scene_nodes import SceneNodes, add_lights
 from motiontree.viewer.session import Session
@@ -188,8 +190,6 @@ class ViewerApp(ShowBase):
         self._last_start: float | None = None
         self._last_plan_end: float | None = None
         if not offscreen:
-            from motiontree.viewer.gamepad import Gamepad
-
             self._gamepad = Gamepad(self)
             self.taskMgr.add(self._frame_task, "motiontree-frame")
 
@@ -407,8 +407,6 @@ class ViewerApp(ShowBase):
 
     def screenshot_png(self, path: str | Path) -> Path:
         """Write the last rendered picture to a PNG file."""
-        from motiontree.viewer.offscreen import write_png
-
         return write_png(path, self.capture())
 
     # -- the on-screen frame loop --------------------------------------------------------

@@ -50,6 +50,7 @@ def downsample(img: np.ndarray, k: int) -> np.ndarray:
 
 def write_png(path: str | Path, img: np.ndarray) -> Path:
     """Write ``img (H, W, 3)`` uint8 RGB as a PNG file; returns the path."""
+    # Panda3D loads only when a picture is written (downsample and the rest work without it).
     from panda3d.core import Filename, Texture
 
     p = Path(path)
@@ -95,6 +96,7 @@ class RenderReport:
 def open_offscreen(session: Session, size: tuple[int, int],
                    config: ViewerConfig = VIEWER_DEFAULTS) -> Any:
     """A ``ViewerApp`` rendering ``session`` into an offscreen buffer of ``size`` pixels."""
+    # app imports this module, and Panda3D with it.
     from motiontree.viewer.app import ViewerApp
 
     return ViewerApp(session, offscreen=True, size=size, config=config)
@@ -119,6 +121,7 @@ def demo_session(
 def _video_writer(out: Path, size: tuple[int, int], pix_fmt: str, config: ViewerConfig) -> Any:
     """An imageio-ffmpeg frame writer (primed) taking ``size`` frames of ``pix_fmt``, bottom
     row first, writing an H.264 MP4."""
+    # The video encoder loads only when a video is written.
     import imageio_ffmpeg
 
     writer = imageio_ffmpeg.write_frames(
