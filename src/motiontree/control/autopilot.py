@@ -26,7 +26,6 @@ import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy import ndimage
@@ -34,6 +33,7 @@ from scipy import ndimage
 from motiontree.control.cameras import camera_to_world, world_to_camera
 from motiontree.control.config import AUTOPILOT_DEFAULTS, AutopilotConfig
 from motiontree.control.input import best_direction, direction_keys, direction_vector
+from motiontree.scene import Scene
 
 # The grid grows its cells rather than exceed this many (huge imported maps).
 MAX_GRID_CELLS = 1_500_000
@@ -85,7 +85,7 @@ class NavGrid:
         return NavGrid(b[:2].copy(), cell, blocked, clearance)
 
     @staticmethod
-    def from_scene(scene: Any, config: AutopilotConfig = AUTOPILOT_DEFAULTS) -> NavGrid:
+    def from_scene(scene: Scene, config: AutopilotConfig = AUTOPILOT_DEFAULTS) -> NavGrid:
         """The grid a person would picture for ``scene`` (its boxes and bounds)."""
         return NavGrid.from_boxes(scene.boxes, scene.bounds, config.cell_m, config.duck_clearance_m)
 
@@ -264,7 +264,7 @@ class Autopilot:
 
     def __init__(
         self,
-        scene: Any,
+        scene: Scene,
         config: AutopilotConfig = AUTOPILOT_DEFAULTS,
         rng: np.random.Generator | None = None,
     ) -> None:

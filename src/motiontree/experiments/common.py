@@ -39,7 +39,9 @@ from motiontree.experiments.navigation import (
     record_navigation,
 )
 from motiontree.experiments.record_stats import build_stats
+from motiontree.graph import MotionGraph
 from motiontree.planner import ChoiceStats, get_strategy
+from motiontree.scene import Scene
 
 Progress = Callable[[int, int], None]
 
@@ -93,7 +95,7 @@ def write_config(path: str | Path, doc: dict[str, Any]) -> Path:
 
 
 def resolve_navigation(
-    scene: Any, graph: Any, out_dir: Path, *, commands: str | Path | None,
+    scene: Scene, graph: MotionGraph, out_dir: Path, *, commands: str | Path | None,
     trajectory: str | Path | None, need_path: bool, seed: int,
     nav_config: NavigationConfig = NAVIGATION_DEFAULTS, progress: Progress | None = None,
 ) -> tuple[Navigation, dict[str, Any]]:
@@ -121,7 +123,7 @@ def resolve_navigation(
 
 
 def resolve_stats(
-    scene: Any, graph: Any, out_dir: Path, strategies: Sequence[int], *,
+    scene: Scene, graph: MotionGraph, out_dir: Path, strategies: Sequence[int], *,
     stats_path: str | Path | None, seed: int,
     nav_config: NavigationConfig = NAVIGATION_DEFAULTS, progress: Progress | None = None,
 ) -> tuple[ChoiceStats | None, dict[str, Any]]:
@@ -143,7 +145,7 @@ def resolve_stats(
 
 
 def resolve_rate(
-    scene: Any, graph: Any, nav: Navigation, budget: str, tests_per_ms: float | None,
+    scene: Scene, graph: MotionGraph, nav: Navigation, budget: str, tests_per_ms: float | None,
     config: CalibrationConfig = CALIBRATION_DEFAULTS,
 ) -> tuple[float | None, dict[str, Any]]:
     """Tests per millisecond for a ``tests`` budget: the given number, or a calibration."""

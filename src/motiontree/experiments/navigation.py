@@ -51,6 +51,8 @@ from motiontree.experiments.config import (
     CalibrationConfig,
     NavigationConfig,
 )
+from motiontree.graph import MotionGraph
+from motiontree.motion.clip import ClipSet
 from motiontree.planner import (
     ChoiceStats,
     Deadline,
@@ -59,6 +61,7 @@ from motiontree.planner import (
     PlannerConfig,
     TestBudget,
 )
+from motiontree.scene import Scene
 from motiontree.scene.collision import CollisionWorld
 
 _REASON_CODES = {GrowStop.BUDGET: 0, GrowStop.EMPTY: 1, GrowStop.FULL: 2}
@@ -157,8 +160,8 @@ class ReplayResult:
 
 
 def record_navigation(
-    scene: Any,
-    graph: Any,
+    scene: Scene,
+    graph: MotionGraph,
     seed: int,
     config: NavigationConfig = NAVIGATION_DEFAULTS,
     progress: Callable[[int, int], None] | None = None,
@@ -176,7 +179,7 @@ def navigation_from_run(result: RunResult, source: str) -> Navigation:
     return Navigation(tuple(result.commands), tuple(result.clip_path), source)
 
 
-def _clip_runs(traj: dict[str, np.ndarray], clipset: Any) -> list[tuple[str, int, int]]:
+def _clip_runs(traj: dict[str, np.ndarray], clipset: ClipSet) -> list[tuple[str, int, int]]:
     """``(clip name, first row, plays)`` for each run of equal names in the clip column."""
     clips = traj["clip"]
     n = len(clips)
@@ -206,7 +209,7 @@ def _clip_runs(traj: dict[str, np.ndarray], clipset: Any) -> list[tuple[str, int
     return out
 
 
-def clip_path_from_trajectory(traj: dict[str, np.ndarray], clipset: Any) -> list[str]:
+def clip_path_from_trajectory(traj: dict[str, np.ndarray], clipset: ClipSet) -> list[str]:
     """The clips chosen at successive clip ends of a recorded trajectory (the start clip
     excluded), repeats restored from the runs' durations (see the module glossary)."""
     path: list[str] = []
@@ -216,7 +219,7 @@ def clip_path_from_trajectory(traj: dict[str, np.ndarray], clipset: Any) -> list
 
 
 def choices_from_trajectory(
-    traj: dict[str, np.ndarray], clipset: Any
+    traj: dict[str, np.ndarray], clipset: ClipSet
 ) -> list[tuple[float, float, str, str]]:
     """``(x, z, parent clip, chosen clip)`` at every clip end of a recorded trajectory, ``(x, z)``
     (metres) being the root where the chosen clip started (the nearest row in time)."""
@@ -236,7 +239,7 @@ def choices_from_trajectory(
 
 
 def load_navigation(
-    commands_path: str | Path, trajectory_path: str | Path | None, clipset: Any,
+    commands_path: str | Path, trajectory_path: str | Path | None, clipset: ClipSet,
     need_path: bool,
 ) -> Navigation:
     """A user's recording: the command log, and the clip sequence from the trajectory CSV
@@ -267,8 +270,8 @@ def load_navigation(
 
 
 def replay(
-    scene: Any,
-    graph: Any,
+    scene: Scene,
+    graph: MotionGraph,
     navigation: Navigation,
     *,
     strategy: int,
@@ -279,7 +282,7 @@ def replay(
     stats: ChoiceStats | None = None,
     stop_frame: int | None = None,
     stop_at_goal: bool = True,
-    on_frame: Callable[[int, Any], None] | None = None,
+    on_frame: Callable[[int, FrameState], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
     control_config: ControlConfig = _REPLAY_CONTROL,
 ) -> ReplayResult:
@@ -347,8 +350,8 @@ def replay(
 
 
 def calibrate_tests_per_ms(
-    scene: Any,
-    graph: Any,
+    scene: Scene,
+    graph: MotionGraph,
     navigation: Navigation,
     config: CalibrationConfig = CALIBRATION_DEFAULTS,
     base: PlannerConfig | None = None,
@@ -397,7 +400,8 @@ def calibrate_tests_per_ms(
 
 
 def stats_from_runs(
-    scene: Any, graph: Any, seeds: Sequence[int], config: NavigationConfig = NAVIGATION_DEFAULTS,
+    scene: Scene, graph: MotionGraph, seeds: Sequence[int],
+    config: NavigationConfig = NAVIGATION_DEFAULTS,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[ChoiceStats, list[RunResult]]:
     """Choice statistics of autopilot runs with ``seeds`` in ``scene`` (their exact choices)."""

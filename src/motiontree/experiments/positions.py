@@ -31,9 +31,10 @@ from motiontree.experiments.common import (
 from motiontree.experiments.config import PositionsConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, ReplayResult, replay
 from motiontree.experiments.tree_size import planner_config, write_rows
-from motiontree.graph import load_graph
+from motiontree.graph import MotionGraph, load_graph
+from motiontree.motion.clip import ClipSet
 from motiontree.planner import ChoiceStats, Planner, get_strategy
-from motiontree.scene import load_scene
+from motiontree.scene import Scene, load_scene
 
 COLUMNS: tuple[str, ...] = (
     "strategy", "strategy_name", "frame", "t", "node", "parent", "depth", "clip",
@@ -44,7 +45,7 @@ _BLOCKING_Y_M = 1.8
 _PERSON_RADIUS_M = 0.35
 
 
-def free_ahead_m(scene: Any, x: float, z: float, heading: float, max_m: float = 12.0) -> float:
+def free_ahead_m(scene: Scene, x: float, z: float, heading: float, max_m: float = 12.0) -> float:
     """Metres of floor straight ahead of ground point ``(x, z)`` along ``heading`` before a box
     a walking person would hit (or the floor's edge), sampled every 5 cm."""
     boxes = np.asarray(scene.boxes, dtype=np.float64)
@@ -65,7 +66,7 @@ def free_ahead_m(scene: Any, x: float, z: float, heading: float, max_m: float = 
     return float(d[hit[0]]) if len(hit) else float(max_m)
 
 
-def default_frame(scene: Any, clipset: Any, res: ReplayResult, cfg: PositionsConfig,
+def default_frame(scene: Scene, clipset: ClipSet, res: ReplayResult, cfg: PositionsConfig,
                   interval_ms: float) -> int:
     """The frame of ``res`` that fits the default (see the module glossary); ``InputError``
     when the navigation never walks straight on for long enough."""
@@ -124,7 +125,7 @@ def spread(end: np.ndarray, root: np.ndarray, command: np.ndarray,
 
 
 def run_positions(
-    scene: Any, graph: Any, navigation: Navigation, cfg: PositionsConfig,
+    scene: Scene, graph: MotionGraph, navigation: Navigation, cfg: PositionsConfig,
     tests_per_ms: float | None, stats: ChoiceStats | None,
     on_run: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:

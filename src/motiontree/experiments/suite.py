@@ -41,7 +41,7 @@ from motiontree.experiments.record_stats import build_stats
 from motiontree.experiments.tree_size import tree_size_experiment
 from motiontree.experiments.versatile import versatile_experiment
 from motiontree.graph import load_graph
-from motiontree.scene import load_scene
+from motiontree.scene import Scene, load_scene
 
 # A depth cut-off no tree of these runs reaches: growth is limited by budget or capacity only.
 NO_CUTOFF_DEPTH = 64
@@ -200,7 +200,7 @@ def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None)
     return written
 
 
-def _config_scene(folder: Path, scene: str | None) -> Any:
+def _config_scene(folder: Path, scene: str | None) -> Scene:
     if scene is not None:
         return load_scene(scene)
     for name in ("positions.json", "versatile.json"):

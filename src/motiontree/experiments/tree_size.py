@@ -36,9 +36,9 @@ from motiontree.experiments.common import (
 )
 from motiontree.experiments.config import TreeSizeConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, replay
-from motiontree.graph import load_graph
+from motiontree.graph import MotionGraph, load_graph
 from motiontree.planner import ChoiceStats, PlannerConfig, get_strategy
-from motiontree.scene import load_scene
+from motiontree.scene import Scene, load_scene
 
 COLUMNS: tuple[str, ...] = (
     "strategy", "interval_ms", "mode", "budget", "mean_tree_size", "std_tree_size", "frames",
@@ -80,7 +80,7 @@ def planner_config(cfg: TreeSizeConfig | Any) -> PlannerConfig:
 
 
 def run_one(
-    scene: Any, graph: Any, navigation: Navigation, cfg: TreeSizeConfig, strategy: int,
+    scene: Scene, graph: MotionGraph, navigation: Navigation, cfg: TreeSizeConfig, strategy: int,
     interval_ms: float, tests_per_ms: float | None, stats: ChoiceStats | None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
@@ -127,7 +127,7 @@ def run_one(
 
 
 def run_tree_size(
-    scene: Any, graph: Any, navigation: Navigation, cfg: TreeSizeConfig,
+    scene: Scene, graph: MotionGraph, navigation: Navigation, cfg: TreeSizeConfig,
     tests_per_ms: float | None, stats: ChoiceStats | None,
     on_run: Callable[[int, int, str], None] | None = None,
     progress: Callable[[int, int], None] | None = None,

@@ -26,14 +26,15 @@ from typing import Any
 
 import numpy as np
 
-from motiontree.control import BudgetSpec, ControlConfig, run_headless, write_run
+from motiontree.control import BudgetSpec, ControlConfig, FrameState, run_headless, write_run
 from motiontree.errors import InputError
 from motiontree.experiments.common import check_outputs, write_config
 from motiontree.experiments.config import VersatileConfig
 from motiontree.experiments.navigation import FrameBudget, navigation_from_run, replay
 from motiontree.experiments.tree_size import write_rows
-from motiontree.graph import load_graph
-from motiontree.scene import load_scene
+from motiontree.graph import MotionGraph, load_graph
+from motiontree.motion.clip import ClipSet
+from motiontree.scene import Scene, load_scene
 
 COLUMNS: tuple[str, ...] = (
     "obstacle", "kind", "time", "clip", "head_height", "pass", "frame", "x", "z", "heading",
@@ -43,7 +44,7 @@ COLUMNS: tuple[str, ...] = (
 POSE_COLUMNS: tuple[str, ...] = ("obstacle", "joint", "parent", "x", "y", "z")
 
 
-def obstacles(scene: Any) -> list[dict[str, Any]]:
+def obstacles(scene: Scene) -> list[dict[str, Any]]:
     """The non-wall obstacles of ``scene``: ``{"kind", "boxes" (n, 6), "under" bool,
     "footprint" (minx, minz, maxx, maxz), "bottom_y", "top_y"}``; legs joined to their table."""
     boxes = np.asarray(scene.boxes, dtype=np.float64)
@@ -89,7 +90,7 @@ def _gap(lo: np.ndarray, hi: np.ndarray, fp: np.ndarray) -> np.ndarray:
     return np.hypot(dx, dz)
 
 
-def detect_passes(scene: Any, clipset: Any, traj: dict[str, np.ndarray],
+def detect_passes(scene: Scene, clipset: ClipSet, traj: dict[str, np.ndarray],
                   beside_m: float) -> list[dict[str, Any]]:
     """One row (``COLUMNS``) per obstacle the trajectory passes, in the order passed."""
     lo = np.stack((traj["aabb_min_x"], traj["aabb_min_z"]), axis=1)
@@ -138,7 +139,7 @@ def detect_passes(scene: Any, clipset: Any, traj: dict[str, np.ndarray],
 
 
 def run_versatile(
-    scene: Any, graph: Any, cfg: VersatileConfig,
+    scene: Scene, graph: MotionGraph, cfg: VersatileConfig,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], Any]:
     """The autopilot run, its passes (``COLUMNS`` rows) and the poses at those moments
@@ -151,7 +152,7 @@ def run_versatile(
     want = {p["frame"]: p["obstacle"] for p in passes}
     joints: dict[str, np.ndarray] = {}
 
-    def grab(k: int, st: Any) -> None:
+    def grab(k: int, st: FrameState) -> None:
         if k in want and st.joints is not None:
             joints[want[k]] = np.array(st.joints)
 
