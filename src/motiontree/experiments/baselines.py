@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from motiontree.graph import MotionGraph
 from motiontree.motion.clip import pose_compose
 from motiontree.planner import (
     Budget,
@@ -221,7 +222,7 @@ def canned_choice(
 
 
 class CannedPlanner:
-    """The canned-table baseline behind the ``Planner`` interface the ``Controller`` uses.
+    """The canned-table baseline: a ``MotionPlanner`` the ``Controller`` drives like the tree.
 
     ``graph``: a ``MotionGraph``; ``world``: the scene's ``CollisionWorld``. It keeps no tree:
     ``grow`` does nothing and ``size`` is 1 (the clip playing).
@@ -229,7 +230,7 @@ class CannedPlanner:
 
     name = "canned"
 
-    def __init__(self, graph: Any, world: CollisionWorld,
+    def __init__(self, graph: MotionGraph, world: CollisionWorld,
                  config: BaselineConfig = BASELINE_DEFAULTS) -> None:
         self.graph = graph
         self.clipset = graph.clipset
@@ -344,12 +345,13 @@ def greedy_config(config: PlannerConfig | None = None) -> PlannerConfig:
     return replace(config or PlannerConfig(), max_depth=1)
 
 
-def make_greedy(graph: Any, world: CollisionWorld, config: PlannerConfig | None = None) -> Planner:
+def make_greedy(graph: MotionGraph, world: CollisionWorld,
+                config: PlannerConfig | None = None) -> Planner:
     """The greedy baseline: the command-matching ``Planner`` cut to one clip of look-ahead."""
     return Planner(graph, world, greedy_config(config), strategy=1, name="greedy")
 
 
-def make_canned(graph: Any, world: CollisionWorld,
+def make_canned(graph: MotionGraph, world: CollisionWorld,
                 config: BaselineConfig = BASELINE_DEFAULTS) -> CannedPlanner:
     """The canned-table baseline for ``graph`` in ``world``."""
     return CannedPlanner(graph, world, config)
