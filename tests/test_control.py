@@ -16,10 +16,12 @@ from hypothesis import strategies as st
 from motiontree.control import (
     DIRECTION_KEYS,
     BudgetSpec,
+    Command,
     CommandLog,
     CommandRecord,
     ControlConfig,
     Controller,
+    FrameDriver,
     Playback,
     best_direction,
     direction_vector,
@@ -458,6 +460,124 @@ def test_unplayable_start_is_an_input_error():
     cs = toy_clipset()
     with pytest.raises(InputError, match="no clip can start"):
         Controller(SimpleNamespace(clipset=cs), toy_scene(), Refusing(cs, [0]))
+
+
+class _ClockedSource:
+    """A command source that notes when it is asked and costs ``cost_s`` on a fake clock."""
+
+    def __init__(self, now: list[float], cost_s: float = 0.0) -> None:
+        self.now, self.cost_s, self.asked = now, cost_s, []
+
+    def command(self, t_s: float, controller: Controller) -> Command:
+        self.asked.append(t_s)
+        self.now[0] += self.cost_s
+        return Command(np.array([0.0, 1.0]), ("up",))
+
+
+def _goal_after(ctrl: Controller, calls: int) -> None:
+    """Make the controller's scene report the goal from the ``calls``-th frame on."""
+    seen = [0]
+
+    def goal_reached(x: float, z: float) -> bool:
+        seen[0] += 1
+        return seen[0] >= calls
+
+    ctrl.scene.goal_reached = goal_reached
+
+
+def test_driver_fixed_step_reads_commands_at_k_steps_whatever_dt_says():
+    """With a fixed step, frame k reads its command at k * step and the clock advances by the
+    step, not by the dt the caller passes."""
+    ctrl, _ = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    src = _ClockedSource([0.0])
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0), src, step_s=0.05)
+    for dt in (0.3, 0.0, 0.01, 0.2):
+        drv.tick(dt)
+    assert src.asked == [0.0, 0.05, 0.1, 0.15000000000000002]
+    assert ctrl.t == pytest.approx(0.15) and drv.frames == 4
+
+
+def test_driver_variable_step_clamps_dt_and_starts_at_zero():
+    """Without a fixed step the first frame shows t = 0, later frames advance by dt clamped
+    to [0, max_dt_s], and the command is read at the new time."""
+    ctrl, _ = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    src = _ClockedSource([0.0])
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0), src, max_dt_s=0.1)
+    for dt in (0.5, 0.04, -1.0, 0.5):
+        drv.tick(dt)
+    assert src.asked == pytest.approx([0.0, 0.04, 0.04, 0.14])
+    assert ctrl.t == pytest.approx(0.14)
+
+
+def test_driver_budget_sees_the_callers_work_and_its_own():
+    """The budget policy is handed the caller's other work plus the time the frame spent
+    before growth (reading the command), measured on the driver's clock."""
+    ctrl, planner = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    now = [10.0]
+    seen: list[float] = []
+
+    def policy(other_s: float) -> Deadline:
+        seen.append(other_s)
+        return Deadline(0.03 - other_s, clock=lambda: now[0])
+
+    drv = FrameDriver(ctrl, policy, _ClockedSource(now, 0.004), step_s=1 / 30,
+                      clock=lambda: now[0])
+    drv.tick(1 / 30, other_work_s=0.01)
+    assert seen == [pytest.approx(0.014)]
+    assert planner.budgets[-1] is drv.last_budget
+    drv_no_clock = FrameDriver(ctrl, policy, _ClockedSource(now, 0.004), step_s=1 / 30,
+                               clock=None)
+    drv_no_clock.tick(1 / 30, other_work_s=0.01)
+    assert seen[-1] == 0.01
+
+
+def test_driver_records_from_where_recording_starts():
+    """A recording counts frames and times from its first frame and keeps the keys and the
+    camera the command was read in; stopping hands the records over and stops recording."""
+    ctrl, _ = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0), _ClockedSource([0.0]), step_s=0.1)
+    for _ in range(3):
+        drv.tick(0.1)
+    assert not drv.recording
+    drv.start_recording()
+    drv.tick(0.1)
+    drv.tick(0.1, Command(np.array([1.0, 0.0]), ("right",)))
+    recs = drv.stop_recording()
+    drv.tick(0.1)
+    assert [(r.frame, r.keys, r.command) for r in recs] == [
+        (0, ("up",), (0.0, 1.0)), (1, ("right",), (1.0, 0.0))]
+    assert recs[0].t == 0.0 and recs[1].t == pytest.approx(0.1)
+    assert not drv.recording and drv.stop_recording() == []
+
+
+def test_driver_run_stops_after_the_first_frame_at_the_goal():
+    """``run`` stops after the first frame at the goal (or runs on when told to), remembers
+    when the goal was first reached and reports progress ending at (n, n)."""
+    for stop, frames in ((True, 4), (False, 10)):
+        ctrl, _ = toy_controller([1])
+        _goal_after(ctrl, 4)
+        calls: list[tuple[int, int]] = []
+        drv = FrameDriver(ctrl, lambda other: TestBudget(0), _ClockedSource([0.0]),
+                          step_s=0.1)
+        ran = drv.run(10, stop_at_goal=stop, progress=lambda k, n, seen=calls: seen.append((k, n)))
+        assert ran == frames
+        assert drv.reached_t == pytest.approx(0.3) and drv.frames == frames
+        assert calls[-1] == (10, 10) and len(drv.trajectory()["frame"]) == frames
+
+
+def test_driver_without_a_command_or_source_refuses():
+    """A frame with no command and no source to ask is a ValueError, as is run() without a
+    fixed step."""
+    ctrl, _ = toy_controller([1])
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0))
+    with pytest.raises(ValueError, match="no command"):
+        drv.tick(0.1)
+    with pytest.raises(ValueError, match="fixed step"):
+        drv.run(3)
 
 
 # The core packages in ARCHITECTURE.md's order: each may import only those before it.
