@@ -14,7 +14,8 @@ Glossary:
   measured on ``clock`` (no clock: the caller's figure alone).
 - Recording: one ``CommandRecord`` per frame while recording, frames and times counted from
   the frame recording started at.
-- Trajectory rows: one per frame, ``TRAJECTORY_COLUMNS`` (see ``motiontree.control.runner``).
+- Trajectory rows: one per frame, ``TRAJECTORY_COLUMNS``, world space (the glossary of
+  ``motiontree.control.runner`` says what they hold).
 - Goal: the first frame whose root is inside the scene's goal circle; its clock time is
   ``reached_t``.
 

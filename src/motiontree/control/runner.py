@@ -1,4 +1,5 @@
-"""Headless runs: the frame loop without a window, driven by the autopilot or a command log.
+"""Headless runs: the frame loop (``FrameDriver``) without a window, driven by the autopilot or
+a command log; trajectory files.
 
 Glossary:
 - Axes: +Y up, ground y = 0, metres, radians (degrees only in files meant for people: none

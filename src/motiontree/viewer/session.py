@@ -1,4 +1,8 @@
-"""What the interactive program does each frame, without any drawing (no Panda3D here).
+"""The interactive program's state around the frame loop, without any drawing (no Panda3D here).
+
+The frame loop itself is ``motiontree.control.FrameDriver``; a ``Session`` adds what only the
+interactive program has: live keys and stick, pause and single steps, the hand-picked camera,
+switching strategies, the HUD's messages and numbered recording files.
 
 Glossary:
 - Camera space: ``x`` right on the screen, ``y`` up the screen; the keys are the arrow keys and
@@ -84,7 +88,8 @@ class Session:
     (reproducible) instead of the spare time. ``autopilot``: start with the simulated player
     steering. ``stats``: a ``ChoiceStats`` for strategies 3 and 4 (learnt from an autopilot run
     when needed and not given). ``record_dir``: where command logs go. ``intro``: a line
-    the HUD shows for the first seconds.
+    the HUD shows for the first seconds. ``keep_trajectory``: keep the trajectory rows
+    (``driver.trajectory()``), as a headless run does.
     """
 
     def __init__(
