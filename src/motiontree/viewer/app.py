@@ -40,6 +40,7 @@ from panda3d.core import (
     loadPrcFileData,
 )
 
+from motiontree.control import FrameState
 from motiontree.errors import InputError
 from motiontree.planner import GrowStop
 from motiontree.viewer.avatar import Avatar
@@ -183,7 +184,7 @@ class ViewerApp(ShowBase):
         self._focus: np.ndarray | None = None
         self._eye = np.zeros(3)
         self._last_t: float | None = None
-        self._gamepad: Any = None
+        self._gamepad: Gamepad | None = None
         self._bind_keys()
         self.session: Session = session
         self._build(session)
@@ -334,7 +335,7 @@ class ViewerApp(ShowBase):
         depth = float(b[3] - b[1])
         return np.array([cx, 0.8 * depth + 3.0, b[1] - 0.6 * depth]), np.array([cx, 0.0, cz]), 50.0
 
-    def draw(self, state: Any) -> None:
+    def draw(self, state: FrameState | None) -> None:
         """Update the picture for frame ``state`` (a ``FrameState``; None: nothing new)."""
         s = self.session
         dt = 0.0
@@ -354,7 +355,7 @@ class ViewerApp(ShowBase):
         names = s.controller.rig.names
         self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
 
-    def advance(self, dt_s: float, other_work_s: float = 0.0) -> Any:
+    def advance(self, dt_s: float, other_work_s: float = 0.0) -> FrameState | None:
         """Run one session frame and update the picture (no rendering); returns the state."""
         state = self.session.tick(dt_s, other_work_s)
         self.draw(state)
