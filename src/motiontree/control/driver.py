@@ -111,7 +111,8 @@ class FrameDriver:
     ``tick`` is given no command (settable; None means the caller always gives one).
     ``step_s``: a fixed step (the frame clock is ``k * step_s`` and every frame advances by it,
     whatever ``dt_s`` says); None for a variable step: ``dt_s`` clamped to ``[0, max_dt_s]``.
-    ``record``: record commands from the first frame. ``keep_rows``: keep trajectory rows.
+    ``record``: record commands from the first frame. ``keep_rows``: keep the trajectory rows
+    and each frame's overrun (a long interactive session may not want them).
     ``clock``: measures the frame's own work before growth (None: not measured).
     """
 
@@ -227,9 +228,9 @@ class FrameDriver:
         self.tree_size_sum += st.tree_size
         self.camera_switches += int(st.camera_switched)
         self.grow_s += st.report.time_s
-        self.overruns_s.append(st.report.overrun_s)
         r, b = st.root, st.aabb
         if self.keep_rows:
+            self.overruns_s.append(st.report.overrun_s)
             row = (
                 st.frame, t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3],
                 b[4], b[5], st.tree_size, st.camera, st.command_world[0], st.command_world[1],
