@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 from pathlib import Path
@@ -15,10 +16,12 @@ from hypothesis import strategies as st
 from motiontree.control import (
     DIRECTION_KEYS,
     BudgetSpec,
+    Command,
     CommandLog,
     CommandRecord,
     ControlConfig,
     Controller,
+    FrameDriver,
     Playback,
     best_direction,
     direction_vector,
@@ -33,7 +36,7 @@ from motiontree.errors import InputError
 from motiontree.motion.clip import ClipSet, clip_from_motion, pose_compose
 from motiontree.motion.quat import quat_about_axis, quat_identity
 from motiontree.motion.skeleton import Motion, forward_kinematics
-from motiontree.planner import Deadline, GrowReport, Selection, SelectStatus, TestBudget
+from motiontree.planner import Deadline, GrowReport, GrowStop, Selection, SelectStatus, TestBudget
 
 # -- hand-made clips -----------------------------------------------------------------------
 
@@ -108,7 +111,7 @@ class ScriptedPlanner:
 
     def grow(self, budget: object) -> GrowReport:
         self.budgets.append(budget)
-        return GrowReport(0, 0, 0.0, 0.0, "budget")
+        return GrowReport(0, 0, 0.0, 0.0, GrowStop.BUDGET)
 
     def select_next(self, force_clip: int | None = None) -> Selection:
         clip = self.script[self.k % len(self.script)] if force_clip is None else force_clip
@@ -459,12 +462,183 @@ def test_unplayable_start_is_an_input_error():
         Controller(SimpleNamespace(clipset=cs), toy_scene(), Refusing(cs, [0]))
 
 
-def test_package_never_imports_display_libraries():
-    """The control layer stays engine-agnostic: no panda3d or matplotlib imports."""
-    root = Path(__file__).resolve().parents[1] / "src" / "motiontree" / "control"
-    for f in root.glob("*.py"):
-        text = f.read_text()
-        assert "panda3d" not in text and "matplotlib" not in text, f.name
+class _ClockedSource:
+    """A command source that notes when it is asked and costs ``cost_s`` on a fake clock."""
+
+    def __init__(self, now: list[float], cost_s: float = 0.0) -> None:
+        self.now, self.cost_s, self.asked = now, cost_s, []
+
+    def command(self, t_s: float, controller: Controller) -> Command:
+        self.asked.append(t_s)
+        self.now[0] += self.cost_s
+        return Command(np.array([0.0, 1.0]), ("up",))
+
+
+def _goal_after(ctrl: Controller, calls: int) -> None:
+    """Make the controller's scene report the goal from the ``calls``-th frame on."""
+    seen = [0]
+
+    def goal_reached(x: float, z: float) -> bool:
+        seen[0] += 1
+        return seen[0] >= calls
+
+    ctrl.scene.goal_reached = goal_reached
+
+
+def test_driver_fixed_step_reads_commands_at_k_steps_whatever_dt_says():
+    """With a fixed step, frame k reads its command at k * step and the clock advances by the
+    step, not by the dt the caller passes."""
+    ctrl, _ = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    src = _ClockedSource([0.0])
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0), src, step_s=0.05)
+    for dt in (0.3, 0.0, 0.01, 0.2):
+        drv.tick(dt)
+    assert src.asked == [0.0, 0.05, 0.1, 0.15000000000000002]
+    assert ctrl.t == pytest.approx(0.15) and drv.frames == 4
+
+
+def test_driver_variable_step_clamps_dt_and_starts_at_zero():
+    """Without a fixed step the first frame shows t = 0, later frames advance by dt clamped
+    to [0, max_dt_s], and the command is read at the new time."""
+    ctrl, _ = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    src = _ClockedSource([0.0])
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0), src, max_dt_s=0.1)
+    for dt in (0.5, 0.04, -1.0, 0.5):
+        drv.tick(dt)
+    assert src.asked == pytest.approx([0.0, 0.04, 0.04, 0.14])
+    assert ctrl.t == pytest.approx(0.14)
+
+
+def test_driver_budget_sees_the_callers_work_and_its_own():
+    """The budget policy is handed the caller's other work plus the time the frame spent
+    before growth (reading the command), measured on the driver's clock."""
+    ctrl, planner = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    now = [10.0]
+    seen: list[float] = []
+
+    def policy(other_s: float) -> Deadline:
+        seen.append(other_s)
+        return Deadline(0.03 - other_s, clock=lambda: now[0])
+
+    drv = FrameDriver(ctrl, policy, _ClockedSource(now, 0.004), step_s=1 / 30,
+                      clock=lambda: now[0])
+    drv.tick(1 / 30, other_work_s=0.01)
+    assert seen == [pytest.approx(0.014)]
+    assert planner.budgets[-1] is drv.last_budget
+    drv_no_clock = FrameDriver(ctrl, policy, _ClockedSource(now, 0.004), step_s=1 / 30,
+                               clock=None)
+    drv_no_clock.tick(1 / 30, other_work_s=0.01)
+    assert seen[-1] == 0.01
+
+
+def test_driver_records_from_where_recording_starts():
+    """A recording counts frames and times from its first frame and keeps the keys and the
+    camera the command was read in; stopping hands the records over and stops recording."""
+    ctrl, _ = toy_controller([1])
+    _goal_after(ctrl, 10**6)
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0), _ClockedSource([0.0]), step_s=0.1)
+    for _ in range(3):
+        drv.tick(0.1)
+    assert not drv.recording
+    drv.start_recording()
+    drv.tick(0.1)
+    drv.tick(0.1, Command(np.array([1.0, 0.0]), ("right",)))
+    recs = drv.stop_recording()
+    drv.tick(0.1)
+    assert [(r.frame, r.keys, r.command) for r in recs] == [
+        (0, ("up",), (0.0, 1.0)), (1, ("right",), (1.0, 0.0))]
+    assert recs[0].t == 0.0 and recs[1].t == pytest.approx(0.1)
+    assert not drv.recording and drv.stop_recording() == []
+
+
+def test_driver_run_stops_after_the_first_frame_at_the_goal():
+    """``run`` stops after the first frame at the goal (or runs on when told to), remembers
+    when the goal was first reached and reports progress ending at (n, n)."""
+    for stop, frames in ((True, 4), (False, 10)):
+        ctrl, _ = toy_controller([1])
+        _goal_after(ctrl, 4)
+        calls: list[tuple[int, int]] = []
+        drv = FrameDriver(ctrl, lambda other: TestBudget(0), _ClockedSource([0.0]),
+                          step_s=0.1)
+        ran = drv.run(10, stop_at_goal=stop, progress=lambda k, n, seen=calls: seen.append((k, n)))
+        assert ran == frames
+        assert drv.reached_t == pytest.approx(0.3) and drv.frames == frames
+        assert calls[-1] == (10, 10) and len(drv.trajectory()["frame"]) == frames
+
+
+def test_driver_without_a_command_or_source_refuses():
+    """A frame with no command and no source to ask is a ValueError, as is run() without a
+    fixed step."""
+    ctrl, _ = toy_controller([1])
+    drv = FrameDriver(ctrl, lambda other: TestBudget(0))
+    with pytest.raises(ValueError, match="no command"):
+        drv.tick(0.1)
+    with pytest.raises(ValueError, match="fixed step"):
+        drv.run(3)
+
+
+# The core packages in ARCHITECTURE.md's order: each may import only those before it.
+CORE_LAYERS = ("motion", "graph", "scene", "planner", "control")
+NOT_IN_CORE = ("panda3d", "matplotlib", "motiontree.viewer", "motiontree.experiments",
+               "motiontree.cli")
+
+
+def _imported_modules(source: str, module: str) -> list[tuple[int, str]]:
+    """``(line, absolute name)`` of every import statement in ``source``, the module named
+    ``module`` (a package's ``__init__`` as ``pkg.__init__``; relative imports resolved;
+    ``from m import n`` counts as ``m.n``), in line order."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out.extend((node.lineno, a.name) for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            parts = module.split(".")
+            base = ".".join(parts[: len(parts) - node.level]) if node.level else ""
+            mod = ".".join(p for p in (base, node.module or "") if p)
+            out.extend((node.lineno, f"{mod}.{a.name}") for a in node.names)
+    return sorted(out)
+
+
+def _layering_problems(source: str, module: str) -> list[str]:
+    """What in ``source``, the core module named ``module``, breaks the layering rules."""
+    layer = CORE_LAYERS.index(module.split(".")[1])
+    above = [f"motiontree.{p}" for p in CORE_LAYERS[layer + 1 :]]
+    bad = []
+    for line, mod in _imported_modules(source, module):
+        for banned in (*NOT_IN_CORE, *above):
+            if mod == banned or mod.startswith(banned + "."):
+                bad.append(f"line {line}: {mod}")
+    return bad
+
+
+def test_layering_checker_sees_upward_relative_and_display_imports():
+    """The checker flags an upward import (absolute or relative), a display library and a
+    lazy import inside a function, and accepts imports of lower layers."""
+    src = ("import numpy as np\nfrom motiontree.motion import clip\nfrom .. import planner\n"
+           "from motiontree.control.driver import FrameDriver\n"
+           "def f():\n    import matplotlib.pyplot as plt\n")
+    assert _layering_problems(src, "motiontree.scene.model") == [
+        "line 3: motiontree.planner", "line 4: motiontree.control.driver.FrameDriver",
+        "line 6: matplotlib.pyplot",
+    ]
+
+
+def test_core_packages_import_no_display_library_and_nothing_above_them():
+    """motion, graph, scene, planner and control never import panda3d, matplotlib, the viewer,
+    the experiments or the CLI, nor a core package above them (ARCHITECTURE.md's order); read
+    from every module's import statements, lazy and TYPE_CHECKING ones included."""
+    src = Path(__file__).resolve().parents[1] / "src" / "motiontree"
+    problems, seen = [], 0
+    for pkg in CORE_LAYERS:
+        for f in sorted((src / pkg).rglob("*.py")):
+            rel = f.relative_to(src.parent).with_suffix("")
+            seen += 1
+            problems += [f"{rel}: {p}" for p in _layering_problems(f.read_text(),
+                                                                  ".".join(rel.parts))]
+    assert seen > 30 and problems == []
 
 
 def test_builtin_clip_changes_are_continuous_and_stay_in_the_checked_boxes():

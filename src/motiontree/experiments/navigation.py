@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,9 @@ from motiontree.control import (
     CommandRecord,
     ControlConfig,
     Controller,
+    FrameDriver,
+    FrameState,
+    LogCommands,
     RunResult,
     read_commands,
     read_trajectory,
@@ -48,9 +51,20 @@ from motiontree.experiments.config import (
     CalibrationConfig,
     NavigationConfig,
 )
-from motiontree.planner import ChoiceStats, Deadline, PlannerConfig, TestBudget
+from motiontree.graph import MotionGraph
+from motiontree.motion.clip import ClipSet
+from motiontree.planner import (
+    ChoiceStats,
+    Deadline,
+    GrowStop,
+    Planner,
+    PlannerConfig,
+    TestBudget,
+)
+from motiontree.scene import Scene
+from motiontree.scene.collision import CollisionWorld
 
-_REASON_CODES = {"budget": 0, "empty": 1, "full": 2}
+_REASON_CODES = {GrowStop.BUDGET: 0, GrowStop.EMPTY: 1, GrowStop.FULL: 2}
 # Headless replays do not draw: skip forward kinematics.
 _REPLAY_CONTROL = ControlConfig(draw_joints=False)
 
@@ -146,8 +160,8 @@ class ReplayResult:
 
 
 def record_navigation(
-    scene: Any,
-    graph: Any,
+    scene: Scene,
+    graph: MotionGraph,
     seed: int,
     config: NavigationConfig = NAVIGATION_DEFAULTS,
     progress: Callable[[int, int], None] | None = None,
@@ -165,7 +179,7 @@ def navigation_from_run(result: RunResult, source: str) -> Navigation:
     return Navigation(tuple(result.commands), tuple(result.clip_path), source)
 
 
-def _clip_runs(traj: dict[str, np.ndarray], clipset: Any) -> list[tuple[str, int, int]]:
+def _clip_runs(traj: dict[str, np.ndarray], clipset: ClipSet) -> list[tuple[str, int, int]]:
     """``(clip name, first row, plays)`` for each run of equal names in the clip column."""
     clips = traj["clip"]
     n = len(clips)
@@ -195,7 +209,7 @@ def _clip_runs(traj: dict[str, np.ndarray], clipset: Any) -> list[tuple[str, int
     return out
 
 
-def clip_path_from_trajectory(traj: dict[str, np.ndarray], clipset: Any) -> list[str]:
+def clip_path_from_trajectory(traj: dict[str, np.ndarray], clipset: ClipSet) -> list[str]:
     """The clips chosen at successive clip ends of a recorded trajectory (the start clip
     excluded), repeats restored from the runs' durations (see the module glossary)."""
     path: list[str] = []
@@ -205,7 +219,7 @@ def clip_path_from_trajectory(traj: dict[str, np.ndarray], clipset: Any) -> list
 
 
 def choices_from_trajectory(
-    traj: dict[str, np.ndarray], clipset: Any
+    traj: dict[str, np.ndarray], clipset: ClipSet
 ) -> list[tuple[float, float, str, str]]:
     """``(x, z, parent clip, chosen clip)`` at every clip end of a recorded trajectory, ``(x, z)``
     (metres) being the root where the chosen clip started (the nearest row in time)."""
@@ -225,7 +239,7 @@ def choices_from_trajectory(
 
 
 def load_navigation(
-    commands_path: str | Path, trajectory_path: str | Path | None, clipset: Any,
+    commands_path: str | Path, trajectory_path: str | Path | None, clipset: ClipSet,
     need_path: bool,
 ) -> Navigation:
     """A user's recording: the command log, and the clip sequence from the trajectory CSV
@@ -256,8 +270,8 @@ def load_navigation(
 
 
 def replay(
-    scene: Any,
-    graph: Any,
+    scene: Scene,
+    graph: MotionGraph,
     navigation: Navigation,
     *,
     strategy: int,
@@ -268,7 +282,7 @@ def replay(
     stats: ChoiceStats | None = None,
     stop_frame: int | None = None,
     stop_at_goal: bool = True,
-    on_frame: Callable[[int, Any], None] | None = None,
+    on_frame: Callable[[int, FrameState], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
     control_config: ControlConfig = _REPLAY_CONTROL,
 ) -> ReplayResult:
@@ -277,9 +291,6 @@ def replay(
     Runs until the log ends (or ``stop_frame``, inclusive, or the goal). ``on_frame(k, state)``
     sees every ``FrameState``. Deterministic for a ``tests`` budget.
     """
-    from motiontree.planner import Planner
-    from motiontree.scene.collision import CollisionWorld
-
     if mode not in REPLAY_MODES:
         raise InputError(f"unknown replay mode {mode!r}; choose path or closed")
     if timing not in TIMINGS:
@@ -311,15 +322,8 @@ def replay(
     root = np.zeros((n, 4), dtype=np.float64)
     clip = np.empty(n, dtype=object)
     cmd_w = np.zeros((n, 2), dtype=np.float64)
-    reached = False
-    every = max(1, n // 100)
-    k = 0
-    for k in range(n):
-        t0 = time.perf_counter()
-        rec = log.at(k * step_s)
-        cmd = np.array(rec.command, dtype=np.float64)
-        other = time.perf_counter() - t0
-        st = ctrl.step(cmd, budget.for_frame(other), step_s)
+
+    def keep(k: int, st: FrameState) -> None:
         size[k] = st.tree_size
         added[k] = st.report.nodes_added
         changed[k] = st.clip_changed
@@ -332,15 +336,12 @@ def replay(
         cmd_w[k] = st.command_world
         if on_frame is not None:
             on_frame(k, st)
-        if progress is not None and k % every == 0:
-            progress(k, n)
-        if scene.goal_reached(float(st.root[0]), float(st.root[2])):
-            reached = True
-            if stop_at_goal:
-                break
-    m = k + 1
-    if progress is not None:
-        progress(n, n)
+
+    driver = FrameDriver(ctrl, budget.for_frame, LogCommands(log), step_s=step_s,
+                         keep_rows=False)
+    m = driver.run(n, stop_at_goal=stop_at_goal, on_frame=keep, progress=progress,
+                   progress_steps=100)
+    reached = driver.reached_t is not None
     return ReplayResult(
         size[:m], added[:m], changed[:m], tests[:m], grow_s[:m], reason[:m], ts[:m], root[:m],
         clip[:m], cmd_w[:m],
@@ -349,8 +350,8 @@ def replay(
 
 
 def calibrate_tests_per_ms(
-    scene: Any,
-    graph: Any,
+    scene: Scene,
+    graph: MotionGraph,
     navigation: Navigation,
     config: CalibrationConfig = CALIBRATION_DEFAULTS,
     base: PlannerConfig | None = None,
@@ -363,8 +364,6 @@ def calibrate_tests_per_ms(
     ``{"tests_per_ms", "repeats_tests_per_ms", "frames", "tests", "grow_ms", ...}`` for the
     configuration file.
     """
-    from dataclasses import replace
-
     pc = replace(base or PlannerConfig(), max_depth=config.max_depth)
     cmds = tuple(r for r in navigation.commands if r.t <= config.seconds) or navigation.commands[:1]
     nav = Navigation(cmds, navigation.clip_path, navigation.source)
@@ -377,7 +376,7 @@ def calibrate_tests_per_ms(
     for _ in range(max(1, config.repeats)):
         res = replay(scene, graph, nav, strategy=config.strategy, budget=budget, mode=mode,
                      planner_config=pc, stop_at_goal=False)
-        ok = res.reason == _REASON_CODES["budget"]
+        ok = res.reason == _REASON_CODES[GrowStop.BUDGET]
         n = int(res.tests[ok].sum())
         ms = float(res.grow_s[ok].sum()) * 1e3
         if n == 0 or ms <= 0:
@@ -401,7 +400,8 @@ def calibrate_tests_per_ms(
 
 
 def stats_from_runs(
-    scene: Any, graph: Any, seeds: Sequence[int], config: NavigationConfig = NAVIGATION_DEFAULTS,
+    scene: Scene, graph: MotionGraph, seeds: Sequence[int],
+    config: NavigationConfig = NAVIGATION_DEFAULTS,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[ChoiceStats, list[RunResult]]:
     """Choice statistics of autopilot runs with ``seeds`` in ``scene`` (their exact choices)."""

@@ -27,9 +27,18 @@ from typing import Any
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.experiments.common import (
+    check_outputs,
+    resolve_navigation,
+    resolve_rate,
+    resolve_stats,
+    write_config,
+)
 from motiontree.experiments.config import TreeSizeConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, replay
+from motiontree.graph import MotionGraph, load_graph
 from motiontree.planner import ChoiceStats, PlannerConfig, get_strategy
+from motiontree.scene import Scene, load_scene
 
 COLUMNS: tuple[str, ...] = (
     "strategy", "interval_ms", "mode", "budget", "mean_tree_size", "std_tree_size", "frames",
@@ -71,7 +80,7 @@ def planner_config(cfg: TreeSizeConfig | Any) -> PlannerConfig:
 
 
 def run_one(
-    scene: Any, graph: Any, navigation: Navigation, cfg: TreeSizeConfig, strategy: int,
+    scene: Scene, graph: MotionGraph, navigation: Navigation, cfg: TreeSizeConfig, strategy: int,
     interval_ms: float, tests_per_ms: float | None, stats: ChoiceStats | None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
@@ -118,7 +127,7 @@ def run_one(
 
 
 def run_tree_size(
-    scene: Any, graph: Any, navigation: Navigation, cfg: TreeSizeConfig,
+    scene: Scene, graph: MotionGraph, navigation: Navigation, cfg: TreeSizeConfig,
     tests_per_ms: float | None, stats: ChoiceStats | None,
     on_run: Callable[[int, int, str], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -196,16 +205,8 @@ def tree_size_experiment(
     """The whole experiment: navigation, statistics, calibration, the replays, then
     ``tree_size.csv``, the resolved configuration ``tree_size.json`` and ``tree_size.png`` in
     ``out_dir``. Returns ``{"rows", "paths", "config"}``."""
-    from motiontree.experiments.common import (
-        check_outputs,
-        resolve_navigation,
-        resolve_rate,
-        resolve_stats,
-        write_config,
-    )
+    # figures imports this module (a cycle) and matplotlib: loaded only when drawing
     from motiontree.experiments.figures import plot_tree_size
-    from motiontree.graph import load_graph
-    from motiontree.scene import load_scene
 
     check_config(cfg)
     if commands is not None and not Path(commands).is_file():

@@ -28,6 +28,7 @@ BUILTIN_GRAPHS = ("default", "full")
 @cache
 def builtin_boundaries(full: bool = False) -> tuple[Boundary, ...]:
     """Boundary poses of the built-in clips, in ``builtin_clips(full)`` order."""
+    # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
     motions = library.builtin_motions(full)
@@ -45,6 +46,7 @@ def builtin_graph(name: str = "default") -> MotionGraph:
             f"unknown built-in graph {name!r}; built-in graphs are: "
             + ", ".join(f"builtin:{g}" for g in BUILTIN_GRAPHS)
         )
+    # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
     full = name == "full"

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.graph.builtin import builtin_graph
 from motiontree.graph.model import MotionGraph, Problem
 from motiontree.graph.spec import build_graph, parse_spec
 
@@ -64,7 +65,7 @@ def graph_problems(graph: MotionGraph, where: str | None = None) -> list[Problem
 
     groups: dict[tuple[object, ...], list[str]] = {}
     for clip in graph.clipset.clips:
-        key = (clip.joint_names, tuple(np.asarray(clip.parents).tolist()))
+        key: tuple[object, ...] = (clip.joint_names, tuple(np.asarray(clip.parents).tolist()))
         groups.setdefault(key, []).append(clip.name)
     if len(groups) > 1:
         ranked = sorted(groups.items(), key=lambda kv: -len(kv[1]))
@@ -102,8 +103,6 @@ def check_spec(spec: str | Path) -> tuple[MotionGraph | None, list[Problem]]:
     text = str(spec)
     try:
         if text.startswith("builtin:"):
-            from motiontree.graph.builtin import builtin_graph
-
             graph: MotionGraph | None = builtin_graph(text.removeprefix("builtin:"))
             problems: list[Problem] = []
         else:

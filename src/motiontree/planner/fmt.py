@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from motiontree.errors import InputError
 from motiontree.planner import kernels as K
 from motiontree.planner.budget import Budget, Deadline, TestBudget
 from motiontree.planner.config import PlannerConfig
@@ -31,6 +33,9 @@ from motiontree.scene.collision import (
     clip_is_free,
     clipset_kernel_args,
 )
+
+if TYPE_CHECKING:
+    from motiontree.graph import MotionGraph
 
 _NODE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "clip": ((), np.int32),
@@ -52,7 +57,17 @@ BYTES_PER_NODE = sum(
     for shape, dt in _NODE_FIELDS.values()
 )
 
-_REASONS = {K.R_BUDGET: "budget", K.R_EMPTY: "empty", K.R_FULL: "full"}
+
+
+class GrowStop(enum.StrEnum):
+    """Why one ``grow`` call stopped; the values are what JSON and CSV output write."""
+
+    BUDGET = "budget"  # the budget ran out
+    EMPTY = "empty"  # nothing left to expand (every leaf is cut off)
+    FULL = "full"  # the node capacity is reached
+
+
+_REASONS = {K.R_BUDGET: GrowStop.BUDGET, K.R_EMPTY: GrowStop.EMPTY, K.R_FULL: GrowStop.FULL}
 
 
 class SelectStatus(enum.Enum):
@@ -71,7 +86,7 @@ class GrowReport:
     nodes_added: int
     time_s: float  # by the budget's clock (0 for a test budget's clock-free run)
     overrun_s: float  # past the deadline; 0 for a test budget
-    reason: str  # "budget", "empty" (nothing left to expand) or "full" (capacity)
+    reason: GrowStop
 
 
 @dataclass(frozen=True)
@@ -113,9 +128,11 @@ class Planner:
     ``STRATEGIES``; the statistics strategies (3, 4) need ``stats``.
     """
 
+    _a: dict[str, np.ndarray]  # node field name -> (max_nodes, ...) array, see _NODE_FIELDS
+
     def __init__(
         self,
-        graph,  # noqa: ANN001  (MotionGraph; the graph layer is imported by callers)
+        graph: MotionGraph,
         world: CollisionWorld,
         config: PlannerConfig | None = None,
         strategy: int | str | Strategy = 1,
@@ -130,8 +147,6 @@ class Planner:
         self.world = world
         cs = self.clipset
         if self.strategy.needs_stats and stats is None:
-            from motiontree.errors import InputError
-
             raise InputError(
                 f"strategy {self.strategy.number} ({self.strategy.name}) needs a statistics file"
             )

@@ -40,11 +40,15 @@ from panda3d.core import (
     loadPrcFileData,
 )
 
+from motiontree.control import FrameState
 from motiontree.errors import InputError
+from motiontree.planner import GrowStop
 from motiontree.viewer.avatar import Avatar
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
+from motiontree.viewer.gamepad import Gamepad
 from motiontree.viewer.hud import Hud
+from motiontree.viewer.offscreen import write_png
 from motiontree.viewer.overlay import TreeOverlay
 from motiontree.viewer.scene_nodes import SceneNodes, add_lights
 from motiontree.viewer.session import Session
@@ -180,15 +184,13 @@ class ViewerApp(ShowBase):
         self._focus: np.ndarray | None = None
         self._eye = np.zeros(3)
         self._last_t: float | None = None
-        self._gamepad: Any = None
+        self._gamepad: Gamepad | None = None
         self._bind_keys()
         self.session: Session = session
         self._build(session)
         self._last_start: float | None = None
         self._last_plan_end: float | None = None
         if not offscreen:
-            from motiontree.viewer.gamepad import Gamepad
-
             self._gamepad = Gamepad(self)
             self.taskMgr.add(self._frame_task, "motiontree-frame")
 
@@ -306,6 +308,7 @@ class ViewerApp(ShowBase):
             self._focus = self._focus + a * (want - self._focus)
         self._view_index = idx
         look = self._focus
+        assert look is not None  # set on the cut above
         eye = look + (pos - target)
         self._eye = eye
         self.camera.setPos(Point3(*to_panda(eye)))
@@ -332,7 +335,7 @@ class ViewerApp(ShowBase):
         depth = float(b[3] - b[1])
         return np.array([cx, 0.8 * depth + 3.0, b[1] - 0.6 * depth]), np.array([cx, 0.0, cz]), 50.0
 
-    def draw(self, state: Any) -> None:
+    def draw(self, state: FrameState | None) -> None:
         """Update the picture for frame ``state`` (a ``FrameState``; None: nothing new)."""
         s = self.session
         dt = 0.0
@@ -352,7 +355,7 @@ class ViewerApp(ShowBase):
         names = s.controller.rig.names
         self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
 
-    def advance(self, dt_s: float, other_work_s: float = 0.0) -> Any:
+    def advance(self, dt_s: float, other_work_s: float = 0.0) -> FrameState | None:
         """Run one session frame and update the picture (no rendering); returns the state."""
         state = self.session.tick(dt_s, other_work_s)
         self.draw(state)
@@ -405,8 +408,6 @@ class ViewerApp(ShowBase):
 
     def screenshot_png(self, path: str | Path) -> Path:
         """Write the last rendered picture to a PNG file."""
-        from motiontree.viewer.offscreen import write_png
-
         return write_png(path, self.capture())
 
     # -- the on-screen frame loop --------------------------------------------------------
@@ -429,7 +430,7 @@ class ViewerApp(ShowBase):
         self.draw(state)
         if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
             self.request_quit()
-        finished_early = state is None or state.report.reason != "budget"
+        finished_early = state is None or state.report.reason is not GrowStop.BUDGET
         if finished_early:
             rest = self.session.interval_s - (time.perf_counter() - now)
             if rest > 0:
