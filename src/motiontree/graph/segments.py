@@ -266,15 +266,14 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         (int(i), int(j)): (kinds[int(o)], costs[int(o)])
         for o, (i, j) in zip(order, arr, strict=True)
     }
-    keep = np.arange(len(clips))
+    keep: np.ndarray = np.arange(len(clips))
     if not seg_graph.is_strongly_connected():
         # A clip whose every entry is a blended clip-end edge keeps its unblended first
         # segment only as a place to start from; like every graph, keep the part that can be
         # played on and on.
         keep = seg_graph.largest_scc()
         seg_graph = seg_graph.subgraph(keep)
-    e = seg_graph.edges()
-    info = [edge_info[(int(keep[a]), int(keep[b]))] for a, b in e]
+    info = [edge_info[(int(keep[a]), int(keep[b]))] for a, b in seg_graph.edges()]
     return SegmentedGraph(
         graph=seg_graph,
         source=graph,

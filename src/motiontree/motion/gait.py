@@ -211,7 +211,7 @@ def make_motion(
     names = [s[0] for s in spec]
     offsets = np.array([s[2] for s in spec], dtype=np.float64)
     is_end = np.array([n.endswith("_End") for n in names], dtype=bool)
-    channels = [
+    channels: list[tuple[str, ...]] = [
         ROOT_CHANNELS if s[1] < 0 else (() if e else JOINT_CHANNELS)
         for s, e in zip(spec, is_end, strict=True)
     ]

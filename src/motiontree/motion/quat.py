@@ -69,7 +69,7 @@ def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.concatenate((np.cos(half)[..., None], np.asarray(axis) * s), axis=-1)
 
 
-def quat_about_axis(axis: str, angle: np.ndarray) -> np.ndarray:
+def quat_about_axis(axis: str, angle: np.ndarray | float) -> np.ndarray:
     """Quaternions for rotations by ``angle (...)`` radians about the named axis 'X', 'Y' or 'Z'."""
     angle = np.asarray(angle, dtype=np.float64)
     q = np.zeros(angle.shape + (4,), dtype=np.float64)

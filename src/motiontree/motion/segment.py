@@ -80,7 +80,7 @@ def clip_frame_after(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     rot = np.array(clip.rotations[-1], dtype=np.float64)
     trans = np.array(clip.translations[-1], dtype=np.float64)
     turn = float(clip.end_pose[2] - clip.root_track[-1, 2])
-    rot[0] = quat_mul(quat_about_axis("Y", np.asarray(turn)), rot[0])
+    rot[0] = quat_mul(quat_about_axis("Y", turn), rot[0])
     trans[0, 0] = clip.end_pose[0]
     trans[0, 2] = clip.end_pose[1]
     return rot, trans
