@@ -14,12 +14,12 @@ $(BIN)/python:
 
 $(STAMP): $(BIN)/python pyproject.toml
 	bash scripts/system-libs.sh
-	$(BIN)/python -m pip install -q -e .
+	$(BIN)/python -m pip install -q -e '.[all]'
 	@touch $@
 
 $(DEVSTAMP): $(BIN)/python pyproject.toml
 	bash scripts/system-libs.sh
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -e '.[all,dev]'
 	@touch $(STAMP) $@
 
 demo: $(STAMP)

@@ -14,6 +14,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.extras import has_extra, require_extra
 from motiontree.errors import InputError
 
 
@@ -121,7 +122,8 @@ def evaluate_cmd(
 
     with bar:
         result = run_evaluation(plan, progress)
-    paths = write_evaluation(result, out, force=force)
+    plots = has_extra("plots")
+    paths = write_evaluation(result, out, force=force, plots=plots)
     info = result.info
     Console().print(_summary_table(result.summary, info))
     console.print(f"walking speed {info['walk_speed_mps']:.2f} m/s (clip {info['walk_clip']}); "
@@ -134,6 +136,8 @@ def evaluate_cmd(
         console.print("note: a time budget depends on this machine's speed and load; use "
                       "--budget-tests for results that repeat exactly.")
     console.print(f"written: {', '.join(p.name for p in paths)} in {out}")
+    if not plots:
+        console.print("note: no plots without the plots extra: pip install 'motiontree[plots]'")
 
 
 @app.command("evaluate-plots")
@@ -143,6 +147,7 @@ def evaluate_plots_cmd(
                                 "PREFIX_time_ratio.png."),
 ) -> None:
     """Plot several evaluations (maps) side by side from their results.csv files."""
+    require_extra("evaluate-plots", "plots")
     from motiontree.experiments.evaluate_plots import plot_report
 
     for r in results:

@@ -12,6 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.extras import require_extra
 from motiontree.errors import InputError
 from motiontree.planner.config import PlannerConfig
 
@@ -134,6 +135,7 @@ def tree_size(
     force: bool = _FORCE,
 ) -> None:
     """Mean tree size per strategy and frame interval (the paper's Fig. 9)."""
+    require_extra("experiment tree-size", "plots")
     from motiontree.experiments.config import TREE_SIZE_DEFAULTS
     from motiontree.experiments.tree_size import tree_size_experiment
 
@@ -174,6 +176,7 @@ def positions(
     force: bool = _FORCE,
 ) -> None:
     """Future root positions held in the tree at one frame, per strategy (Fig. 10)."""
+    require_extra("experiment positions", "plots")
     from motiontree.experiments.config import POSITIONS_DEFAULTS
     from motiontree.experiments.positions import positions_experiment
 
@@ -209,6 +212,7 @@ def versatile(
     force: bool = _FORCE,
 ) -> None:
     """How the autopilot's avatar passes each low obstacle (Fig. 11), with stills."""
+    require_extra("experiment versatile", "plots")
     from motiontree.experiments.config import VERSATILE_DEFAULTS
     from motiontree.experiments.versatile import versatile_experiment
 
@@ -299,6 +303,7 @@ def plot(
                                         "all': also copy the report's figures here."),
 ) -> None:
     """Redraw the figures of an experiment folder from its saved CSVs."""
+    require_extra("experiment plot", "plots")
     from motiontree.experiments.suite import replot
 
     written = replot(folder, scene, figures)
@@ -317,6 +322,7 @@ def run_all(
     force: bool = _FORCE,
 ) -> None:
     """Every experiment of docs/EXPERIMENTS.md, then its figures (minutes, not seconds)."""
+    require_extra("experiment all", "plots")
     from motiontree.experiments.suite import run_suite
 
     with _Bars() as bars:

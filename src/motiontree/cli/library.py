@@ -8,6 +8,7 @@ import numpy as np
 import typer
 
 from motiontree.cli._app import app
+from motiontree.cli.extras import require_extra
 from motiontree.errors import InputError
 
 library_app = typer.Typer(help="The built-in procedural motion library.", no_args_is_help=True)
@@ -110,6 +111,7 @@ def render(
     frames: int = typer.Option(6, "--frames", min=2, max=24, help="Poses per sheet."),
 ) -> None:
     """Draw each clip as stick figures from the side, the front and above (PNG per clip)."""
+    require_extra("library render", "plots")
     clips = _clips_named(clip)
     try:
         directory.mkdir(parents=True, exist_ok=True)
