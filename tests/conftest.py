@@ -1,12 +1,17 @@
-"""Shared fixtures: the third-party data folder and the Hypothesis profile."""
+"""Shared fixtures: the third-party data folder, the command line and the Hypothesis profile."""
 
 from __future__ import annotations
 
 import os
+import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
 from hypothesis import HealthCheck, settings
+
+from motiontree.cli import main
 
 settings.register_profile(
     "motiontree",
@@ -27,3 +32,32 @@ def shared_data() -> Path:
             pytest.fail(f"test data folder {SHARED_DATA} is missing in CI")
         pytest.skip(f"test data folder {SHARED_DATA} is absent")
     return SHARED_DATA
+
+
+class CliResult(NamedTuple):
+    """What a user of ``motiontree ARGS`` sees: the exit code, standard output and error."""
+
+    code: int
+    out: str
+    err: str
+
+
+@pytest.fixture
+def cli(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+        ) -> Callable[..., CliResult]:
+    """``cli(*args)`` runs ``motiontree *args`` in this process through the real entry point
+    (so a user error is the one ``error: ...`` line with exit code 2) and returns a
+    ``CliResult``; output printed before the call is discarded."""
+
+    def run(*args: str) -> CliResult:
+        capsys.readouterr()
+        monkeypatch.setattr(sys, "argv", ["motiontree", *args])
+        code = 0
+        try:
+            main()
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        captured = capsys.readouterr()
+        return CliResult(code, captured.out, captured.err)
+
+    return run

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import csv
 import math
-import sys
 
 import numpy as np
 import pytest
 from hypothesis import given
 
-from motiontree.cli import main
 from motiontree.control import CommandRecord, run_headless, trajectory_collisions
 from motiontree.errors import InputError
 from motiontree.experiments.baselines import (
@@ -404,30 +402,19 @@ def _write_tiny(folder):
     return folder / "tiny.map", folder / "tiny.scen"
 
 
-def _run_cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["motiontree", *args])
-    code = 0
-    try:
-        main()
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 def _rows(path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
 
 
-def test_cli_evaluates_two_problems_end_to_end(tmp_path, monkeypatch, capsys):
+def test_cli_evaluates_two_problems_end_to_end(tmp_path, cli):
     """'motiontree evaluate' runs every named planner on both problems of a small map, writes
     the results, the summary and the plots, and refuses to overwrite them without --force."""
     map_path, scen_path = _write_tiny(tmp_path)
     out = tmp_path / "out"
     args = ["evaluate", "--map", str(map_path), "--scen", str(scen_path), "--problems", "2",
             "--planners", "canned,greedy,fmt1,fmt3", "--time-limit", "40", "--out", str(out)]
-    code, stdout, err = _run_cli(monkeypatch, capsys, *args)
+    code, stdout, err = cli(*args)
     assert code == 0, err
     rows = _rows(out / "results.csv")
     assert tuple(rows[0]) == RESULT_COLUMNS
@@ -445,12 +432,12 @@ def test_cli_evaluates_two_problems_end_to_end(tmp_path, monkeypatch, capsys):
     for name in ("success.png", "time_ratio.png", "evaluation.json"):
         assert (out / name).stat().st_size > 0
     assert "fmt1" in stdout and "walking speed 1.32 m/s" in err
-    code, _, err = _run_cli(monkeypatch, capsys, *args)
+    code, _, err = cli(*args)
     assert code == 2 and err.startswith("error:") and "--force" in err
     assert len(err.strip().splitlines()) == 1
     # Several evaluations side by side, from their CSVs alone.
-    code, _, err = _run_cli(monkeypatch, capsys, "evaluate-plots", str(out / "results.csv"),
-                            str(out / "results.csv"), "--prefix", str(tmp_path / "both"))
+    code, _, err = cli("evaluate-plots", str(out / "results.csv"),
+                       str(out / "results.csv"), "--prefix", str(tmp_path / "both"))
     assert code == 0, err
     for name in ("both_success.png", "both_time_ratio.png"):
         assert (tmp_path / name).stat().st_size > 0
@@ -473,7 +460,7 @@ def test_evaluation_is_deterministic_whatever_the_worker_count(tmp_path):
     assert s[1]["success_rate"] == 1.0
 
 
-def test_cli_input_errors_are_one_line(tmp_path, monkeypatch, capsys):
+def test_cli_input_errors_are_one_line(tmp_path, cli):
     """A missing map, an unknown planner, an empty bucket: 'error: ...' and exit code 2."""
     map_path, scen_path = _write_tiny(tmp_path)
     base = ["evaluate", "--map", str(map_path), "--scen", str(scen_path), "--out",
@@ -484,11 +471,11 @@ def test_cli_input_errors_are_one_line(tmp_path, monkeypatch, capsys):
         (["--budget-tests", "5", "--budget-ms", "2"], "choose one budget"),
         (["--time-limit", "5"], "no problem is short enough"),
     ):
-        code, _, err = _run_cli(monkeypatch, capsys, *base, *extra)
+        code, _, err = cli(*base, *extra)
         assert code == 2 and err.startswith("error:") and words in err, err
         assert len(err.strip().splitlines()) == 1
-    code, _, err = _run_cli(monkeypatch, capsys, "evaluate", "--map", str(tmp_path / "no.map"),
-                            "--scen", str(scen_path), "--out", str(tmp_path / "o"))
+    code, _, err = cli("evaluate", "--map", str(tmp_path / "no.map"),
+                       "--scen", str(scen_path), "--out", str(tmp_path / "o"))
     assert code == 2 and "no such file" in err
 
 

@@ -36,17 +36,6 @@ MAZE = load_scene("builtin:maze")
 OPEN = load_scene("builtin:open")
 
 
-def _cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["motiontree", *args])
-    code = 0
-    try:
-        main()
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 def _csv(path) -> tuple[list[str], list[dict[str, str]]]:
     with open(path, newline="") as f:
         r = csv.DictReader(f)
@@ -180,16 +169,15 @@ def test_spread_tells_a_tree_along_the_command_from_an_even_one():
 # -- the commands ---------------------------------------------------------------------------
 
 
-def test_tree_size_command_writes_csv_config_and_plot(recording, stats_file, tmp_path,
-                                                      monkeypatch, capsys):
+def test_tree_size_command_writes_csv_config_and_plot(recording, stats_file, tmp_path, cli):
     """Two strategies at two intervals in path mode, calibrated tests budget: the promised
     columns, one row per pair, sizes and frames above zero, the config and the plot."""
     folder, run = recording
     out = tmp_path / "ts"
-    code, stdout, err = _cli(monkeypatch, capsys, "experiment", "tree-size", "--commands",
-                             str(folder / "commands.jsonl"), "--strategies", "0,3",
-                             "--intervals", "20,40", "--stats", str(stats_file), "--out",
-                             str(out))
+    code, stdout, err = cli("experiment", "tree-size", "--commands",
+                            str(folder / "commands.jsonl"), "--strategies", "0,3",
+                            "--intervals", "20,40", "--stats", str(stats_file), "--out",
+                            str(out))
     assert code == 0, err
     header, rows = _csv(out / "tree_size.csv")
     assert tuple(header[:7]) == ("strategy", "interval_ms", "mode", "budget", "mean_tree_size",
@@ -215,13 +203,13 @@ def test_tree_size_command_writes_csv_config_and_plot(recording, stats_file, tmp
     assert "mean tree size" in stdout
 
 
-def test_tree_size_closed_wall_mode_runs(recording, tmp_path, monkeypatch, capsys):
+def test_tree_size_closed_wall_mode_runs(recording, tmp_path, cli):
     """Closed replay under wall-clock budgets gives one row per strategy and interval."""
     folder, _ = recording
     out = tmp_path / "tw"
-    code, _, err = _cli(monkeypatch, capsys, "experiment", "tree-size", "--commands",
-                        str(folder / "commands.jsonl"), "--strategies", "1,2", "--intervals",
-                        "10,15", "--mode", "closed", "--budget", "wall", "--out", str(out))
+    code, _, err = cli("experiment", "tree-size", "--commands",
+                       str(folder / "commands.jsonl"), "--strategies", "1,2", "--intervals",
+                       "10,15", "--mode", "closed", "--budget", "wall", "--out", str(out))
     assert code == 0, err
     rows = read_tree_size_csv(out / "tree_size.csv")
     assert len(rows) == 4
@@ -240,14 +228,13 @@ def test_record_stats_output_loads_with_the_choices_of_the_runs(recording, stats
     assert cfg["choices"] == len(run.choices)
 
 
-def test_positions_command_writes_one_tree_per_strategy(recording, tmp_path, monkeypatch,
-                                                        capsys):
+def test_positions_command_writes_one_tree_per_strategy(recording, tmp_path, cli):
     """At a given frame every strategy's tree is written, rooted where the avatar is."""
     folder, _ = recording
     out = tmp_path / "pos"
-    code, _, err = _cli(monkeypatch, capsys, "experiment", "positions", "--commands",
-                        str(folder / "commands.jsonl"), "--strategies", "0,1", "--frame", "60",
-                        "--tests-per-ms", "5", "--out", str(out))
+    code, _, err = cli("experiment", "positions", "--commands",
+                       str(folder / "commands.jsonl"), "--strategies", "0,1", "--frame", "60",
+                       "--tests-per-ms", "5", "--out", str(out))
     assert code == 0, err
     _, rows = _csv(out / "positions.csv")
     assert {r["strategy"] for r in rows} == {"0", "1"}
@@ -278,13 +265,13 @@ def test_default_frame_is_in_a_straight_stretch(recording):
     assert rows and rows[0]["frame"] == info["frame"]
 
 
-def test_versatile_passes_beam_block_and_table(tmp_path, monkeypatch, capsys):
+def test_versatile_passes_beam_block_and_table(tmp_path, cli):
     """On builtin:obstacles the avatar crouches under the beam and the table with its head
     below their undersides, and passes the knee-high block beside it with a turning clip; the
     CSV and the stills are written (matplotlib stills here)."""
     out = tmp_path / "vs"
-    code, _, err = _cli(monkeypatch, capsys, "experiment", "versatile", "--renderer",
-                        "matplotlib", "--out", str(out))
+    code, _, err = cli("experiment", "versatile", "--renderer",
+                       "matplotlib", "--out", str(out))
     assert code == 0, err
     header, rows = _csv(out / "versatile.csv")
     assert tuple(header[:5]) == ("obstacle", "kind", "time", "clip", "head_height")
@@ -304,7 +291,7 @@ def test_versatile_passes_beam_block_and_table(tmp_path, monkeypatch, capsys):
     assert cfg["run"]["collisions"] == 0 and cfg["run"]["reached_goal"]
 
 
-def test_plot_redraws_figures_from_the_csv(tmp_path, monkeypatch, capsys):
+def test_plot_redraws_figures_from_the_csv(tmp_path, cli):
     """'experiment plot' redraws tree_size.png from a saved tree_size.csv alone."""
     rows = [dict.fromkeys(COLUMNS, 0) for _ in range(4)]
     for r, (s, iv, m) in zip(rows, [(0, 10.0, 5.0), (0, 20.0, 9.0), (1, 10.0, 7.0),
@@ -315,7 +302,7 @@ def test_plot_redraws_figures_from_the_csv(tmp_path, monkeypatch, capsys):
     from motiontree.experiments.tree_size import write_rows
 
     write_rows(tmp_path / "tree_size.csv", rows)
-    code, _, err = _cli(monkeypatch, capsys, "experiment", "plot", str(tmp_path))
+    code, _, err = cli("experiment", "plot", str(tmp_path))
     assert code == 0, err
     assert (tmp_path / "tree_size.png").stat().st_size > 5000
     back = read_tree_size_csv(tmp_path / "tree_size.csv")
@@ -342,22 +329,22 @@ def test_plot_redraws_figures_from_the_csv(tmp_path, monkeypatch, capsys):
         (["record-stats"], "give trajectory files"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path, monkeypatch, capsys):
+def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path, cli):
     """Bad arguments and missing files give one 'error:' line and exit code 2."""
     out = tmp_path / ("o.json" if args[0] == "record-stats" else "o")
-    code, _, err = _cli(monkeypatch, capsys, "experiment", *args, "--out", str(out))
+    code, _, err = cli("experiment", *args, "--out", str(out))
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and words in lines[0]
 
 
-def test_path_mode_without_a_trajectory_is_refused(recording, tmp_path, monkeypatch, capsys):
+def test_path_mode_without_a_trajectory_is_refused(recording, tmp_path, cli):
     """A command log with no trajectory beside it cannot drive a path replay."""
     folder, _ = recording
     log = tmp_path / "alone.jsonl"
     log.write_text((folder / "commands.jsonl").read_text())
-    code, _, err = _cli(monkeypatch, capsys, "experiment", "tree-size", "--commands", str(log),
-                        "--strategies", "0", "--intervals", "20", "--out", str(tmp_path / "o"))
+    code, _, err = cli("experiment", "tree-size", "--commands", str(log),
+                       "--strategies", "0", "--intervals", "20", "--out", str(tmp_path / "o"))
     assert code == 2 and "--mode closed" in err and len(err.strip().splitlines()) == 1
 
 

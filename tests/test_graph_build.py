@@ -4,7 +4,6 @@ spec written and the CLI; a graph built from real CMU takes walks the built-in m
 from __future__ import annotations
 
 import math
-import sys
 from collections import Counter
 from dataclasses import replace
 from pathlib import Path
@@ -14,7 +13,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from motiontree.cli import main
 from motiontree.errors import InputError
 from motiontree.graph import check_spec, graph_problems, load_graph
 from motiontree.graph.build import (
@@ -352,41 +350,30 @@ def test_user_labels_in_the_written_spec_are_kept(cmu_build, tmp_path):
     assert g.clipset.clips[0].tags == frozenset({"crouch", "walk"})
 
 
-def _run_cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["motiontree", *args])
-    code = 0
-    try:
-        main()
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def test_cli_build_writes_a_spec_that_loads(shared_data, tmp_path, monkeypatch, capsys):
+def test_cli_build_writes_a_spec_that_loads(shared_data, tmp_path, cli):
     """'graph build' prints its summary and writes a spec that 'graph check' accepts; it keeps
     an existing file unless --force; a skeleton mismatch is one error line, exit 2."""
     files = [str(shared_data / "cmu_bvh" / f) for f in WALKS[:3]]
     out = tmp_path / "g.toml"
-    code, text, err = _run_cli(monkeypatch, capsys, "graph", "build", *files, "--out", str(out))
+    code, text, err = cli("graph", "build", *files, "--out", str(out))
     assert code == 0, err
     assert "candidate transitions" in text and f"wrote {out}" in text
-    assert _run_cli(monkeypatch, capsys, "graph", "check", str(out))[0] == 0
+    assert cli("graph", "check", str(out))[0] == 0
     assert load_graph(out).n_clips > 1
     before = out.read_text()
-    code, _, err = _run_cli(monkeypatch, capsys, "graph", "build", *files, "--out", str(out),
-                            "--threshold", "0.05")
+    code, _, err = cli("graph", "build", *files, "--out", str(out),
+                       "--threshold", "0.05")
     assert code == 2 and "exists" in err and out.read_text() == before
-    code, _, err = _run_cli(monkeypatch, capsys, "graph", "build", *files, "--out", str(out),
-                            "--threshold", "0.05", "--force")
+    code, _, err = cli("graph", "build", *files, "--out", str(out),
+                       "--threshold", "0.05", "--force")
     assert code == 0, err
     other = str(shared_data / "cmu_bvh" / "16_15_walk_imusim.bvh")
-    code, _, err = _run_cli(monkeypatch, capsys, "graph", "build", files[0], other,
-                            "--out", str(tmp_path / "x.toml"))
+    code, _, err = cli("graph", "build", files[0], other,
+                       "--out", str(tmp_path / "x.toml"))
     assert code == 2 and err.count("\n") == 1 and "skeleton differs" in err and other in err
     assert not (tmp_path / "x.toml").exists()
-    code, _, err = _run_cli(monkeypatch, capsys, "graph", "build", files[0], "--scale", "big",
-                            "--out", str(tmp_path / "x.toml"))
+    code, _, err = cli("graph", "build", files[0], "--scale", "big",
+                       "--out", str(tmp_path / "x.toml"))
     assert code == 2 and "--scale" in err
 
 

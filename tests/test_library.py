@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from motiontree.cli import main
 from motiontree.motion import library
 from motiontree.motion.bvh import read_bvh
 from motiontree.motion.clip import pose_compose, to_world
@@ -272,17 +270,9 @@ def test_skeleton_is_a_bvh_style_humanoid() -> None:
 # ------------------------------------------------------------------------------------------ CLI
 
 
-def run_cli(monkeypatch: pytest.MonkeyPatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["motiontree", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-    out = capsys.readouterr()
-    return int(info.value.code or 0), out.out, out.err
-
-
-def test_export_writes_bvh_files_that_read_back(monkeypatch, capsys, tmp_path: Path, clips) -> None:
+def test_export_writes_bvh_files_that_read_back(tmp_path: Path, clips, cli) -> None:
     """``library export`` writes one BVH per clip whose forward kinematics gives the clip."""
-    code, out, err = run_cli(monkeypatch, capsys, "library", "export", str(tmp_path / "bvh"))
+    code, out, err = cli("library", "export", str(tmp_path / "bvh"))
     assert code == 0, err
     files = sorted((tmp_path / "bvh").glob("*.bvh"))
     assert [f.stem for f in files] == sorted(CONTRACT)
@@ -295,29 +285,27 @@ def test_export_writes_bvh_files_that_read_back(monkeypatch, capsys, tmp_path: P
         np.testing.assert_allclose(pos, clip.positions, atol=1e-5, err_msg=f.stem)
 
 
-def test_show_lists_every_clip(monkeypatch, capsys) -> None:
+def test_show_lists_every_clip(monkeypatch, cli) -> None:
     """``library show`` prints a row per clip."""
     monkeypatch.setenv("COLUMNS", "200")
-    code, out, _ = run_cli(monkeypatch, capsys, "library", "show")
+    code, out, _ = cli("library", "show")
     assert code == 0
     for name in CONTRACT:
         assert name in out
 
 
-def test_render_writes_a_png(monkeypatch, capsys, tmp_path: Path) -> None:
+def test_render_writes_a_png(tmp_path: Path, cli) -> None:
     """``library render --clip walk`` writes walk.png."""
-    code, _, err = run_cli(
-        monkeypatch, capsys, "library", "render", str(tmp_path), "--clip", "walk", "--frames", "3"
-    )
+    code, _, err = cli("library", "render", str(tmp_path), "--clip", "walk", "--frames", "3"
+)
     assert code == 0, err
     png = tmp_path / "walk.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_unknown_clip_is_one_error_line(monkeypatch, capsys, tmp_path: Path) -> None:
+def test_unknown_clip_is_one_error_line(tmp_path: Path, cli) -> None:
     """Asking for a clip the library lacks prints ``error: ...`` and exits with 2."""
-    code, out, err = run_cli(
-        monkeypatch, capsys, "library", "export", str(tmp_path), "--clip", "moonwalk"
-    )
+    code, out, err = cli("library", "export", str(tmp_path), "--clip", "moonwalk"
+)
     assert code == 2 and out == ""
     assert err.startswith("error: unknown clip 'moonwalk'") and err.count("\n") == 1
