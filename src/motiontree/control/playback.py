@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from motiontree.motion.clip import ClipSet, pose_compose
+from motiontree.motion.curves import smoothstep
 from motiontree.motion.quat import (
     quat_about_axis,
     quat_conj,
@@ -88,12 +89,6 @@ def pose_positions(
         rot[j, 2] = w * ly - x * lz + y * lw + z * lx
         rot[j, 3] = w * lz + x * ly - y * lx + z * lw
     return pos
-
-
-def smoothstep(u: float) -> float:
-    """``3u^2 - 2u^3`` for ``u`` clamped to [0, 1]."""
-    u = min(1.0, max(0.0, u))
-    return u * u * (3.0 - 2.0 * u)
 
 
 class _ClipTables:

@@ -211,19 +211,6 @@ def make_motion(
 # --- Small helpers -------------------------------------------------------------------------
 
 
-def smoothstep(u: np.ndarray | float) -> np.ndarray:
-    """Quintic ease 0 -> 1 on [0, 1] with zero slope and curvature at both ends, clamped."""
-    u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
-    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
-
-
-def smoothstep_rate(u: np.ndarray | float) -> np.ndarray:
-    """Derivative of ``smoothstep`` with respect to ``u`` (0 outside [0, 1])."""
-    u = np.asarray(u, dtype=np.float64)
-    inside = (u > 0.0) & (u < 1.0)
-    return np.where(inside, 30.0 * u * u * (1.0 - u) ** 2, 0.0)
-
-
 def window(u: np.ndarray | float) -> np.ndarray:
     """``sin^2(pi u)`` on [0, 1], zero outside: a bump with zero value and slope at its ends."""
     u = np.asarray(u, dtype=np.float64)

@@ -22,6 +22,7 @@ from functools import cache
 import numpy as np
 
 from motiontree.motion.clip import Clip, clip_from_motion
+from motiontree.motion.curves import smootherstep as smoothstep
 from motiontree.motion.gait import (
     LEFT,
     RIGHT,
@@ -37,7 +38,6 @@ from motiontree.motion.gait import (
     place_mid,
     posed_stance,
     skeleton_spec,
-    smoothstep,
     synthesize,
     walk_mid_reference,
     walk_stance,
