@@ -48,8 +48,10 @@ from motiontree.graph.posedist import (
 )
 from motiontree.graph.spec import ClipSpec, GraphSpec, Take, TransitionSpec, build_graph
 from motiontree.motion.clip import Clip
+from motiontree.motion.curves import smoothstep
 from motiontree.motion.quat import quat_about_axis, quat_conj, quat_identity, quat_mul, quat_slerp
 from motiontree.motion.skeleton import forward_kinematics
+from motiontree.toml_writer import toml_float, toml_str
 
 
 @dataclass(frozen=True)
@@ -471,11 +473,6 @@ def foot_slide(positions: np.ndarray, feet: np.ndarray, contact_y: np.ndarray) -
     return float(np.max(np.sum(step * both, axis=0)))
 
 
-def _smoothstep(u: np.ndarray) -> np.ndarray:
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
-
 def _root_relative(clip: Clip) -> np.ndarray:
     """Local rotations ``(F, J, 4)`` with the root's heading taken out."""
     rot = np.array(clip.rotations, dtype=np.float64)
@@ -498,7 +495,7 @@ def _blend_pose(a: Clip, b: Clip, blend_frames: int) -> tuple[np.ndarray, np.nda
     yb = np.asarray(b.translations[:n, 0, 1], dtype=np.float64)
     off_rot = quat_mul(after, quat_conj(rb[0]))  # (J, 4)
     off_y = y_after - yb[0]
-    w = _smoothstep(np.arange(n) / blend_frames) if blend_frames > 0 else np.ones(n)
+    w = smoothstep(np.arange(n) / blend_frames) if blend_frames > 0 else np.ones(n)
     fade = quat_slerp(np.broadcast_to(off_rot, rb.shape), quat_identity(rb.shape[:2]), w[:, None])
     rot = quat_mul(fade, rb)
     # b's ground track placed at a's end pose.
@@ -773,15 +770,6 @@ def build_from_takes(
 # ------------------------------------------------------------------------------ output
 
 
-def _toml_str(text: str) -> str:
-    out = text.replace("\\", "\\\\").replace('"', '\\"')
-    return '"' + "".join(c if c.isprintable() else f"\\u{ord(c):04x}" for c in out) + '"'
-
-
-def _fmt(x: float) -> str:
-    return repr(float(x))
-
-
 def spec_text(build: GraphBuild, out: Path) -> str:
     """The graph spec TOML of ``build`` for a file at ``out`` (take paths relative to it)."""
     out_dir = out.resolve().parent
@@ -796,10 +784,10 @@ def spec_text(build: GraphBuild, out: Path) -> str:
         "# A clip may be renamed if its transitions are renamed with it.",
         "",
         "[graph]",
-        f"name = {_toml_str(build.spec.name or out.stem)}",
-        f"fps = {_fmt(cfg.fps)}",
-        f"scale = {_fmt(build.scale)}  # {build.scale_note}",
-        f"blend_s = {_fmt(cfg.blend_s)}",
+        f"name = {toml_str(build.spec.name or out.stem)}",
+        f"fps = {toml_float(cfg.fps)}",
+        f"scale = {toml_float(build.scale)}  # {build.scale_note}",
+        f"blend_s = {toml_float(cfg.blend_s)}",
     ]
     for cs in build.spec.clips:
         assert cs.file is not None and cs.frames is not None
@@ -810,10 +798,10 @@ def spec_text(build: GraphBuild, out: Path) -> str:
         lines += [
             "",
             "[[clip]]",
-            f"name = {_toml_str(cs.name)}",
-            f"file = {_toml_str(Path(rel).as_posix())}",
+            f"name = {toml_str(cs.name)}",
+            f"file = {toml_str(Path(rel).as_posix())}",
             f"frames = [{cs.frames[0]}, {cs.frames[1]}]",
-            "tags = [" + ", ".join(_toml_str(t) for t in cs.tags or ()) + "]",
+            "tags = [" + ", ".join(toml_str(t) for t in cs.tags or ()) + "]",
         ]
     for ts, e in zip(build.spec.transitions, build.kept_edges, strict=True):
         lines += ["", "[[transition]]"]
@@ -824,9 +812,9 @@ def spec_text(build: GraphBuild, out: Path) -> str:
                 f"# pose distance {e.distance_m:.3f} m, foot slide over the blend "
                 f"{100 * e.slide_m:.1f} cm"
             )
-        lines += [f"from = {_toml_str(ts.sources[0])}", f"to = {_toml_str(ts.targets[0])}"]
+        lines += [f"from = {toml_str(ts.sources[0])}", f"to = {toml_str(ts.targets[0])}"]
         if ts.blend_s is not None:
-            lines.append(f"blend_s = {_fmt(ts.blend_s)}")
+            lines.append(f"blend_s = {toml_float(ts.blend_s)}")
     return "\n".join(lines) + "\n"
 
 

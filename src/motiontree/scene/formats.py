@@ -40,6 +40,7 @@ from motiontree.scene.model import (
     check_scene,
     scene_chars,
 )
+from motiontree.toml_writer import toml_float, toml_floats, toml_str
 
 # Cell codes shared by both grid formats. The order is the order boxes are listed in.
 FREE, WALL, TREE, WATER, LOW, PILLAR, BEAM, TABLE = range(8)
@@ -724,35 +725,23 @@ def _default_bounds(boxes: np.ndarray, start: tuple[float, float, float],
     return np.array([min(xs) - 1.0, min(zs) - 1.0, max(xs) + 1.0, max(zs) + 1.0])
 
 
-def _toml_num(v: float) -> str:
-    return repr(float(v))
-
-
-def _toml_list(values: Any) -> str:
-    return "[" + ", ".join(_toml_num(v) for v in values) + "]"
-
-
-def _toml_str(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
 def scene_to_toml(scene: Scene) -> str:
     """The scene in the TOML scene format; reading it back gives the same scene."""
-    out = ["[scene]", f"name = {_toml_str(scene.name)}",
-           f"bounds = {_toml_list(scene.bounds)}", "",
-           "[start]", f"x = {_toml_num(scene.start[0])}", f"z = {_toml_num(scene.start[1])}",
-           f"heading_deg = {_toml_num(math.degrees(float(scene.start[2])))}", "",
-           "[goal]", f"x = {_toml_num(scene.goal[0])}", f"z = {_toml_num(scene.goal[1])}",
-           f"radius = {_toml_num(scene.goal[2])}", ""]
+    out = ["[scene]", f"name = {toml_str(scene.name)}",
+           f"bounds = {toml_floats(scene.bounds)}", "",
+           "[start]", f"x = {toml_float(scene.start[0])}", f"z = {toml_float(scene.start[1])}",
+           f"heading_deg = {toml_float(math.degrees(float(scene.start[2])))}", "",
+           "[goal]", f"x = {toml_float(scene.goal[0])}", f"z = {toml_float(scene.goal[1])}",
+           f"radius = {toml_float(scene.goal[2])}", ""]
     for cam in scene.cameras:
-        out += ["[[camera]]", f"name = {_toml_str(cam.name)}",
-                f"region = {_toml_list(cam.region)}",
-                f"position = {_toml_list(cam.position)}",
-                f"target = {_toml_list(cam.target)}",
-                f"fov_deg = {_toml_num(cam.fov_deg)}", ""]
+        out += ["[[camera]]", f"name = {toml_str(cam.name)}",
+                f"region = {toml_floats(cam.region)}",
+                f"position = {toml_floats(cam.position)}",
+                f"target = {toml_floats(cam.target)}",
+                f"fov_deg = {toml_float(cam.fov_deg)}", ""]
     for box, kind in zip(scene.boxes, scene.kinds, strict=True):
-        out += ["[[box]]", f"min = {_toml_list(box[:3])}", f"max = {_toml_list(box[3:])}",
-                f"kind = {_toml_str(kind)}", ""]
+        out += ["[[box]]", f"min = {toml_floats(box[:3])}", f"max = {toml_floats(box[3:])}",
+                f"kind = {toml_str(kind)}", ""]
     return "\n".join(out)
 
 
