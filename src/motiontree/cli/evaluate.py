@@ -15,6 +15,7 @@ from rich.table import Table
 
 from motiontree.cli._app import app
 from motiontree.cli.extras import has_extra, require_extra
+from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.errors import InputError
 
 
@@ -59,12 +60,14 @@ def evaluate_cmd(
     planners: str | None = typer.Option(None, "--planners", help="Comma-separated, from "
                                         "canned, greedy, fmt0 ... fmt4 (default all)."),
     budget_tests: int | None = typer.Option(None, "--budget-tests", help="Planner budget: "
-                                            "feasibility tests per frame (default 200; "
+                                            "feasibility tests per frame (default "
+                                            f"{CONTROL_DEFAULTS.tests_per_frame}; "
                                             "deterministic)."),
     budget_ms: float | None = typer.Option(None, "--budget-ms", help="Planner budget: "
                                            "milliseconds per frame (depends on the machine)."),
     interval_ms: float | None = typer.Option(None, "--interval-ms", help="Frame interval "
-                                             "(default 33.3 ms, at most 66.7 ms)."),
+                                             f"(default {CONTROL_DEFAULTS.interval_s * 1e3:.1f} "
+                                             "ms, at most 66.7 ms)."),
     time_limit: float | None = typer.Option(None, "--time-limit", help="Simulated seconds per "
                                             "run (default 90); problems longer than a 2.5th "
                                             "of it at walking speed are skipped."),

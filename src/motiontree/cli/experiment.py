@@ -14,6 +14,7 @@ from rich.table import Table
 from motiontree.cli._app import app
 from motiontree.cli.extras import require_extra
 from motiontree.errors import InputError
+from motiontree.experiments.config import VERSATILE_DEFAULTS
 from motiontree.planner.config import PlannerConfig
 
 experiment_app = typer.Typer(
@@ -203,8 +204,10 @@ def versatile(
     scene: str = typer.Option("builtin:obstacles", "--scene", help="Scene with low obstacles."),
     graph: str = _GRAPH,
     strategy: str = typer.Option("1", "--strategy", help="Strategy steering the run."),
-    interval_ms: float = typer.Option(1000.0 / 30.0, "--interval", help="Frame interval in ms."),
-    tests: int = typer.Option(200, "--budget-tests", help="Feasibility tests per frame."),
+    interval_ms: float = typer.Option(VERSATILE_DEFAULTS.interval_ms, "--interval",
+                                      help="Frame interval in ms."),
+    tests: int = typer.Option(VERSATILE_DEFAULTS.tests, "--budget-tests",
+                              help="Feasibility tests per frame."),
     seconds: float = typer.Option(120.0, "--seconds", help="Simulation time limit."),
     renderer: str = typer.Option("auto", "--renderer", help="auto, offscreen or matplotlib."),
     seed: int = _SEED,
@@ -213,7 +216,6 @@ def versatile(
 ) -> None:
     """How the autopilot's avatar passes each low obstacle (Fig. 11), with stills."""
     require_extra("experiment versatile", "plots")
-    from motiontree.experiments.config import VERSATILE_DEFAULTS
     from motiontree.experiments.versatile import versatile_experiment
 
     if tests < 0:

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from motiontree.control.config import CONTROL_DEFAULTS
+
 BUDGET_MODES = ("tests", "wall")
 REPLAY_MODES = ("path", "closed")
 TIMINGS = ("real", "frame-locked")
@@ -33,8 +35,8 @@ class NavigationConfig:
     scene: str = "builtin:maze"
     graph: str = "builtin:default"
     strategy: int = 1  # the strategy steering while recording
-    interval_ms: float = 1000.0 / 30.0
-    tests: int = 200  # test budget per frame while recording (deterministic)
+    interval_ms: float = CONTROL_DEFAULTS.interval_s * 1e3
+    tests: int = CONTROL_DEFAULTS.tests_per_frame  # per frame while recording (deterministic)
     seconds: float = 120.0  # simulation time limit of the recording
     # Runs recorded for the choice statistics (types 3 and 4) use seeds seed + 1, seed + 2, ...
     # so they are other runs than the evaluated one.
@@ -100,8 +102,8 @@ class VersatileConfig:
     scene: str = "builtin:obstacles"
     graph: str = "builtin:default"
     strategy: int = 1
-    interval_ms: float = 1000.0 / 30.0
-    tests: int = 200
+    interval_ms: float = CONTROL_DEFAULTS.interval_s * 1e3
+    tests: int = CONTROL_DEFAULTS.tests_per_frame
     seconds: float = 120.0
     seed: int = 0
     # The avatar passes beside a box it cannot crouch under when its box comes this close.

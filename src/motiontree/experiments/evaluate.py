@@ -41,6 +41,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
+from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.errors import InputError
 from motiontree.experiments.baselines import greedy_config, make_canned
 from motiontree.experiments.metrics import (
@@ -84,9 +85,10 @@ class EvaluateConfig:
     problems: int = 20
     planners: tuple[str, ...] = PLANNERS
     graph: str = "builtin:default"
-    budget_tests: int | None = 200  # per frame; None with budget_ms None: the frame's spare time
+    # Tests per frame; None with budget_ms None: the frame's spare time.
+    budget_tests: int | None = CONTROL_DEFAULTS.tests_per_frame
     budget_ms: float | None = None
-    interval_ms: float = 1000.0 / 30.0
+    interval_ms: float = CONTROL_DEFAULTS.interval_s * 1e3
     time_limit_s: float = 90.0
     # Problems whose optimal time exceeds time_limit_s / time_slack are skipped.
     time_slack: float = 2.5
