@@ -21,7 +21,18 @@ settings.register_profile(
 )
 settings.load_profile("motiontree")
 
-SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+def _shared_data() -> Path:
+    """``shared/data`` beside the checkout or beside a folder above it (a git worktree sits
+    one level deeper than the main checkout)."""
+    for folder in Path(__file__).resolve().parents[1:]:
+        if (folder / "shared" / "data").is_dir():
+            return folder / "shared" / "data"
+    return Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+SHARED_DATA = _shared_data()
 
 
 @pytest.fixture(scope="session")
