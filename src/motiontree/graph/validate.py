@@ -69,12 +69,12 @@ def graph_problems(graph: MotionGraph, where: str | None = None) -> list[Problem
     if len(groups) > 1:
         ranked = sorted(groups.items(), key=lambda kv: -len(kv[1]))
         (ref_key, ref), others = ranked[0], ranked[1:]
-        for key, members in others:
+        for key_b, members in others:
             warn(
                 "skeleton-mismatch",
                 f"clips {_names(members)} use a different skeleton from "
                 f"{_names(ref[:3])}{', ...' if len(ref) > 3 else ''} "
-                f"({_skeleton_difference(key, ref_key)}): transitions between them cannot blend",
+                f"({_skeleton_difference(key_b, ref_key)}): transitions between them cannot blend",
                 members,
             )
     return out
