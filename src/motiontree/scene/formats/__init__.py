@@ -1,0 +1,3 @@
+"""Scene files (see ``grid``)."""
+
+from motiontree.scene.formats.grid import *  # noqa: F403
