@@ -1,5 +1,4 @@
-"""The defaults of a graph build (``motiontree graph build``), in one frozen dataclass.
-"""
+"""The defaults of a graph build (``motiontree graph build``), in one frozen dataclass."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""Writing a build as a graph spec (TOML) that ``graph.spec`` reads back to the same graph.
-"""
+"""Writing a build as a graph spec (TOML) that ``graph.spec`` reads back to the same graph."""
 
 from __future__ import annotations
 

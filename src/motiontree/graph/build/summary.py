@@ -1,5 +1,4 @@
-"""The build's summary for the command line: counts, turn histogram and warnings.
-"""
+"""The build's summary for the command line: counts, turn histogram and warnings."""
 
 from __future__ import annotations
 

@@ -1,0 +1,211 @@
+"""TOML scenes: boxes, start, goal and cameras, read with line numbers and written back.
+
+Glossary:
+- Axes: +Y up, ground y = 0, metres; heading 0 faces +Z, positive toward +X.
+- Degrees appear only in the file (``heading_deg``, ``fov_deg``); scenes hold radians.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motiontree.errors import InputError
+from motiontree.scene.cameras import auto_cameras, camera_for_region, fov_to_cover
+from motiontree.scene.model import (
+    DEFAULTS,
+    Camera,
+    Scene,
+    SceneDefaults,
+    SourceLines,
+)
+from motiontree.toml_writer import toml_float, toml_floats, toml_str
+
+_TOML_TABLES = {"scene": ("name", "bounds"), "box": ("min", "max", "kind"),
+                "start": ("x", "z", "heading_deg"), "goal": ("x", "z", "radius"),
+                "camera": ("name", "region", "position", "target", "fov_deg",
+                           "view_heading_deg")}
+
+
+def _header_lines(text: str, table: str, array: bool) -> list[int]:
+    pat = (rf"^\s*\[\[\s*{table}\s*\]\]" if array else rf"^\s*\[\s*{table}\s*\]")
+    rx = re.compile(pat)
+    return [k for k, line in enumerate(text.splitlines(), start=1) if rx.match(line)]
+
+
+class _Toml:
+    """Typed access to one TOML table, raising ``InputError`` at the table's line."""
+
+    def __init__(self, data: Any, what: str, source: str, line: int | None) -> None:
+        self.source, self.line, self.what = source, line, what
+        if not isinstance(data, dict):
+            self.fail(f"[{what}] must be a table")
+        self.data: dict[str, Any] = data
+        allowed = _TOML_TABLES[what]
+        for key in data:
+            if key not in allowed:
+                self.fail(f"[{what}]: unknown key {key!r} (known: {', '.join(allowed)})")
+
+    def fail(self, message: str) -> None:
+        raise InputError(message, self.source, self.line)
+
+    def number(self, key: str, default: float | None = None) -> float:
+        if key not in self.data:
+            if default is None:
+                self.fail(f"[{self.what}]: missing {key!r}")
+            return float(default)  # type: ignore[arg-type]
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            self.fail(f"[{self.what}]: {key} must be a number, got {v!r}")
+        return float(v)
+
+    def vector(self, key: str, n: int, required: bool = True) -> np.ndarray | None:
+        if key not in self.data:
+            if required:
+                self.fail(f"[{self.what}]: missing {key!r}")
+            return None
+        v = self.data[key]
+        if (not isinstance(v, list) or len(v) != n
+                or any(isinstance(e, bool) or not isinstance(e, int | float) for e in v)):
+            self.fail(f"[{self.what}]: {key} must be a list of {n} numbers, got {v!r}")
+        return np.array(v, dtype=np.float64)
+
+    def string(self, key: str, default: str) -> str:
+        v = self.data.get(key, default)
+        if not isinstance(v, str) or not v:
+            self.fail(f"[{self.what}]: {key} must be a non-empty string, got {v!r}")
+        return v
+
+
+def parse_toml_scene(text: str, source: str = "<scene.toml>",
+                     defaults: SceneDefaults = DEFAULTS) -> Scene:
+    """Read a TOML scene (format in docs/FORMATS.md). The scene is not validated."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
+        if m:
+            msg = msg[: m.start()].strip() + f" (column {m.group(2)})"
+            raise InputError(f"TOML syntax: {msg}", source, int(m.group(1))) from None
+        raise InputError(f"TOML syntax: {msg}", source) from None
+    for key in doc:
+        if key not in _TOML_TABLES:
+            raise InputError(f"unknown table or key {key!r} (known: "
+                             f"{', '.join(_TOML_TABLES)})", source)
+
+    def lines_for(table: str, array: bool, n: int) -> list[int | None]:
+        found = _header_lines(text, table, array)
+        return list(found) if len(found) == n else [None] * n
+
+    def entries(table: str) -> list[Any]:
+        v = doc.get(table, [])
+        if not isinstance(v, list):
+            found = _header_lines(text, table, False)
+            raise InputError(f"{table} must be written as [[{table}]] tables", source,
+                             found[0] if found else None)
+        return v
+
+    box_entries = entries("box")
+    box_lines = lines_for("box", True, len(box_entries))
+    boxes, kinds = [], []
+    for entry, line in zip(box_entries, box_lines, strict=True):
+        t = _Toml(entry, "box", source, line)
+        lo, hi = t.vector("min", 3), t.vector("max", 3)
+        assert lo is not None and hi is not None
+        boxes.append([lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]])
+        kinds.append(t.string("kind", "wall"))
+
+    def single(table: str, required: bool) -> _Toml | None:
+        if table not in doc:
+            if required:
+                raise InputError(f"missing [{table}] table", source)
+            return None
+        found = _header_lines(text, table, False)
+        return _Toml(doc[table], table, source, found[0] if len(found) == 1 else None)
+
+    st, gt = single("start", True), single("goal", True)
+    assert st is not None and gt is not None
+    start = (st.number("x"), st.number("z"), math.radians(st.number("heading_deg", 0.0)))
+    goal = (gt.number("x"), gt.number("z"), gt.number("radius", defaults.goal_radius_m))
+    sc = single("scene", False)
+    name = sc.string("name", Path(source).stem) if sc else Path(source).stem
+    bounds = sc.vector("bounds", 4, required=False) if sc else None
+    box_arr = np.array(boxes, dtype=np.float64).reshape(-1, 6)
+    if bounds is None:
+        bounds = _default_bounds(box_arr, start, goal)
+
+    cam_entries = entries("camera")
+    cam_lines = lines_for("camera", True, len(cam_entries))
+    cameras: list[Camera] = []
+    for k, (entry, line) in enumerate(zip(cam_entries, cam_lines, strict=True)):
+        t = _Toml(entry, "camera", source, line)
+        cname = t.string("name", f"camera_{k}")
+        region = t.vector("region", 4)
+        assert region is not None
+        pos, tgt = t.vector("position", 3, False), t.vector("target", 3, False)
+        if (pos is None) != (tgt is None):
+            t.fail(f"[camera] {cname!r}: give both position and target, or neither")
+        if pos is None:
+            if "fov_deg" in t.data:
+                t.fail(f"[camera] {cname!r}: fov_deg needs position and target")
+            heading = math.radians(t.number("view_heading_deg",
+                                            defaults.camera_view_heading_deg))
+            cameras.append(camera_for_region(cname, region, heading, defaults))
+            continue
+        if "view_heading_deg" in t.data:
+            t.fail(f"[camera] {cname!r}: view_heading_deg is for cameras without a position")
+        assert tgt is not None
+        fov = (t.number("fov_deg") if "fov_deg" in t.data
+               else fov_to_cover(pos, tgt, region, defaults))
+        cameras.append(Camera(cname, pos, tgt, fov, region))
+    if not cameras:
+        cameras = list(auto_cameras(bounds, defaults))
+        cam_lines = []
+    scene_line = None
+    if sc is not None:
+        scene_line = sc.line
+    return Scene(
+        name=name, boxes=box_arr, kinds=tuple(kinds), start=np.array(start),
+        goal=np.array(goal),
+        cameras=tuple(cameras), bounds=bounds, source=source,
+        lines=SourceLines(boxes=tuple(box_lines), start=st.line, goal=gt.line,
+                          cameras=tuple(cam_lines), bounds=scene_line),
+    )
+
+
+def _default_bounds(boxes: np.ndarray, start: tuple[float, float, float],
+                    goal: tuple[float, float, float]) -> np.ndarray:
+    """The union of box footprints, the start and the goal circle, grown by 1 m."""
+    xs = [start[0], goal[0] - goal[2], goal[0] + goal[2]]
+    zs = [start[1], goal[1] - goal[2], goal[1] + goal[2]]
+    ok = boxes[np.all(np.isfinite(boxes), axis=1)]
+    if len(ok):
+        xs += [float(ok[:, 0].min()), float(ok[:, 3].max())]
+        zs += [float(ok[:, 2].min()), float(ok[:, 5].max())]
+    return np.array([min(xs) - 1.0, min(zs) - 1.0, max(xs) + 1.0, max(zs) + 1.0])
+
+
+def scene_to_toml(scene: Scene) -> str:
+    """The scene in the TOML scene format; reading it back gives the same scene."""
+    out = ["[scene]", f"name = {toml_str(scene.name)}",
+           f"bounds = {toml_floats(scene.bounds)}", "",
+           "[start]", f"x = {toml_float(scene.start[0])}", f"z = {toml_float(scene.start[1])}",
+           f"heading_deg = {toml_float(math.degrees(float(scene.start[2])))}", "",
+           "[goal]", f"x = {toml_float(scene.goal[0])}", f"z = {toml_float(scene.goal[1])}",
+           f"radius = {toml_float(scene.goal[2])}", ""]
+    for cam in scene.cameras:
+        out += ["[[camera]]", f"name = {toml_str(cam.name)}",
+                f"region = {toml_floats(cam.region)}",
+                f"position = {toml_floats(cam.position)}",
+                f"target = {toml_floats(cam.target)}",
+                f"fov_deg = {toml_float(cam.fov_deg)}", ""]
+    for box, kind in zip(scene.boxes, scene.kinds, strict=True):
+        out += ["[[box]]", f"min = {toml_floats(box[:3])}", f"max = {toml_floats(box[3:])}",
+                f"kind = {toml_str(kind)}", ""]
+    return "\n".join(out)
