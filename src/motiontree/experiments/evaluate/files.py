@@ -1,0 +1,84 @@
+"""The files of an evaluation: its output folder, ``results.csv``, ``summary.csv``,
+``evaluation.json`` and the plots.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motiontree.errors import InputError
+from motiontree.experiments.evaluate.config import OUTPUT_FILES, RESULT_COLUMNS, SUMMARY_COLUMNS
+from motiontree.experiments.evaluate.running import Evaluation
+
+
+def check_output_dir(out_dir: str | Path, force: bool = False) -> Path:
+    """``out_dir`` if the evaluation may write there, else ``InputError`` (a file, or earlier
+    results without ``force``)."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("is not a folder", str(out))
+    existing = [n for n in OUTPUT_FILES if (out / n).exists()]
+    if existing and not force:
+        raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
+                         str(out))
+    return out
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, bool | np.bool_):
+        return "true" if v else "false"
+    if isinstance(v, float | np.floating):
+        return "" if not math.isfinite(float(v)) else repr(float(v))
+    return v
+
+
+def write_csv(path: str | Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> None:
+    """Rows as CSV with the given columns; non-finite floats are empty fields."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([_cell(r.get(c, "")) for c in columns])
+
+
+def read_csv(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a CSV written by ``write_csv`` (values as text); ``InputError`` if unreadable."""
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            return list(csv.DictReader(f))
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", str(path)) from None
+
+
+def read_results(path: str | Path) -> list[dict[str, str]]:
+    """A ``results.csv``; ``InputError`` naming a missing column."""
+    rows = read_csv(path)
+    if rows:
+        missing = [c for c in ("planner", "problem", "reached", "time_ratio") if c not in rows[0]]
+        if missing:
+            raise InputError(f"not an evaluation results file (missing {', '.join(missing)})",
+                             str(path), 1)
+    return rows
+
+
+def write_evaluation(result: Evaluation, out_dir: str | Path, force: bool = False,
+                     plots: bool = True) -> list[Path]:
+    """Write results.csv, summary.csv, evaluation.json and (with ``plots``) the two plots."""
+    out = check_output_dir(out_dir, force)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "results.csv", out / "summary.csv", out / "evaluation.json"]
+    write_csv(paths[0], result.rows, RESULT_COLUMNS)
+    write_csv(paths[1], result.summary, SUMMARY_COLUMNS)
+    paths[2].write_text(json.dumps(result.info, indent=2) + "\n", encoding="utf-8")
+    if plots:
+        from motiontree.experiments.evaluate_plots import plot_evaluation
+
+        paths += plot_evaluation(paths[0], out)
+    return paths

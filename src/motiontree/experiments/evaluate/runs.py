@@ -1,0 +1,136 @@
+"""One run of an evaluation: one planner on one problem, in this process or a worker's.
+
+Glossary:
+- Job: one problem under one planner with the autopilot's seed (and the choice statistics for
+  fmt3/fmt4); with a test-count budget its row of ``results.csv`` is a function of the job and
+  the setup alone.
+- Setup: what every job of an evaluation shares (map, cell size, graph, budget, time limit);
+  each process builds the scene, grid and graph from it once (the context).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from motiontree.errors import InputError
+from motiontree.experiments.baselines import greedy_config, make_canned
+from motiontree.experiments.evaluate.problems import problem_scene
+from motiontree.experiments.metrics import (
+    MetricsConfig,
+    crouch_clip_names,
+    problem_metrics,
+    walk_speed,
+)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One problem under one planner (what a worker process runs)."""
+
+    index: int  # position of the problem in the evaluation
+    problem: Any  # ScenProblem
+    heading_rad: float
+    planner: str
+    seed: int  # the autopilot's seed, the same for every planner on this problem
+    stats: Any = None  # ChoiceStats for fmt3 / fmt4
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What every run of one evaluation shares; sent once to each worker."""
+
+    map_path: str
+    cell_m: float
+    graph: str
+    budget_tests: int | None
+    budget_ms: float | None
+    interval_ms: float
+    time_limit_s: float
+    metrics: MetricsConfig
+
+
+_CONTEXT: dict[str, Any] = {}
+
+
+def _context(setup: Setup) -> dict[str, Any]:
+    """The scene, grid, graph and per-graph facts, built once per process."""
+    key = (setup.map_path, setup.cell_m, setup.graph)
+    if _CONTEXT.get("key") != key:
+        from motiontree.graph import load_graph
+        from motiontree.scene.formats import read_movingai_grid, read_movingai_map
+
+        graph = load_graph(setup.graph)
+        speed, walk_clip = walk_speed(graph.clipset)
+        _CONTEXT.clear()
+        _CONTEXT.update(
+            key=key,
+            scene=read_movingai_map(setup.map_path, setup.cell_m),
+            grid=read_movingai_grid(setup.map_path),
+            graph=graph,
+            walk_speed=speed,
+            walk_clip=walk_clip,
+            crouch=crouch_clip_names(graph.clipset),
+        )
+    return _CONTEXT
+
+
+def init_worker(setup: Setup) -> None:
+    """Build a worker process's context (scene, grid, graph) once, before its first job."""
+    _context(setup)
+
+
+def _budget(setup: Setup) -> Any:
+    from motiontree.control import BudgetSpec
+
+    return BudgetSpec(
+        interval_s=setup.interval_ms / 1e3,
+        tests=setup.budget_tests,
+        budget_s=None if setup.budget_ms is None else setup.budget_ms / 1e3,
+    )
+
+
+def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, float, str, str]]]:
+    """Run one job; returns its results row and the run's clip choices (for statistics)."""
+    from motiontree.control import ControlConfig, run_headless
+    from motiontree.planner import PlannerConfig
+
+    ctx = _context(setup)
+    p = job.problem
+    optimal_m = p.optimal_length * setup.cell_m
+    row: dict[str, Any] = {
+        "map": Path(setup.map_path).name, "cell_m": setup.cell_m, "problem": p.line,
+        "bucket": p.bucket, "start_col": p.start_col, "start_row": p.start_row,
+        "goal_col": p.goal_col, "goal_row": p.goal_row, "optimal_cells": p.optimal_length,
+        "optimal_m": optimal_m, "planner": job.planner, "seed": job.seed,
+    }
+    kwargs: dict[str, Any] = {}
+    if job.planner == "canned":
+        kwargs["planner_factory"] = make_canned
+    elif job.planner == "greedy":
+        kwargs.update(strategy=1, planner_config=greedy_config(PlannerConfig()))
+    else:
+        kwargs.update(strategy=int(job.planner.removeprefix("fmt")), stats=job.stats)
+    try:
+        scene = problem_scene(ctx["scene"], p, job.heading_rad, setup.cell_m)
+        result = run_headless(
+            scene, ctx["graph"], budget=_budget(setup), autopilot=True,
+            seconds=setup.time_limit_s, seed=job.seed,
+            control_config=ControlConfig(draw_joints=False), **kwargs,
+        )
+    except InputError as exc:
+        row.update(reached=False, error=str(exc))
+        return row, []
+    m = problem_metrics(
+        result.trajectory, result.commands, goal=scene.goal, boxes=scene.boxes,
+        bounds=scene.bounds, optimal_m=optimal_m, walk_speed_mps=ctx["walk_speed"],
+        crouch_clips=ctx["crouch"], config=setup.metrics,
+    )
+    s = result.summary
+    row.update(m)
+    row.update(
+        path_length_m=s["path_length_m"], mean_tree_size=s["mean_tree_size"],
+        tests_total=s["tests_total"], wall_s=s["wall_s"], error="",
+    )
+    return row, list(result.choices)
