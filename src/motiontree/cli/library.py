@@ -91,12 +91,7 @@ def export(
 
     clips = _clips_named(clip)
     motions = builtin_motions()
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(
-            f"cannot create folder: {exc.strerror or exc}", path=str(directory)
-        ) from None
+    _make_folder(directory)
     for c in clips:
         motion = motions[c.name]
         # The extra last frame belongs to the successor; the file holds the clip's own frames.
@@ -113,15 +108,20 @@ def render(
     """Draw each clip as stick figures from the side, the front and above (PNG per clip)."""
     require_extra("library render", "plots")
     clips = _clips_named(clip)
+    _make_folder(directory)
+    for c in clips:
+        render_contact_sheet(c, directory / f"{c.name}.png", frames)
+    print(f"wrote {len(clips)} contact sheets to {directory}")
+
+
+def _make_folder(directory: Path) -> None:
+    """Create ``directory`` (and its parents); ``InputError`` naming it if that fails."""
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(
             f"cannot create folder: {exc.strerror or exc}", path=str(directory)
         ) from None
-    for c in clips:
-        render_contact_sheet(c, directory / f"{c.name}.png", frames)
-    print(f"wrote {len(clips)} contact sheets to {directory}")
 
 
 def _bones(parents: np.ndarray) -> list[tuple[int, int]]:

@@ -11,6 +11,7 @@ Glossary:
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import platform
@@ -70,9 +71,10 @@ def plain(value: Any) -> Any:
     return value
 
 
-def check_outputs(out_dir: str | Path, names: Sequence[str], force: bool) -> Path:
-    """The output folder, created; ``InputError`` if it is a file or holds one of ``names``
-    already and ``force`` is not given."""
+def check_outputs(out_dir: str | Path, names: Sequence[str], force: bool,
+                  create: bool = True) -> Path:
+    """The output folder (created with ``create``); ``InputError`` if it is a file or holds one
+    of ``names`` already and ``force`` is not given."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError("is not a folder", str(out))
@@ -80,8 +82,19 @@ def check_outputs(out_dir: str | Path, names: Sequence[str], force: bool) -> Pat
     if there and not force:
         raise InputError(f"already holds {', '.join(there)}; use --force to replace them",
                          str(out))
-    out.mkdir(parents=True, exist_ok=True)
+    if create:
+        out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+def read_csv(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a CSV with a header line, values as text; ``InputError`` naming the file if it
+    cannot be read."""
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            return list(csv.DictReader(f))
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", str(path)) from None
 
 
 def write_config(path: str | Path, doc: dict[str, Any]) -> Path:

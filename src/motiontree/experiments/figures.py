@@ -14,7 +14,6 @@ or display is touched.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from motiontree.errors import InputError
+from motiontree.experiments.common import read_csv
 from motiontree.experiments.tree_size import read_tree_size_csv
 
 STRATEGY_COLORS = {0: "#7f7f7f", 1: "#1f77b4", 2: "#17becf", 3: "#d62728", 4: "#9467bd"}
@@ -36,15 +36,6 @@ STRATEGY_LABELS = {
 KIND_COLORS = {"wall": "#9a9a9a", "beam": "#e08a1e", "table": "#8c5a2b", "leg": "#8c5a2b",
                "low": "#c0392b"}
 _DPI = 100
-
-
-def read_table(path: str | Path) -> list[dict[str, str]]:
-    """Rows of a CSV as strings; ``InputError`` naming the file if it cannot be read."""
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            return list(csv.DictReader(f))
-    except OSError as exc:
-        raise InputError(f"cannot read the table ({exc})", str(path)) from None
 
 
 def _save(fig: Figure, out: str | Path) -> Path:
@@ -170,7 +161,7 @@ def plot_positions(csv_path: str | Path, scene: Any, out: str | Path,
                    info: dict[str, Any] | None = None) -> Path:
     """One top-view panel per strategy: where the clips of the tree's nodes end, coloured by
     depth, over the scene's walls (like the paper's Fig. 10)."""
-    rows = read_table(csv_path)
+    rows = read_csv(csv_path)
     if not rows:
         raise InputError("the positions table has no rows", str(csv_path))
     strategies = list(dict.fromkeys(int(r["strategy"]) for r in rows))
@@ -304,8 +295,8 @@ def plot_versatile(csv_path: str | Path, poses_path: str | Path, scene: Any,
     ``trajectory_path``: the run's ``trajectory.csv`` for the tracks."""
     from motiontree.control import read_trajectory
 
-    rows = read_table(csv_path)
-    poses = read_table(poses_path)
+    rows = read_csv(csv_path)
+    poses = read_csv(poses_path)
     traj = read_trajectory(trajectory_path) if trajectory_path is not None else None
     out_dir = Path(out_dir)
     written = []

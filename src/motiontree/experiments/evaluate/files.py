@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.experiments.common import check_outputs, read_csv
 from motiontree.experiments.evaluate.config import OUTPUT_FILES, RESULT_COLUMNS, SUMMARY_COLUMNS
 from motiontree.experiments.evaluate.running import Evaluation
 
@@ -21,14 +22,7 @@ from motiontree.experiments.evaluate.running import Evaluation
 def check_output_dir(out_dir: str | Path, force: bool = False) -> Path:
     """``out_dir`` if the evaluation may write there, else ``InputError`` (a file, or earlier
     results without ``force``)."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError("is not a folder", str(out))
-    existing = [n for n in OUTPUT_FILES if (out / n).exists()]
-    if existing and not force:
-        raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
-                         str(out))
-    return out
+    return check_outputs(out_dir, OUTPUT_FILES, force, create=False)
 
 
 def _cell(v: Any) -> Any:
@@ -46,15 +40,6 @@ def write_csv(path: str | Path, rows: Sequence[dict[str, Any]], columns: Sequenc
         w.writerow(columns)
         for r in rows:
             w.writerow([_cell(r.get(c, "")) for c in columns])
-
-
-def read_csv(path: str | Path) -> list[dict[str, str]]:
-    """Rows of a CSV written by ``write_csv`` (values as text); ``InputError`` if unreadable."""
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            return list(csv.DictReader(f))
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", str(path)) from None
 
 
 def read_results(path: str | Path) -> list[dict[str, str]]:
