@@ -14,7 +14,12 @@ from rich.table import Table
 from motiontree.cli._app import app
 from motiontree.cli.extras import require_extra
 from motiontree.errors import InputError
-from motiontree.experiments.config import VERSATILE_DEFAULTS
+from motiontree.experiments.config import (
+    NAVIGATION_DEFAULTS,
+    POSITIONS_DEFAULTS,
+    TREE_SIZE_DEFAULTS,
+    VERSATILE_DEFAULTS,
+)
 from motiontree.planner.config import PlannerConfig
 
 experiment_app = typer.Typer(
@@ -37,6 +42,11 @@ def _strategies(text: str) -> tuple[int, ...]:
     if not out:
         raise InputError("give at least one strategy (e.g. --strategies 0,1,2,3,4)")
     return tuple(dict.fromkeys(out))
+
+
+def _joined(values: tuple[float, ...]) -> str:
+    """A default tuple as the comma-separated text its option takes: ``0,1,2`` or ``10,20``."""
+    return ",".join(f"{v:g}" for v in values)
 
 
 def _numbers(text: str, what: str) -> tuple[float, ...]:
@@ -94,8 +104,8 @@ def _tree_size_table(rows: list[dict[str, Any]]) -> Table:
     return t
 
 
-_SCENE = typer.Option("builtin:maze", "--scene", help="Scene of the navigation.")
-_GRAPH = typer.Option("builtin:default", "--graph", help="Motion graph spec.")
+_SCENE = typer.Option(NAVIGATION_DEFAULTS.scene, "--scene", help="Scene of the navigation.")
+_GRAPH = typer.Option(NAVIGATION_DEFAULTS.graph, "--graph", help="Motion graph spec.")
 _COMMANDS = typer.Option(None, "--commands", help="A recorded command log (commands.jsonl of "
                          "'motiontree run' or the viewer's R key); default: an autopilot run.")
 _TRAJ = typer.Option(None, "--trajectory", help="Trajectory CSV of that recording, for its clip "
@@ -104,7 +114,8 @@ _STATS = typer.Option(None, "--stats", help="Choice statistics for types 3 and 4
                       "from autopilot runs with other seeds).")
 _RATE = typer.Option(None, "--tests-per-ms", help="Feasibility tests per ms of spare time for "
                      "the tests budget (default: calibrated on this machine).")
-_RENDER = typer.Option(5.0, "--render-ms", help="Simulated render cost per frame (ms).")
+_RENDER = typer.Option(TREE_SIZE_DEFAULTS.render_ms, "--render-ms",
+                       help="Simulated render cost per frame (ms).")
 _MAX_DEPTH = typer.Option(PlannerConfig.max_depth, "--max-depth", help="Depth cut-off of the tree.")
 _MAX_NODES = typer.Option(PlannerConfig.max_nodes, "--max-nodes", help="Node capacity of the tree.")
 _SEED = typer.Option(0, "--seed", help="Seed of the autopilot recording.")
@@ -117,15 +128,16 @@ def tree_size(
     graph: str = _GRAPH,
     commands: Path | None = _COMMANDS,
     trajectory: Path | None = _TRAJ,
-    strategies: str = typer.Option("0,1,2,3,4", "--strategies", help="Strategies to compare."),
-    intervals: str = typer.Option("10,20,30,40,50,60,70", "--intervals",
+    strategies: str = typer.Option(_joined(TREE_SIZE_DEFAULTS.strategies), "--strategies",
+                                   help="Strategies to compare."),
+    intervals: str = typer.Option(_joined(TREE_SIZE_DEFAULTS.intervals_ms), "--intervals",
                                   help="Frame intervals in ms."),
-    mode: str = typer.Option("path", "--mode", help="path: force the recorded clips; closed: "
-                             "replay the commands and let each strategy choose."),
-    budget: str = typer.Option("tests", "--budget", help="tests: calibrated tests per ms "
-                               "(deterministic); wall: real time on this machine."),
-    timing: str = typer.Option("real", "--timing", help="real: clips play at their own rate; "
-                               "frame-locked: one clip frame per render frame."),
+    mode: str = typer.Option(TREE_SIZE_DEFAULTS.mode, "--mode", help="path: force the recorded "
+                             "clips; closed: replay the commands and let each strategy choose."),
+    budget: str = typer.Option(TREE_SIZE_DEFAULTS.budget, "--budget", help="tests: calibrated "
+                               "tests per ms (deterministic); wall: real time on this machine."),
+    timing: str = typer.Option(TREE_SIZE_DEFAULTS.timing, "--timing", help="real: clips play at "
+                               "their own rate; frame-locked: one clip frame per render frame."),
     render_ms: float = _RENDER,
     tests_per_ms: float | None = _RATE,
     max_depth: int = _MAX_DEPTH,
@@ -137,7 +149,6 @@ def tree_size(
 ) -> None:
     """Mean tree size per strategy and frame interval (the paper's Fig. 9)."""
     require_extra("experiment tree-size", "plots")
-    from motiontree.experiments.config import TREE_SIZE_DEFAULTS
     from motiontree.experiments.tree_size import tree_size_experiment
 
     cfg = replace(TREE_SIZE_DEFAULTS, strategies=_strategies(strategies),
@@ -164,9 +175,11 @@ def positions(
     trajectory: Path | None = _TRAJ,
     frame: int | None = typer.Option(None, "--frame", help="Frame of the navigation (default: "
                                      "one in a straight corridor)."),
-    strategies: str = typer.Option("0,1,2,3,4", "--strategies", help="One panel each."),
-    interval_ms: float = typer.Option(40.0, "--interval", help="Frame interval in ms."),
-    budget: str = typer.Option("tests", "--budget", help="tests or wall."),
+    strategies: str = typer.Option(_joined(POSITIONS_DEFAULTS.strategies), "--strategies",
+                                   help="One panel each."),
+    interval_ms: float = typer.Option(POSITIONS_DEFAULTS.interval_ms, "--interval",
+                                      help="Frame interval in ms."),
+    budget: str = typer.Option(POSITIONS_DEFAULTS.budget, "--budget", help="tests or wall."),
     render_ms: float = _RENDER,
     tests_per_ms: float | None = _RATE,
     max_depth: int = _MAX_DEPTH,
@@ -178,7 +191,6 @@ def positions(
 ) -> None:
     """Future root positions held in the tree at one frame, per strategy (Fig. 10)."""
     require_extra("experiment positions", "plots")
-    from motiontree.experiments.config import POSITIONS_DEFAULTS
     from motiontree.experiments.positions import positions_experiment
 
     cfg = replace(POSITIONS_DEFAULTS, strategies=_strategies(strategies), interval_ms=interval_ms,
@@ -201,14 +213,17 @@ def positions(
 
 @experiment_app.command("versatile")
 def versatile(
-    scene: str = typer.Option("builtin:obstacles", "--scene", help="Scene with low obstacles."),
+    scene: str = typer.Option(VERSATILE_DEFAULTS.scene, "--scene",
+                              help="Scene with low obstacles."),
     graph: str = _GRAPH,
-    strategy: str = typer.Option("1", "--strategy", help="Strategy steering the run."),
+    strategy: str = typer.Option(str(VERSATILE_DEFAULTS.strategy), "--strategy",
+                                 help="Strategy steering the run."),
     interval_ms: float = typer.Option(VERSATILE_DEFAULTS.interval_ms, "--interval",
                                       help="Frame interval in ms."),
     tests: int = typer.Option(VERSATILE_DEFAULTS.tests, "--budget-tests",
                               help="Feasibility tests per frame."),
-    seconds: float = typer.Option(120.0, "--seconds", help="Simulation time limit."),
+    seconds: float = typer.Option(VERSATILE_DEFAULTS.seconds, "--seconds",
+                                  help="Simulation time limit."),
     renderer: str = typer.Option("auto", "--renderer", help="auto, offscreen or matplotlib."),
     seed: int = _SEED,
     out: Path = typer.Option(..., "--out", help="Folder for versatile.csv, stills, config."),
@@ -257,7 +272,8 @@ def record_stats(
     autopilot: int = typer.Option(0, "--autopilot", help="Also record this many autopilot runs "
                                   "(seeds --seed, --seed + 1, ...)."),
     seed: int = typer.Option(1, "--seed", help="First autopilot seed."),
-    cell_m: float = typer.Option(2.0, "--cell-m", help="Grid cell of the statistics (m)."),
+    cell_m: float = typer.Option(NAVIGATION_DEFAULTS.stats_cell_m, "--cell-m",
+                                 help="Grid cell of the statistics (m)."),
     out: Path = typer.Option(..., "--out", help="Statistics file to write (JSON)."),
     force: bool = _FORCE,
 ) -> None:
