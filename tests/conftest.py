@@ -53,9 +53,12 @@ class CliResult(NamedTuple):
     err: str
 
 
+Cli = Callable[..., CliResult]
+"""The type of the ``cli`` fixture, for annotated tests: ``from conftest import Cli``."""
+
+
 @pytest.fixture
-def cli(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-        ) -> Callable[..., CliResult]:
+def cli(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> Cli:
     """``cli(*args)`` runs ``motiontree *args`` in this process through the real entry point
     (so a user error is the one ``error: ...`` line with exit code 2) and returns a
     ``CliResult``; output printed before the call is discarded."""

@@ -85,13 +85,15 @@ def test_clip_sequence_and_choices_are_read_back_from_a_trajectory(recording):
 @settings(max_examples=12, deadline=None)
 @given(builtin_clip_chains(max_len=6))
 def test_repeated_clips_are_restored_from_run_durations(chain):
-    """A forced clip sequence, repeats included (walk, walk), comes back from the trajectory's
-    clip column, which shows no change between two plays of one clip."""
+    """A forced clip sequence, repeats included (walk, walk), is played as given and comes back
+    from the trajectory's clip column, which shows no change between two plays of one clip."""
     seconds = sum(GRAPH.clipset.n_frames[GRAPH.clipset.index(c)] for c in chain) / 30.0 + 0.5
     run = run_headless(OPEN, GRAPH, 0, BudgetSpec(tests=0), commands=[_rec(0, 0.0),
                        _rec(1, seconds)], seconds=seconds, clip_path=chain, stop_at_goal=False)
     assert clip_path_from_trajectory(run.trajectory, GRAPH.clipset) == run.clip_path
-    assert run.clip_path[: len(chain)] == chain or run.summary["forced_stops"] > 0
+    # A forced clip that would leave the floor is replaced by a stop: the chain plays up to it.
+    kept = len(chain) - run.summary["forced_stops"]
+    assert kept > 0 and run.clip_path[:kept] == chain[:kept]
 
 
 def _rec(frame: int, t: float):

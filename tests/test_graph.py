@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
-from motiontree.cli._app import app
+from conftest import Cli
 from motiontree.errors import InputError
 from motiontree.graph import (
     GraphSpec,
@@ -653,7 +652,6 @@ def _real_spec(bvh: Path, ranges: list[tuple[int, int]], auto: bool) -> GraphSpe
 
 # ---------------------------------------------------------------------------- command line
 
-runner = CliRunner()
 
 _CYCLE = _THREE + """
 [[transition]]
@@ -662,18 +660,18 @@ to = ["walk", "left", "stand"]
 """
 
 
-def test_cli_check_prints_one_summary_line_for_a_valid_spec(takes: Path) -> None:
+def test_cli_check_prints_one_summary_line_for_a_valid_spec(takes: Path, cli: Cli) -> None:
     """Exit 0 and one line with the clip and transition counts."""
     spec = write_spec(takes, _CYCLE)
-    result = runner.invoke(app, ["graph", "check", str(spec)])
-    assert result.exit_code == 0, result.output
-    lines = result.output.strip().splitlines()
+    result = cli("graph", "check", str(spec))
+    assert result.code == 0, result.out
+    lines = result.out.strip().splitlines()
     assert lines == [
         "ok: synthetic: 3 clips, 9 transitions, 2.7 s of motion at 30 fps, strongly connected"
     ]
 
 
-def test_cli_check_lists_every_problem_one_per_line_and_exits_2(takes: Path) -> None:
+def test_cli_check_lists_every_problem_one_per_line_and_exits_2(takes: Path, cli: Cli) -> None:
     """Errors and warnings each get a line naming the spec; a count line closes the list."""
     spec = write_spec(takes, _THREE + """
 [[clip]]
@@ -683,30 +681,33 @@ file = "takes/left.bvh"
 from = "walk"
 to = ["left", "stnad"]
 """)
-    result = runner.invoke(app, ["graph", "check", str(spec)])
-    assert result.exit_code == 2
-    lines = result.output.strip().splitlines()
+    result = cli("graph", "check", str(spec))
+    assert result.code == 2
+    lines = result.out.strip().splitlines()
     assert lines[0] == f"error: {spec}: clip name 'walk' is used more than once"
     assert lines[1].startswith(f"error: {spec}: [[transition]] #1: 'to' names unknown clip")
     assert lines[-1] == f"{spec}: 2 errors, 0 warnings"
     assert len(lines) == 3
 
 
-def test_cli_check_reports_a_broken_spec_file_in_one_line(tmp_path: Path) -> None:
+def test_cli_check_reports_a_broken_spec_file_in_one_line(tmp_path: Path, cli: Cli) -> None:
     """Bad TOML is one error line, not a traceback."""
     spec = tmp_path / "g.toml"
     spec.write_text("[graph\n")
-    result = runner.invoke(app, ["graph", "check", str(spec)])
-    assert result.exit_code == 2
-    assert result.output.splitlines()[0].startswith(f"error: {spec}:1: ")
+    result = cli("graph", "check", str(spec))
+    assert result.code == 2
+    assert result.out.splitlines()[0].startswith(f"error: {spec}:1: ")
 
 
-def test_cli_show_tables_clips_with_their_successors(takes: Path) -> None:
+def test_cli_show_tables_clips_with_their_successors(
+    takes: Path, cli: Cli, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Each clip is a row with its frame count, duration, displacement, turn and successors."""
     spec = write_spec(takes, _CYCLE)
-    result = runner.invoke(app, ["graph", "show", str(spec)], env={"COLUMNS": "200"})
-    assert result.exit_code == 0, result.output
-    rows = {line.split("│")[1].strip(): line for line in result.output.splitlines()
+    monkeypatch.setenv("COLUMNS", "200")  # one table row a line
+    result = cli("graph", "show", str(spec))
+    assert result.code == 0, result.out
+    rows = {line.split("│")[1].strip(): line for line in result.out.splitlines()
             if line.count("│") >= 7}
     assert set(rows) == {"walk", "left", "stand"}
     cells = [c.strip() for c in rows["left"].split("│")[1:-1]]
@@ -717,38 +718,33 @@ def test_cli_show_tables_clips_with_their_successors(takes: Path) -> None:
     assert cells[5] == "turn, walk" and cells[6] == "walk, left, stand"
 
 
-def test_cli_export_dot_to_stdout_and_to_a_file_without_overwriting(takes: Path) -> None:
+def test_cli_export_dot_to_stdout_and_to_a_file_without_overwriting(takes: Path, cli: Cli) -> None:
     """DOT goes to stdout or --out; an existing file is kept unless --force is given."""
     spec = write_spec(takes, _CYCLE)
-    result = runner.invoke(app, ["graph", "export", str(spec), "--dot"])
-    assert result.exit_code == 0
-    assert result.output == load_graph(spec).to_dot()
+    result = cli("graph", "export", str(spec), "--dot")
+    assert result.code == 0
+    assert result.out == load_graph(spec).to_dot()
     out = takes / "g.dot"
     to_file = ["graph", "export", str(spec), "--dot", "--out", str(out)]
-    assert runner.invoke(app, to_file).exit_code == 0
-    assert out.read_text() == result.output
+    assert cli(*to_file).code == 0
+    assert out.read_text() == result.out
     out.write_text("keep me")
-    again = runner.invoke(app, to_file)
-    assert isinstance(again.exception, InputError) and "pass --force" in str(again.exception)
+    again = cli(*to_file)
+    assert again.code == 2 and again.err == f"error: {out}: exists; pass --force to overwrite it\n"
     assert out.read_text() == "keep me"
-    assert runner.invoke(app, [*to_file, "--force"]).exit_code == 0
-    assert out.read_text() == result.output
-    nofmt = runner.invoke(app, ["graph", "export", str(spec)])
-    assert isinstance(nofmt.exception, InputError) and "--dot" in str(nofmt.exception)
+    assert cli(*to_file, "--force").code == 0
+    assert out.read_text() == result.out
+    nofmt = cli("graph", "export", str(spec))
+    assert nofmt.code == 2 and nofmt.err.startswith("error: ") and "--dot" in nofmt.err
+    assert len(nofmt.err.splitlines()) == 1
 
 
-def test_cli_main_turns_a_bad_spec_into_one_error_line_and_exit_2(
-    takes: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_cli_main_turns_a_bad_spec_into_one_error_line_and_exit_2(takes: Path, cli: Cli) -> None:
     """Through the real entry point, show on a spec with an unknown clip prints error: ..."""
-    from motiontree.cli import main
-
     spec = write_spec(takes, _THREE + "[[transition]]\nfrom = 'walk'\nto = 'nope'\n")
-    monkeypatch.setattr("sys.argv", ["motiontree", "graph", "show", str(spec)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
+    result = cli("graph", "show", str(spec))
+    assert result.code == 2
+    err = result.err.strip().splitlines()
     assert err == [f"error: {spec}: [[transition]] #1: 'to' names unknown clip 'nope'"]
 
 
@@ -817,12 +813,12 @@ def test_every_builtin_edge_joins_matching_boundary_poses() -> None:
                 assert gap.mean() > 0.02, (a, b)
 
 
-def test_cli_check_accepts_the_builtin_graph() -> None:
+def test_cli_check_accepts_the_builtin_graph(cli: Cli) -> None:
     """graph check builtin:default exits 0 with its summary."""
-    result = runner.invoke(app, ["graph", "check", "builtin:default"])
-    assert result.exit_code == 0
-    assert result.output.startswith("ok: built-in default graph: 17 clips, 97 transitions, ")
-    assert result.output.strip().endswith(", strongly connected")
+    result = cli("graph", "check", "builtin:default")
+    assert result.code == 0
+    assert result.out.startswith("ok: built-in default graph: 17 clips, 97 transitions, ")
+    assert result.out.strip().endswith(", strongly connected")
 
 
 def test_spec_with_builtin_clips_keeps_their_tags_and_resamples_them(tmp_path: Path) -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from collections import deque
 from pathlib import Path
 
@@ -13,7 +12,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
 import motiontree.cli
 from motiontree.cli._app import app
@@ -412,12 +410,16 @@ def test_toml_round_trip_keeps_everything(tmp_path):
             assert a.fov_deg == b.fov_deg
 
 
+def _documented(pattern: str) -> str:
+    """The example of docs/FORMATS.md that ``pattern``'s first group captures."""
+    block = re.search(pattern, DOCS.read_text(encoding="utf-8"), re.S)
+    assert block is not None, f"docs/FORMATS.md has no example matching {pattern!r}"
+    return block.group(1)
+
+
 def test_documented_toml_example_loads_and_is_valid():
     """The TOML example in docs/FORMATS.md is a valid scene with the cameras it describes."""
-    text = DOCS.read_text(encoding="utf-8")
-    block = re.search(r"### TOML scenes\s+```toml\n(.*?)```", text, re.S)
-    assert block is not None
-    s = parse_toml_scene(block.group(1), "example.toml")
+    s = parse_toml_scene(_documented(r"### TOML scenes\s+```toml\n(.*?)```"), "example.toml")
     assert validate_scene(s) == []
     assert s.kinds == ("wall", "beam") and s.duck_under.tolist() == [False, True]
     assert [c.name for c in s.cameras] == ["left room", "right room"]
@@ -428,10 +430,7 @@ def test_documented_toml_example_loads_and_is_valid():
 
 def test_documented_ascii_example_loads_and_is_valid():
     """The ASCII maze example in docs/FORMATS.md reads with its header and validates."""
-    text = DOCS.read_text(encoding="utf-8")
-    block = re.search(r"### ASCII mazes.*?```\n(.*?)```", text, re.S)
-    assert block is not None
-    s = parse_ascii_maze(block.group(1), "courtyard.txt")
+    s = parse_ascii_maze(_documented(r"### ASCII mazes.*?```\n(.*?)```"), "courtyard.txt")
     assert validate_scene(s) == []
     assert s.name == "courtyard" and s.cell_m == 1.0
     assert s.start[2] == pytest.approx(math.pi / 2)
@@ -632,41 +631,40 @@ def test_top_view_fits_width_and_keeps_thin_walls():
 
 # --------------------------------------------------------------------------- CLI
 
-runner = CliRunner()
 
 
-def test_cli_check_ok_for_builtins():
+def test_cli_check_ok_for_builtins(cli):
     """'scene check' prints OK and a summary for a valid scene, exit 0."""
     assert motiontree.cli.app is app
-    result = runner.invoke(app, ["scene", "check", "builtin:obstacles"])
-    assert result.exit_code == 0, result.output
-    assert result.output.startswith("OK obstacles: 20 m x 17 m, 16 boxes, 5 cameras")
+    result = cli("scene", "check", "builtin:obstacles")
+    assert result.code == 0, result.out
+    assert result.out.startswith("OK obstacles: 20 m x 17 m, 16 boxes, 5 cameras")
 
 
-def test_cli_check_lists_every_problem_and_exits_2(tmp_path):
+def test_cli_check_lists_every_problem_and_exits_2(tmp_path, cli):
     """'scene check' on a broken scene prints each problem with its line, exit code 2."""
     path = _write(tmp_path, "broken.toml", TOML_WITH_PROBLEMS)
-    result = runner.invoke(app, ["scene", "check", path])
-    assert result.exit_code == 2
-    lines = result.output.strip().splitlines()
+    result = cli("scene", "check", path)
+    assert result.code == 2
+    lines = result.out.strip().splitlines()
     assert lines[-1] == f"{len(lines) - 1} problems"
     assert f"{path}:17: box 1 (low) is empty: min x 5 >= max x 5" in lines
     assert any(line.startswith(f"{path}:22: camera 'top'") for line in lines)
 
 
-def test_cli_check_cell_option_changes_the_grid(tmp_path):
+def test_cli_check_cell_option_changes_the_grid(tmp_path, cli):
     """'--cell' reaches the maze reader: a too-small cell makes the start collide."""
     path = _write(tmp_path, "m.txt", "#####\n#S.G#\n#####\n")
-    assert runner.invoke(app, ["scene", "check", path, "--cell", "1.2"]).exit_code == 0
-    result = runner.invoke(app, ["scene", "check", path, "--cell", "0.5"])
-    assert result.exit_code == 2 and "collides" in result.output
+    assert cli("scene", "check", path, "--cell", "1.2").code == 0
+    result = cli("scene", "check", path, "--cell", "0.5")
+    assert result.code == 2 and "collides" in result.out
 
 
-def test_cli_show_prints_tables_and_top_view():
+def test_cli_show_prints_tables_and_top_view(cli):
     """'scene show' prints boxes by kind, start, goal, cameras and the top view."""
-    result = runner.invoke(app, ["scene", "show", "builtin:obstacles"])
-    assert result.exit_code == 0, result.output
-    out = result.output
+    result = cli("scene", "show", "builtin:obstacles")
+    assert result.code == 0, result.out
+    out = result.out
     for word in ("Boxes by kind", "beam", "table", "leg", "Cameras (5)", "hall", "(2.00, 2.00)"):
         assert word in out
     from motiontree.scene.builtin import OBSTACLES
@@ -674,27 +672,25 @@ def test_cli_show_prints_tables_and_top_view():
         assert row in out
 
 
-def test_cli_export_json_toml_ascii(tmp_path):
+def test_cli_export_json_toml_ascii(tmp_path, cli):
     """'scene export' writes the JSON dict, TOML that reads back, or an ASCII maze; it asks
     for exactly one format."""
-    result = runner.invoke(app, ["scene", "export", "builtin:maze", "--json"])
-    assert result.exit_code == 0
-    assert json.loads(result.output) == json.loads(json.dumps(builtin_scene("maze").to_json_dict()))
+    result = cli("scene", "export", "builtin:maze", "--json")
+    assert result.code == 0
+    assert json.loads(result.out) == json.loads(json.dumps(builtin_scene("maze").to_json_dict()))
     out = tmp_path / "maze.toml"
-    assert runner.invoke(app, ["scene", "export", "builtin:maze", "--toml", "-o",
-                               str(out)]).exit_code == 0
+    assert cli("scene", "export", "builtin:maze", "--toml", "-o",
+                               str(out)).code == 0
     np.testing.assert_array_equal(load_scene(str(out)).boxes, builtin_scene("maze").boxes)
-    result = runner.invoke(app, ["scene", "export", "builtin:maze", "--ascii"])
+    result = cli("scene", "export", "builtin:maze", "--ascii")
     from motiontree.scene.builtin import MAZE
-    assert result.output.splitlines()[-19:] == MAZE.splitlines()[2:]
-    assert runner.invoke(app, ["scene", "export", "builtin:maze"]).exit_code == 2
+    assert result.out.splitlines()[-19:] == MAZE.splitlines()[2:]
+    assert cli("scene", "export", "builtin:maze").code == 2
 
 
-def test_cli_bad_input_is_one_error_line_exit_2(monkeypatch, capsys, tmp_path):
+def test_cli_bad_input_is_one_error_line_exit_2(tmp_path, cli):
     """Through the program's entry point, a missing scene file is 'error: ...', exit code 2."""
     missing = str(tmp_path / "missing.toml")
-    monkeypatch.setattr(sys, "argv", ["motiontree", "scene", "check", missing])
-    with pytest.raises(SystemExit) as exc:
-        motiontree.cli.main()
-    assert exc.value.code == 2
-    assert capsys.readouterr().err.strip() == f"error: {missing}: no such file"
+    result = cli("scene", "check", missing)
+    assert result.code == 2
+    assert result.err == f"error: {missing}: no such file\n"

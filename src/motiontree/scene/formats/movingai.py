@@ -2,11 +2,8 @@
 
 Glossary:
 - Axes: +Y up, ground y = 0, metres; heading 0 faces +Z, positive toward +X.
-- Grid (ASCII maze, Moving AI map): row ``r`` (counted from the top of the text, 0
-  first), column ``c`` (from the left) is the square ``[c cell, (c + 1) cell) x [r cell,
-  (r + 1) cell)`` on the ground, centred at ``x = (c + 0.5) cell``, ``z = (r + 0.5) cell``: the
-  text's rows run along +Z and its columns along +X, so the text is the scene seen from
-  above. The floor bounds are ``(0, 0, W cell, H cell)``.
+- Cells: row ``r`` from the top and column ``c`` from the left, as ``grid`` describes (rows
+  along +Z, columns along +X, the text seen from above).
 - Moving AI ``.scen`` coordinates: ``x`` is the column and ``y`` the row, (0, 0) top left.
 """
 
