@@ -487,6 +487,9 @@ def test_a_benchmark_maze_problem_pair(shared_data, tmp_path):
     cfg = EvaluateConfig(cell_m=1.25, planners=("canned", "fmt1"), time_limit_s=45.0)
     ev = evaluate(d / "maze-32-32-2.map", d / "maze-32-32-2-random-1.scen", cfg, count=2)
     assert len(ev.rows) == 4
+    # The tree reaches both goals (a test-count budget: the runs repeat exactly), so the time
+    # check below has rows to check.
+    assert all(r["reached"] for r in ev.rows if r["planner"] == "fmt1")
     scen = {p.line: p for p in read_scen(d / "maze-32-32-2-random-1.scen")}
     for r in ev.rows:
         assert r["collision_frames"] == 0 and r["out_of_bounds_frames"] == 0

@@ -7,6 +7,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -104,14 +105,25 @@ def test_core_commands_and_help_work_without_the_extras(tmp_path):
     assert out.is_file()
 
 
-def _fresh_venv(path: Path) -> Path:
-    """A new virtual environment with the core package alone (no extras) installed from this
-    tree; fails in CI, skips elsewhere, when it cannot be made."""
+def _package_copy(dest: Path) -> Path:
+    """The files ``pip install`` needs from this tree, copied to ``dest`` so that the build
+    leaves nothing (``build/``, ``*.egg-info``) in the working tree."""
+    dest.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(REPO / name, dest / name)
+    shutil.copytree(REPO / "src", dest / "src",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    return dest
+
+
+def _fresh_venv(path: Path, package: Path) -> Path:
+    """A new virtual environment at ``path`` with the core package alone (no extras) installed
+    from ``package``; fails in CI, skips elsewhere, when it cannot be made."""
     why = None
     try:
         venv.EnvBuilder(with_pip=True, clear=True).create(path)
         pip = subprocess.run([str(path / "bin" / "python"), "-m", "pip", "install", "-q",
-                              "--disable-pip-version-check", str(REPO)],
+                              "--disable-pip-version-check", str(package)],
                              capture_output=True, text=True, timeout=900)
         if pip.returncode != 0:
             why = f"pip install failed: {pip.stderr.strip().splitlines()[-1:]}"
@@ -128,7 +140,7 @@ def test_the_core_alone_installs_and_runs_headless(tmp_path):
     """A fresh environment with ``pip install <repo>`` (no extras) has no panda3d or
     matplotlib, runs the autopilot headless and writes its outputs, and ``motiontree play``
     there gives the one-line viewer-extra error with exit code 2."""
-    exe = _fresh_venv(tmp_path / "venv")
+    exe = _fresh_venv(tmp_path / "venv", _package_copy(tmp_path / "package"))
     python = str(exe.parent / "python")
     for module in HEAVY:
         probe = subprocess.run([python, "-c", f"import {module}"], capture_output=True)
