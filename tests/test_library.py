@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from motiontree.cli import main
 from motiontree.graph import load_graph, validate_graph
 from motiontree.motion import library
 from motiontree.motion.bvh import read_bvh
@@ -479,17 +477,9 @@ def test_skeleton_is_a_bvh_style_humanoid() -> None:
 # ------------------------------------------------------------------------------------------ CLI
 
 
-def run_cli(monkeypatch: pytest.MonkeyPatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["motiontree", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-    out = capsys.readouterr()
-    return int(info.value.code or 0), out.out, out.err
-
-
-def test_export_writes_bvh_files_that_read_back(monkeypatch, capsys, tmp_path: Path, clips) -> None:
+def test_export_writes_bvh_files_that_read_back(tmp_path: Path, clips, cli) -> None:
     """``library export`` writes one BVH per clip whose forward kinematics gives the clip."""
-    code, out, err = run_cli(monkeypatch, capsys, "library", "export", str(tmp_path / "bvh"))
+    code, out, err = cli("library", "export", str(tmp_path / "bvh"))
     assert code == 0, err
     files = sorted((tmp_path / "bvh").glob("*.bvh"))
     assert [f.stem for f in files] == sorted(FULL)
@@ -502,18 +492,18 @@ def test_export_writes_bvh_files_that_read_back(monkeypatch, capsys, tmp_path: P
         np.testing.assert_allclose(pos, clip.positions, atol=1e-5, err_msg=f.stem)
 
 
-def test_show_lists_every_clip(monkeypatch, capsys) -> None:
+def test_show_lists_every_clip(monkeypatch, cli) -> None:
     """``library show`` prints a row per clip."""
     monkeypatch.setenv("COLUMNS", "200")
-    code, out, _ = run_cli(monkeypatch, capsys, "library", "show")
+    code, out, _ = cli("library", "show")
     assert code == 0
     for name in FULL:
         assert name in out
 
 
-def test_docs_table_is_the_generated_one(monkeypatch, capsys) -> None:
+def test_docs_table_is_the_generated_one(cli) -> None:
     """The clip table in docs/LIBRARY.md is what ``library show --markdown`` prints now."""
-    code, out, _ = run_cli(monkeypatch, capsys, "library", "show", "--markdown")
+    code, out, _ = cli("library", "show", "--markdown")
     assert code == 0
     lines = out.splitlines()
     assert len(lines) == 2 + len(FULL)
@@ -522,11 +512,9 @@ def test_docs_table_is_the_generated_one(monkeypatch, capsys) -> None:
     assert doc[start : start + len(lines)] == lines
 
 
-def test_render_writes_a_png(monkeypatch, capsys, tmp_path: Path) -> None:
+def test_render_writes_a_png(tmp_path: Path, cli) -> None:
     """``library render --clip walk --clip pivot_left_180`` writes a PNG for each."""
-    code, _, err = run_cli(
-        monkeypatch,
-        capsys,
+    code, _, err = cli(
         "library",
         "render",
         str(tmp_path),
@@ -543,10 +531,9 @@ def test_render_writes_a_png(monkeypatch, capsys, tmp_path: Path) -> None:
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_unknown_clip_is_one_error_line(monkeypatch, capsys, tmp_path: Path) -> None:
+def test_unknown_clip_is_one_error_line(tmp_path: Path, cli) -> None:
     """Asking for a clip the library lacks prints ``error: ...`` and exits with 2."""
-    code, out, err = run_cli(
-        monkeypatch, capsys, "library", "export", str(tmp_path), "--clip", "moonwalk"
-    )
+    code, out, err = cli("library", "export", str(tmp_path), "--clip", "moonwalk"
+)
     assert code == 2 and out == ""
     assert err.startswith("error: unknown clip 'moonwalk'") and err.count("\n") == 1

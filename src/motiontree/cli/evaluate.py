@@ -17,6 +17,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.extras import has_extra, require_extra
+from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.errors import InputError
 
 
@@ -61,12 +63,14 @@ def evaluate_cmd(
     planners: str | None = typer.Option(None, "--planners", help="Comma-separated, from "
                                         "canned, greedy, fmt0 ... fmt4 (default all)."),
     budget_tests: int | None = typer.Option(None, "--budget-tests", help="Planner budget: "
-                                            "feasibility tests per frame (default 200; "
+                                            "feasibility tests per frame (default "
+                                            f"{CONTROL_DEFAULTS.tests_per_frame}; "
                                             "deterministic)."),
     budget_ms: float | None = typer.Option(None, "--budget-ms", help="Planner budget: "
                                            "milliseconds per frame (depends on the machine)."),
     interval_ms: float | None = typer.Option(None, "--interval-ms", help="Frame interval "
-                                             "(default 33.3 ms, at most 66.7 ms)."),
+                                             f"(default {CONTROL_DEFAULTS.interval_s * 1e3:.1f} "
+                                             "ms, at most 66.7 ms)."),
     time_limit: float | None = typer.Option(None, "--time-limit", help="Simulated seconds per "
                                             "run (default 90); problems longer than a 2.5th "
                                             "of it at walking speed are skipped."),
@@ -124,7 +128,8 @@ def evaluate_cmd(
 
     with bar:
         result = run_evaluation(plan, progress)
-    paths = write_evaluation(result, out, force=force)
+    plots = has_extra("plots")
+    paths = write_evaluation(result, out, force=force, plots=plots)
     info = result.info
     Console().print(_summary_table(result.summary, info))
     console.print(f"walking speed {info['walk_speed_mps']:.2f} m/s (clip {info['walk_clip']}); "
@@ -137,6 +142,8 @@ def evaluate_cmd(
         console.print("note: a time budget depends on this machine's speed and load; use "
                       "--budget-tests for results that repeat exactly.")
     console.print(f"written: {', '.join(p.name for p in paths)} in {out}")
+    if not plots:
+        console.print("note: no plots without the plots extra: pip install 'motiontree[plots]'")
 
 
 @app.command("evaluate-plots")
@@ -146,6 +153,7 @@ def evaluate_plots_cmd(
                                 "PREFIX_time_ratio.png."),
 ) -> None:
     """Plot several evaluations (maps) side by side from their results.csv files."""
+    require_extra("evaluate-plots", "plots")
     from motiontree.experiments.evaluate_plots import plot_report
 
     for r in results:

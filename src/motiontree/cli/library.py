@@ -12,6 +12,7 @@ import numpy as np
 import typer
 
 from motiontree.cli._app import app
+from motiontree.cli.extras import require_extra
 from motiontree.errors import InputError
 
 library_app = typer.Typer(help="The built-in procedural motion library.", no_args_is_help=True)
@@ -117,12 +118,7 @@ def export(
 
     clips = _clips_named(clip)
     motions = builtin_motions(full=True)
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(
-            f"cannot create folder: {exc.strerror or exc}", path=str(directory)
-        ) from None
+    _make_folder(directory)
     for c in clips:
         motion = motions[c.name]
         # The extra last frame belongs to the successor; the file holds the clip's own frames.
@@ -137,16 +133,22 @@ def render(
     frames: int = typer.Option(6, "--frames", min=2, max=24, help="Poses per sheet."),
 ) -> None:
     """Draw each clip as stick figures from the side, the front and above (PNG per clip)."""
+    require_extra("library render", "plots")
     clips = _clips_named(clip)
+    _make_folder(directory)
+    for c in clips:
+        render_contact_sheet(c, directory / f"{c.name}.png", frames)
+    print(f"wrote {len(clips)} contact sheets to {directory}")
+
+
+def _make_folder(directory: Path) -> None:
+    """Create ``directory`` (and its parents); ``InputError`` naming it if that fails."""
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(
             f"cannot create folder: {exc.strerror or exc}", path=str(directory)
         ) from None
-    for c in clips:
-        render_contact_sheet(c, directory / f"{c.name}.png", frames)
-    print(f"wrote {len(clips)} contact sheets to {directory}")
 
 
 def _bones(parents: np.ndarray) -> list[tuple[int, int]]:

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from motiontree.motion.curves import smootherstep
 from motiontree.motion.quat import (
     quat_about_axis,
     quat_conj,
@@ -232,19 +233,6 @@ def make_motion(
 
 
 # --- Small helpers -------------------------------------------------------------------------
-
-
-def smoothstep(u: np.ndarray | float) -> np.ndarray:
-    """Quintic ease 0 -> 1 on [0, 1] with zero slope and curvature at both ends, clamped."""
-    u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
-    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
-
-
-def smoothstep_rate(u: np.ndarray | float) -> np.ndarray:
-    """Derivative of ``smoothstep`` with respect to ``u`` (0 outside [0, 1])."""
-    u = np.asarray(u, dtype=np.float64)
-    inside = (u > 0.0) & (u < 1.0)
-    return np.where(inside, 30.0 * u * u * (1.0 - u) ** 2, 0.0)
 
 
 def window(u: np.ndarray | float) -> np.ndarray:
@@ -478,7 +466,7 @@ class Stance:
     ``land_pitch`` > 0 lands heel first, < 0 toe first; ``off_pitch`` < 0 leaves over the toe.
     ``lift_m``, ``sway_m`` describe the swing that lands into this stance. ``pivot``
     ``(t0, t1, rad)`` turns the flat foot about its ball by ``rad`` between ``t0`` and ``t1``
-    (a smoothstep); ``pose`` is then the foot before the pivot.
+    (a smootherstep); ``pose`` is then the foot before the pivot.
     """
 
     pose: tuple[float, float, float]
@@ -551,7 +539,7 @@ def stance_state(cfg: GaitConfig, st: Stance, t: np.ndarray) -> np.ndarray:
     if st.pivot is not None:
         # The ball stays where it was before the pivot while the foot turns about it.
         p0, p1, rad = st.pivot
-        yaw_t = yaw + rad * smoothstep((t - p0) / (p1 - p0))
+        yaw_t = yaw + rad * smootherstep((t - p0) / (p1 - p0))
         ball_xz = np.array([x, 0.0, z]) + yaw_rotate(np.array([0.0, 0.0, cfg.ball_forward_m]), yaw)
         reach = np.stack((np.zeros(len(t)), np.zeros(len(t)), np.full(len(t), cfg.ball_forward_m)))
         flat_ankle = ball_xz - yaw_rotate(reach.T, yaw_t)

@@ -30,6 +30,7 @@ from functools import cache
 import numpy as np
 
 from motiontree.motion.clip import Clip, clip_from_motion
+from motiontree.motion.curves import smootherstep
 from motiontree.motion.gait import (
     LEFT,
     RIGHT,
@@ -48,7 +49,6 @@ from motiontree.motion.gait import (
     place_mid,
     posed_stance,
     skeleton_spec,
-    smoothstep,
     synthesize,
     walk_mid_reference,
     walk_stance,
@@ -302,7 +302,7 @@ def _turn_in_place(
     k = seconds / 1.4
 
     def pose(t: np.ndarray) -> np.ndarray:
-        h = total * smoothstep((t - 0.08 * k) / (1.12 * k))
+        h = total * smootherstep((t - 0.08 * k) / (1.12 * k))
         return np.stack((np.zeros_like(t), np.zeros_like(t), h), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
@@ -368,7 +368,7 @@ def _step_back(cfg: GaitConfig) -> Motion:
     dist = 0.5
 
     def pose(t: np.ndarray) -> np.ndarray:
-        z = -dist * smoothstep((t - 0.15) / 1.2)
+        z = -dist * smootherstep((t - 0.15) / 1.2)
         return np.stack((np.zeros_like(t), z, np.zeros_like(t)), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
@@ -401,7 +401,7 @@ def _walk_start(cfg: GaitConfig) -> Motion:
     ramp = (0.05, end - 0.3 * period - 0.05)
 
     def speed(t: np.ndarray) -> np.ndarray:
-        return v * smoothstep((t - ramp[0]) / ramp[1])
+        return v * smootherstep((t - ramp[0]) / ramp[1])
 
     path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
     mid_v, mid_r = walk_mid_reference(cfg)
@@ -450,7 +450,7 @@ def _walk_stop(cfg: GaitConfig) -> Motion:
     stop_s = 0.95
 
     def speed(t: np.ndarray) -> np.ndarray:
-        return v * (1.0 - smoothstep(t / stop_s))
+        return v * (1.0 - smootherstep(t / stop_s))
 
     path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
     mid_v, mid_r = walk_mid_reference(cfg)
@@ -520,11 +520,11 @@ def _crouch_change(cfg: GaitConfig, down: bool) -> Motion:
     shift = cfg.crouch_foot_forward_m
 
     def amount(t: np.ndarray) -> np.ndarray:
-        a = smoothstep((t - 0.05) / 0.95)
+        a = smootherstep((t - 0.05) / 0.95)
         return a if down else 1.0 - a
 
     def pose(t: np.ndarray) -> np.ndarray:
-        a = smoothstep((t - 0.05) / 0.95)
+        a = smootherstep((t - 0.05) / 0.95)
         z = -shift * a if down else shift * a
         return np.stack((np.zeros_like(t), z, np.zeros_like(t)), axis=-1)
 
@@ -556,7 +556,7 @@ def _crouch_walk(cfg: GaitConfig, turn_rad: float, name: str) -> Motion:
     v = cfg.crouch_speed_mps
 
     def speed(t: np.ndarray) -> np.ndarray:
-        return v * (smoothstep((t - 0.15) / 0.6) - smoothstep((t - 1.55) / 0.75))
+        return v * (smootherstep((t - 0.15) / 0.6) - smootherstep((t - 1.55) / 0.75))
 
     # Heading grows with distance travelled: the path is a circular arc.
     grid = np.linspace(0.0, end, 4001)
@@ -627,7 +627,7 @@ def _sidestep(cfg: GaitConfig, sign: float, name: str) -> Motion:
     dist = 0.3
 
     def pose(t: np.ndarray) -> np.ndarray:
-        x = sign * dist * smoothstep((t - 0.05) / 0.72)
+        x = sign * dist * smootherstep((t - 0.05) / 0.72)
         return np.stack((x, np.zeros_like(t), np.zeros_like(t)), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
@@ -660,7 +660,7 @@ def _walk_back(cfg: GaitConfig) -> Motion:
     dist = 1.0
 
     def pose(t: np.ndarray) -> np.ndarray:
-        z = -dist * smoothstep((t - 0.1) / 1.6)
+        z = -dist * smootherstep((t - 0.1) / 1.6)
         return np.stack((np.zeros_like(t), z, np.zeros_like(t)), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
@@ -698,7 +698,7 @@ def _gait_change(cfg: GaitConfig, to_jog: bool) -> Motion:
     end = n * cfg.frame_s
 
     def ramp(t: np.ndarray) -> np.ndarray:
-        return smoothstep(t / end)
+        return smootherstep(t / end)
 
     def speed(t: np.ndarray) -> np.ndarray:
         return a.speed_mps + (b.speed_mps - a.speed_mps) * ramp(t)
@@ -737,7 +737,7 @@ def _jog_start(cfg: GaitConfig) -> Motion:
     ramp = (0.05, end - 0.2)
 
     def speed(t: np.ndarray) -> np.ndarray:
-        return v * smoothstep((t - ramp[0]) / ramp[1])
+        return v * smootherstep((t - ramp[0]) / ramp[1])
 
     path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
     half_cycle = 0.5 * jog.cycle_s
@@ -783,7 +783,7 @@ def _jog_stop(cfg: GaitConfig) -> Motion:
     stop_s = 0.95
 
     def speed(t: np.ndarray) -> np.ndarray:
-        return v * (1.0 - smoothstep(t / stop_s))
+        return v * (1.0 - smootherstep(t / stop_s))
 
     path = path_from_rates(n, cfg, speed, lambda t: np.zeros_like(t))
     brake = _blend(jog, walk_stride(cfg), 0.5)
@@ -833,8 +833,8 @@ def _pivot_path(
         return 2.0 * turn_rad / (b - a) * window((t - a) / (b - a))
 
     def speed(t: np.ndarray) -> np.ndarray:
-        brake = 1.0 - smoothstep(t / brake_s)
-        go = smoothstep((t - (end - brake_s)) / brake_s)
+        brake = 1.0 - smootherstep(t / brake_s)
+        go = smootherstep((t - (end - brake_s)) / brake_s)
         return v * (brake + go) + radius_m * turn(t)
 
     return path_from_rates(n, cfg, speed, turn)
