@@ -162,6 +162,15 @@ def ground_poses(draw: st.DrawFn, n: int, half_extent_m: float = 4.0) -> np.ndar
     return np.array([(draw(coord), draw(coord), draw(heading)) for _ in range(n)])
 
 
+@st.composite
+def frame_ranges(draw: st.DrawFn, clipset: ClipSet) -> tuple[int, int, int]:
+    """A clip index ``c`` of ``clipset`` and a non-empty frame range ``f0 < f1 <= n_frames``."""
+    c = draw(st.integers(0, clipset.n_clips - 1))
+    n = int(clipset.n_frames[c])
+    f0 = draw(st.integers(0, n - 1))
+    return c, f0, draw(st.integers(f0 + 1, n))
+
+
 # graph
 
 _TINY_CLIPSETS: dict[int, ClipSet] = {}

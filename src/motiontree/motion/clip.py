@@ -243,6 +243,31 @@ class ClipSet:
         )
 
 
+def clip_origin_pose(
+    clipset: ClipSet, clip: int, frame: int, ground_pose: np.ndarray
+) -> np.ndarray:
+    """World pose ``(3,)`` float64 of clip ``clip``'s origin (its frame 0 root) when the root
+    of frame ``frame`` is at world ground pose ``ground_pose (3,)`` (x, z metres, heading
+    radians): the inverse of ``pose_compose(origin, root_track[frame])``.
+
+    ``frame`` may be ``n_frames``, meaning the clip's ``end_pose`` (where a successor starts).
+    Raises ``ValueError`` for a clip index or frame out of range, or a pose that is not three
+    finite numbers.
+    """
+    if not 0 <= clip < clipset.n_clips:
+        raise ValueError(f"clip index {clip} must lie in [0, {clipset.n_clips})")
+    c = clipset.clips[clip]
+    if not 0 <= frame <= c.n_frames:
+        raise ValueError(f"frame {frame} of clip {c.name!r} must lie in [0, {c.n_frames}]")
+    g = np.asarray(ground_pose, dtype=np.float64)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"ground_pose must be three finite numbers, got {g.tolist()}")
+    dx, dz, dh = c.root_track[frame] if frame < c.n_frames else c.end_pose
+    h = g[2] - dh
+    cs, sn = np.cos(h), np.sin(h)
+    return np.array([g[0] - (dx * cs + dz * sn), g[1] - (-dx * sn + dz * cs), h])
+
+
 def _pad(hull: np.ndarray, k: int) -> np.ndarray:
     """Hull vertices padded to ``k`` rows by repeating the first (extremes are unchanged)."""
     out = np.empty((k, 2), dtype=np.float64)

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -47,12 +47,17 @@ __all__ = [
     "benchmark_kernel",
     "boxes_overlap",
     "clip_is_free",
+    "ClipArrays",
+    "WorldArrays",
     "clip_octagons",
+    "clip_range_is_free",
     "clipset_kernel_args",
     "feasible_batch",
     "feasible_batch_kernel",
     "feasible_batch_numpy",
     "frame_aabbs_world",
+    "range_free_numpy",
+    "range_is_free",
     "sample_free_poses",
 ]
 
@@ -71,6 +76,44 @@ class CollisionDefaults:
 
 
 COLLISION_DEFAULTS = CollisionDefaults()
+
+class ClipArrays(NamedTuple):
+    """A clip set's arrays as the kernels read them (``clipset_kernel_args`` builds it).
+
+    - ``frame_offset``: ``(C + 1,)`` int64, clip ``c`` owns frame rows
+      ``frame_offset[c]:frame_offset[c + 1]``.
+    - ``hull``: ``(T, K, 2)`` float64, per-frame hull vertices, clip frame (x, z), metres.
+    - ``y_range``: ``(T, 2)`` float64, per-frame [min y, max y], metres.
+    - ``clip_poly``: ``(C, P, 2)`` float64, clip frame (x, z): any polygon containing every
+      frame hull of the clip (``clip_octagons``, or the exact but larger ``ClipSet.clip_hull``).
+    - ``clip_y``: ``(C, 2)`` float64, [min y, max y] over the clip's frames.
+    - ``margin``: float, metres (``ClipSet.margin_xz``).
+    """
+
+    frame_offset: np.ndarray
+    hull: np.ndarray
+    y_range: np.ndarray
+    clip_poly: np.ndarray
+    clip_y: np.ndarray
+    margin: float
+
+
+class WorldArrays(NamedTuple):
+    """A collision world's arrays as the kernels read them (``CollisionWorld.kernel_args``).
+
+    - ``boxes``: ``(B, 6)`` float64; ``bounds``: ``(4,)`` float64 ``(minx, minz, maxx, maxz)``.
+    - ``grid_origin``: ``(2,)`` float64; ``grid_cell``: float, metres; ``grid_shape``: ``(2,)``
+      int64 ``(nx, nz)``; ``cell_start``: ``(nx nz + 1,)`` int64; ``cell_items``: ``(M,)`` int64.
+    """
+
+    boxes: np.ndarray
+    bounds: np.ndarray
+    grid_origin: np.ndarray
+    grid_cell: float
+    grid_shape: np.ndarray
+    cell_start: np.ndarray
+    cell_items: np.ndarray
+
 
 # A clip's hull comes from rounded frame-hull vertices and its rotation rounds too; growing the
 # whole-clip box by far more than that keeps it a superset of every frame box (a constant, as
@@ -187,9 +230,9 @@ class CollisionWorld:
         np.cumsum(counts, out=start[1:])
         return start, items[order]
 
-    def kernel_args(self) -> tuple[Any, ...]:
-        """``(boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start, cell_items)``."""
-        return (
+    def kernel_args(self) -> WorldArrays:
+        """The world's arrays as one ``WorldArrays`` bundle for the kernels."""
+        return WorldArrays(
             self.boxes,
             self.bounds,
             self.grid_origin,
@@ -243,12 +286,12 @@ def clip_octagons(clip_hull: np.ndarray) -> np.ndarray:
     return out
 
 
-def clipset_kernel_args(clipset: ClipSet) -> tuple[Any, ...]:
-    """Kernel arguments ``(frame_offset, hull, y_range, clip_poly, clip_y, margin)``.
+def clipset_kernel_args(clipset: ClipSet) -> ClipArrays:
+    """The clip set's arrays as one ``ClipArrays`` bundle for the kernels.
 
     ``clip_poly`` is ``clip_octagons(clipset.clip_hull)``; the rest are the clip set's arrays.
     """
-    return (
+    return ClipArrays(
         np.ascontiguousarray(clipset.frame_offset, dtype=np.int64),
         np.ascontiguousarray(clipset.hull, dtype=np.float64),
         np.ascontiguousarray(clipset.y_range, dtype=np.float64),
@@ -266,9 +309,11 @@ def _grid_range(lo: float, hi: float, origin: float, inv_cell: float, n: int) ->
     return int(a), int(b)
 
 
-@njit(cache=True, nogil=True)
-def clip_is_free(
+@njit(cache=True, nogil=True, inline="always")
+def _rows_free(
     c: int,
+    r0: int,
+    r1: int,
     x: float,
     z: float,
     heading: float,
@@ -287,30 +332,9 @@ def clip_is_free(
     cell_items: np.ndarray,
     scratch: np.ndarray,
 ) -> bool:
-    """True iff clip ``c`` placed at ground pose ``(x, z, heading)`` is free in every frame.
-
-    Arguments, in order (``clipset_kernel_args`` + ``CollisionWorld.kernel_args`` give them):
-    - ``c``: int, clip index in ``[0, C)`` (not checked).
-    - ``x, z``: float, metres; ``heading``: float, radians. The pose of the clip's frame 0 root.
-    - ``frame_offset``: ``(C + 1,)`` int64; ``hull``: ``(T, K, 2)`` float64 clip-frame (x, z);
-      ``y_range``: ``(T, 2)`` float64; ``clip_poly``: ``(C, P, 2)`` float64 clip-frame (x, z),
-      any polygon containing every frame hull of the clip (``clip_octagons``, or the raw
-      ``ClipSet.clip_hull``, which is exact but has more vertices);
-      ``clip_y``: ``(C, 2)`` float64; ``margin``: float, metres (``ClipSet.margin_xz``).
-    - ``boxes``: ``(B, 6)`` float64; ``bounds``: ``(4,)`` float64 ``(minx, minz, maxx, maxz)``.
-    - ``grid_origin``: ``(2,)`` float64; ``grid_cell``: float, metres; ``grid_shape``: ``(2,)``
-      int64 ``(nx, nz)``; ``cell_start``: ``(nx nz + 1,)`` int64; ``cell_items``: ``(M,)`` int64.
-    - ``scratch``: ``(1 + 2 B,)`` int64, from ``CollisionWorld.new_scratch``; ``scratch[0]`` is
-      a generation counter, ``scratch[1:1 + B]`` per-box stamps, ``scratch[1 + B:]`` the
-      candidate list. Modified in place; one buffer per thread; never reset it between calls.
-
-    Allocates nothing. Two early exits: the clip's whole-motion box (its rotated ``clip_poly``)
-    gathers the boxes it overlaps from the grid; none and inside the bounds means free at once.
-    Otherwise each frame is tested only against those candidates, a frame whose y range meets
-    none of them is skipped without rotating its hull, and the first colliding frame returns.
-    Frames go last to first: the start pose is usually free (the planner expands from feasible
-    nodes), so a collision, if any, tends to lie near the end and is found sooner.
-    """
+    """True iff frame rows ``[r0, r1)`` (rows of ``hull`` and ``y_range``, all of clip ``c``)
+    are free with the clip's frame 0 root at ``(x, z, heading)``; the broad phase is the whole
+    clip's (a superset of any of its frame ranges). See ``clip_is_free``."""
     cs = math.cos(heading)
     sn = math.sin(heading)
     inf = math.inf
@@ -375,7 +399,7 @@ def clip_is_free(
 
     # Narrow phase, frame by frame.
     cand0 = 1 + nb
-    for f in range(frame_offset[c + 1] - 1, frame_offset[c] - 1, -1):
+    for f in range(r1 - 1, r0 - 1, -1):
         y0 = y_range[f, 0]
         y1 = y_range[f, 1]
         if inside:
@@ -420,6 +444,123 @@ def clip_is_free(
             ):
                 return False
     return True
+
+
+
+
+@njit(cache=True, nogil=True)
+def clip_is_free(
+    c: int,
+    x: float,
+    z: float,
+    heading: float,
+    frame_offset: np.ndarray,
+    hull: np.ndarray,
+    y_range: np.ndarray,
+    clip_poly: np.ndarray,
+    clip_y: np.ndarray,
+    margin: float,
+    boxes: np.ndarray,
+    bounds: np.ndarray,
+    grid_origin: np.ndarray,
+    grid_cell: float,
+    grid_shape: np.ndarray,
+    cell_start: np.ndarray,
+    cell_items: np.ndarray,
+    scratch: np.ndarray,
+) -> bool:
+    """True iff clip ``c`` placed at ground pose ``(x, z, heading)`` is free in every frame.
+
+    Arguments, in order (``clipset_kernel_args`` + ``CollisionWorld.kernel_args`` give them):
+    - ``c``: int, clip index in ``[0, C)`` (not checked).
+    - ``x, z``: float, metres; ``heading``: float, radians. The pose of the clip's frame 0 root.
+    - ``frame_offset``: ``(C + 1,)`` int64; ``hull``: ``(T, K, 2)`` float64 clip-frame (x, z);
+      ``y_range``: ``(T, 2)`` float64; ``clip_poly``: ``(C, P, 2)`` float64 clip-frame (x, z),
+      any polygon containing every frame hull of the clip (``clip_octagons``, or the raw
+      ``ClipSet.clip_hull``, which is exact but has more vertices);
+      ``clip_y``: ``(C, 2)`` float64; ``margin``: float, metres (``ClipSet.margin_xz``).
+    - ``boxes``: ``(B, 6)`` float64; ``bounds``: ``(4,)`` float64 ``(minx, minz, maxx, maxz)``.
+    - ``grid_origin``: ``(2,)`` float64; ``grid_cell``: float, metres; ``grid_shape``: ``(2,)``
+      int64 ``(nx, nz)``; ``cell_start``: ``(nx nz + 1,)`` int64; ``cell_items``: ``(M,)`` int64.
+    - ``scratch``: ``(1 + 2 B,)`` int64, from ``CollisionWorld.new_scratch``; ``scratch[0]`` is
+      a generation counter, ``scratch[1:1 + B]`` per-box stamps, ``scratch[1 + B:]`` the
+      candidate list. Modified in place; one buffer per thread; never reset it between calls.
+
+    Allocates nothing. Two early exits: the clip's whole-motion box (its rotated ``clip_poly``)
+    gathers the boxes it overlaps from the grid; none and inside the bounds means free at once.
+    Otherwise each frame is tested only against those candidates, a frame whose y range meets
+    none of them is skipped without rotating its hull, and the first colliding frame returns.
+    Frames go last to first: the start pose is usually free (the planner expands from feasible
+    nodes), so a collision, if any, tends to lie near the end and is found sooner.
+    """
+    return _rows_free(
+        c,
+        frame_offset[c],
+        frame_offset[c + 1],
+        x,
+        z,
+        heading,
+        frame_offset,
+        hull,
+        y_range,
+        clip_poly,
+        clip_y,
+        margin,
+        boxes,
+        bounds,
+        grid_origin,
+        grid_cell,
+        grid_shape,
+        cell_start,
+        cell_items,
+        scratch,
+    )
+
+
+@njit(cache=True, nogil=True)
+def clip_range_is_free(
+    c: int,
+    f0: int,
+    f1: int,
+    x: float,
+    z: float,
+    heading: float,
+    clips: ClipArrays,
+    world: WorldArrays,
+    scratch: np.ndarray,
+) -> bool:
+    """True iff frames ``[f0, f1)`` of clip ``c`` are free, the clip placed as in
+    ``clip_is_free``: its frame 0 root at ground pose ``(x, z, heading)``.
+
+    ``f0, f1``: int, clip-local frame indices with ``0 <= f0 < f1 <= n_frames`` (not checked;
+    ``range_is_free`` checks). ``clips`` from ``clipset_kernel_args``, ``world`` from
+    ``CollisionWorld.kernel_args``, ``scratch`` as in ``clip_is_free``. The broad phase is the
+    whole clip's, the narrow phase tests exactly the frames asked for, so
+    ``clip_range_is_free(c, 0, F, ...)`` equals ``clip_is_free(c, ...)``. Allocates nothing.
+    """
+    r0 = clips.frame_offset[c]
+    return _rows_free(
+        c,
+        r0 + f0,
+        r0 + f1,
+        x,
+        z,
+        heading,
+        clips.frame_offset,
+        clips.hull,
+        clips.y_range,
+        clips.clip_poly,
+        clips.clip_y,
+        clips.margin,
+        world.boxes,
+        world.bounds,
+        world.grid_origin,
+        world.grid_cell,
+        world.grid_shape,
+        world.cell_start,
+        world.cell_items,
+        scratch,
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -491,6 +632,51 @@ def feasible_batch(
         cl, ps, out, *clipset_kernel_args(clipset), *world.kernel_args(), world.new_scratch()
     )
     return out
+
+
+def _check_range(clipset: ClipSet, clip: int, f0: int, f1: int, pose: np.ndarray) -> np.ndarray:
+    if not 0 <= clip < clipset.n_clips:
+        raise ValueError(f"clip index {clip} must lie in [0, {clipset.n_clips})")
+    n = int(clipset.n_frames[clip])
+    if not 0 <= f0 < f1 <= n:
+        raise ValueError(f"frame range [{f0}, {f1}) of clip {clip} needs 0 <= f0 < f1 <= {n}")
+    ps = np.asarray(pose, dtype=np.float64)
+    if ps.shape != (3,):
+        raise ValueError(f"origin_pose must have shape (3,), got {ps.shape}")
+    if not np.all(np.isfinite(ps)):
+        raise ValueError(f"origin_pose must be finite, got {ps.tolist()}")
+    return ps
+
+
+def range_is_free(
+    world: CollisionWorld,
+    clipset: ClipSet,
+    clip: int,
+    f0: int,
+    f1: int,
+    origin_pose: np.ndarray,
+) -> bool:
+    """Whether frames ``[f0, f1)`` of ``clip`` are free with the clip's origin (its frame 0
+    root) at world ground pose ``origin_pose (3,)`` float64 (x, z metres, heading radians).
+
+    ``clip_origin_pose`` turns the pose of a later frame into that origin. Raises
+    ``ValueError`` for a clip index outside the clip set, a range that is empty or not within
+    ``[0, n_frames]``, or a pose that is not three finite numbers.
+    """
+    ps = _check_range(clipset, int(clip), int(f0), int(f1), origin_pose)
+    return bool(
+        clip_range_is_free(
+            int(clip),
+            int(f0),
+            int(f1),
+            float(ps[0]),
+            float(ps[1]),
+            float(ps[2]),
+            clipset_kernel_args(clipset),
+            world.kernel_args(),
+            world.new_scratch(),
+        )
+    )
 
 
 def _cos_sin(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -583,6 +769,33 @@ def feasible_batch_numpy(
     hit = np.zeros(cl.shape[0], dtype=np.bool_)
     np.logical_or.at(hit, owner, bad)
     return ~hit
+
+
+def range_free_numpy(
+    boxes: np.ndarray,
+    bounds: np.ndarray,
+    clipset: ClipSet,
+    clip: int,
+    f0: int,
+    f1: int,
+    origin_pose: np.ndarray,
+) -> bool:
+    """Brute-force oracle of ``range_is_free``: frames ``[f0, f1)`` against every box, no grid.
+
+    The world is given as ``boxes (B, 6)`` and ``bounds (4,)``; the rest as in
+    ``range_is_free`` (same ``ValueError`` cases).
+    """
+    boxes = _as_boxes(boxes)
+    bounds = _as_bounds(bounds)
+    ps = _check_range(clipset, int(clip), int(f0), int(f1), origin_pose)
+    frames = _frame_boxes(clipset, np.array([int(clip)]), ps[None])[0][f0:f1]
+    out = (
+        (frames[:, 0] >= bounds[0])
+        & (frames[:, 2] >= bounds[1])
+        & (frames[:, 3] <= bounds[2])
+        & (frames[:, 5] <= bounds[3])
+    ).all()
+    return bool(out and not boxes_overlap(frames, boxes).any())
 
 
 @njit(cache=True)
