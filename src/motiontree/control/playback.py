@@ -15,14 +15,20 @@ Glossary:
   repeated once (the successor is not known yet).
 - Root-relative rotation: the root's rotation with the ground heading taken out,
   ``yaw(-heading) * q_root``, so that blending never fights the heading of the ground pose.
-- Blending at a clip change: at the boundary (the new clip's ``tau = 0``) the offset between
-  the pose the old clip ends in (its ``tau = F``) and the new clip's frame 0 (root height,
-  root-relative rotation, every joint's local rotation) is taken; the drawn pose is the new
-  clip plus that offset faded out by a smoothstep over ``blend_frames`` clip frames. Clips
-  whose boundary poses match give a near-zero offset, so blending only hides mismatches. The
-  ground pose needs no blending: the new clip starts where the old one ends. The offset is
-  fixed at the boundary, not at the render frame that noticed it, so the drawn pose depends
-  only on the timeline.
+- Blending at a clip change (inertialization, ``motiontree.motion.inertialize``): at the
+  switch the offset between the pose shown (the old clip plus any offset still decaying, with
+  its velocity) and the new clip's start frame (root height, root-relative rotation, every
+  joint's local rotation, and their rates) is recorded; the drawn pose is the new clip plus
+  that offset decayed to zero by Bollo's quintic over ``blend_frames`` clip frames. Neither the
+  pose nor its velocity jumps, and clips whose boundary poses match give a near-zero offset.
+  At a clip end the switch is the boundary (the old clip at ``tau = F``, the new one at its
+  start frame), not the render frame that noticed it, so the drawn pose depends only on the
+  timeline; a switch before the end (``Playback.start`` while the old clip still plays) is
+  taken at the old clip's current ``tau``. The ground pose needs no blending: the new clip
+  starts where the old one is.
+- Start frame: a clip may start at any of its frames ``s``; ``pose`` is then frame ``s``'s
+  ground pose and the clip's origin (its frame 0 root, what ``pose`` holds afterwards) is
+  placed so that frame ``s`` lands there. The clock then runs from ``tau = s``.
 """
 
 from __future__ import annotations
@@ -33,13 +39,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from motiontree.motion.clip import ClipSet, pose_compose
+from motiontree.motion.clip import ClipSet, clip_origin_pose, pose_compose
+from motiontree.motion.inertialize import Inertializer, angular_velocity
 from motiontree.motion.quat import (
     quat_about_axis,
     quat_conj,
-    quat_identity,
     quat_mul,
     quat_normalize,
+    quat_rotate,
     quat_slerp,
 )
 
@@ -90,12 +97,6 @@ def pose_positions(
     return pos
 
 
-def smoothstep(u: float) -> float:
-    """``3u^2 - 2u^3`` for ``u`` clamped to [0, 1]."""
-    u = min(1.0, max(0.0, u))
-    return u * u * (3.0 - 2.0 * u)
-
-
 class _ClipTables:
     """Per-clip arrays playback reads every frame, precomputed once.
 
@@ -141,14 +142,14 @@ class Playback:
         self.blend_frames = float(blend_frames)
         self.draw_joints = draw_joints
         self._tab = _ClipTables(clipset)
-        n_joints = self._tab.local[0].shape[1]
+        self._n_joints = self._tab.local[0].shape[1]
         self.clip = -1
         self.pose = np.zeros(3, dtype=np.float64)
         self.tau = 0.0
+        self.start_frame = 0
         self.held = False
-        self._off_rot = quat_identity((n_joints,))
-        self._off_y = 0.0
-        self._has_offset = False
+        self._inert = Inertializer.none(self._n_joints)
+        self._switch_tau = 0.0
 
     @property
     def n_frames(self) -> int:
@@ -167,35 +168,40 @@ class Playback:
         tau: float = 0.0,
         blend: bool = True,
         blend_frames: float | None = None,
+        start_frame: int = 0,
     ) -> None:
-        """Play ``clip`` from world ground pose ``pose (3,)``, already ``tau`` frames in.
+        """Play ``clip`` from its frame ``start_frame``, whose ground pose is ``pose (3,)``
+        (world), already ``tau`` frames in.
 
-        With ``blend`` and a clip already on, the joints ease from where the old clip ends into
-        the new clip over ``blend_frames`` clip frames (default: the length set at
-        construction).
+        With ``blend`` and a clip already on, the switch is inertialized over ``blend_frames``
+        clip frames (default: the length set at construction): from the old clip at its end if
+        its clock has reached it, else at its current clock.
         """
-        if blend and self.clip >= 0 and self.blend_frames > 0:
-            end = float(self.n_frames)
-            from_rot, from_y = self._local_pose(self.clip, end, self.tau_offset_at(end))
-            to_rot, to_y = self._local_pose(clip, 0.0, None)
-            self._off_rot = quat_mul(from_rot, quat_conj(to_rot))
-            self._off_y = from_y - to_y
-            self._has_offset = True
-        else:
-            self._has_offset = False
         if blend_frames is not None:
             self.blend_frames = float(blend_frames)
+        s = int(start_frame)
+        if not 0 <= s < int(self.clipset.n_frames[clip]):
+            raise ValueError(
+                f"start frame {s} of clip {self.clipset.names[clip]!r} must lie in "
+                f"[0, {int(self.clipset.n_frames[clip])})"
+            )
+        if blend and self.clip >= 0 and self.blend_frames > 0:
+            src_tau = min(self.tau, float(self.n_frames))
+            src_rot, src_w, src_y, src_vy = self._shown_motion(src_tau)
+            dst_rot, dst_w, dst_y, dst_vy = self._clip_motion(int(clip), float(s))
+            self._inert = Inertializer.transition(
+                src_rot, src_w, dst_rot, dst_w, src_y, src_vy, dst_y, dst_vy,
+                self.blend_frames / self.clipset.fps,
+            )
+        else:
+            self._inert = Inertializer.none(self._n_joints)
+        pose = np.array(pose, dtype=np.float64).reshape(3)
         self.clip = int(clip)
-        self.pose = np.array(pose, dtype=np.float64).reshape(3)
-        self.tau = float(tau)
+        self.pose = pose if s == 0 else clip_origin_pose(self.clipset, self.clip, s, pose)
+        self.start_frame = s
+        self._switch_tau = float(s)
+        self.tau = float(s) + float(tau)
         self.held = False
-
-    def tau_offset_at(self, tau: float) -> float | None:
-        """Blend weight at clip time ``tau`` (None: no offset left in the drawn pose)."""
-        if not self._has_offset:
-            return None
-        w = smoothstep(tau / self.blend_frames) if self.blend_frames > 0 else 1.0
-        return None if w >= 1.0 else w
 
     def advance(self, frames: float) -> float:
         """Move the clock ``frames`` clip frames on; returns how far past the end it went (>= 0
@@ -223,23 +229,68 @@ class Playback:
         a = tau - i
         track = tab.track[c]
         ground = pose_compose(self.pose, track[i] + (track[i + 1] - track[i]) * a)
-        w = self.tau_offset_at(tau)
+        offset = self._offset_at(tau)
         joints = None
         if self.draw_joints:
-            rot, root_y = self._local_pose(c, tau, w)
+            rot, root_y = self._local_pose(c, tau, offset)
             trans = _lerp_frames(tab.trans[c], i, a)
             trans[0] = (ground[0], root_y, ground[1])
             rot[0] = quat_mul(quat_about_axis("Y", ground[2]), rot[0])
             joints = pose_positions(tab.parents, rot, trans)
         else:
             root_y = float(_lerp_frames(tab.root_y[c], i, a))
-            if w is not None:
-                root_y += self._off_y * (1.0 - w)
+            if offset is not None:
+                root_y += offset[1]
         return PoseSample(ground=ground, root_y=float(root_y), frame=i, joints=joints)
 
-    def _local_pose(self, clip: int, tau: float, w: float | None) -> tuple[np.ndarray, float]:
+    def shown_local_pose(self) -> tuple[np.ndarray, float]:
+        """Local rotations ``(J, 4)`` (joint 0 root-relative) and root height (metres) drawn at
+        the current clock, offset included."""
+        tau = min(max(self.tau, 0.0), float(self.n_frames))
+        return self._local_pose(self.clip, tau, self._offset_at(tau))
+
+    def _since_switch_s(self, tau: float) -> float:
+        return (tau - self._switch_tau) / self.clipset.fps
+
+    def _offset_at(self, tau: float) -> tuple[np.ndarray, float] | None:
+        """The inertialization offset at clip time ``tau`` (None: nothing left)."""
+        t = self._since_switch_s(tau)
+        if not self._inert.active(t):
+            return None
+        return self._inert.offset(max(t, 0.0))
+
+    def _clip_motion(
+        self, clip: int, tau: float
+    ) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """Clip ``clip`` at ``tau`` in ``[0, F]``: local rotations ``(J, 4)``, their angular
+        velocities ``(J, 3)`` rad/s, root height (m) and its rate (m/s), no offset. The rates
+        are over the frame interval ``tau`` lies in (the last one at ``tau = F``)."""
+        tab = self._tab
+        n = int(self.clipset.n_frames[clip])
+        i = min(int(math.floor(tau)), n - 1)
+        rot, y = self._local_pose(clip, tau, None)
+        fps = self.clipset.fps
+        w = angular_velocity(tab.local[clip][i], tab.local[clip][i + 1], 1.0 / fps)
+        vy = float(tab.root_y[clip][i + 1] - tab.root_y[clip][i]) * fps
+        return rot, w, y, vy
+
+    def _shown_motion(self, tau: float) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """What is drawn at ``tau`` of the playing clip and how fast it moves: the clip's motion
+        with the offset still decaying (rotation ``q_off * q``, rate ``w_off + R(q_off) w``)."""
+        rot, w, y, vy = self._clip_motion(self.clip, tau)
+        t = self._since_switch_s(tau)
+        if not self._inert.active(t):
+            return rot, w, y, vy
+        t = max(t, 0.0)
+        q_off, y_off = self._inert.offset(t)
+        w_off, vy_off = self._inert.offset_rate(t)
+        return quat_mul(q_off, rot), w_off + quat_rotate(q_off, w), y + y_off, vy + vy_off
+
+    def _local_pose(
+        self, clip: int, tau: float, offset: tuple[np.ndarray, float] | None
+    ) -> tuple[np.ndarray, float]:
         """Local rotations ``(J, 4)`` (root-relative at 0) and root height at ``tau`` in
-        ``[0, F]``, blended with the current offset at weight ``w`` (None: no offset)."""
+        ``[0, F]``, with ``offset`` (joint offsets ``(J, 4)``, height offset) applied."""
         tab = self._tab
         n = int(self.clipset.n_frames[clip])
         tau = min(max(tau, 0.0), float(n))
@@ -253,10 +304,9 @@ class Playback:
         else:
             rot = quat_slerp(frames[i], frames[i + 1], a)
         y = float(_lerp_frames(tab.root_y[clip], i, a))
-        if w is not None:
-            fade = quat_slerp(self._off_rot, quat_identity(self._off_rot.shape[:1]), w)
-            rot = quat_mul(fade, rot)
-            y = y + self._off_y * (1.0 - w)
+        if offset is not None:
+            rot = quat_mul(offset[0], rot)
+            y = y + offset[1]
         return np.array(rot), y
 
 
