@@ -33,7 +33,7 @@ from motiontree.control.cameras import CameraRig
 from motiontree.control.config import CONTROL_DEFAULTS, ControlConfig
 from motiontree.control.playback import Playback
 from motiontree.errors import InputError
-from motiontree.planner import Budget, GrowReport, Selection, SelectStatus
+from motiontree.planner import Budget, GrowReport, InterruptingPlanner, Selection, SelectStatus
 from motiontree.scene.collision import frame_aabbs_world
 
 
@@ -162,6 +162,12 @@ class Controller:
 
         ``command_cam (2,)`` camera space; ``budget`` a ``TestBudget`` or ``Deadline`` for this
         frame's growth; ``dt_s`` seconds since the previous frame (ignored on the first).
+
+        An ``InterruptingPlanner`` is asked ``interrupt(clip, tau, ground pose)`` on every frame
+        but the first while the clip still plays (before the clip-end check); a ``Selection``
+        it returns starts its clip at ``Selection.frame`` now, inertialized over
+        ``config.blend_frames``. Every selection's clip starts at its ``frame``, and the
+        avatar box is always the shown frame's.
         """
         cmd = np.asarray(command_cam, dtype=np.float64).reshape(2)
         pb = self.playback
@@ -182,6 +188,23 @@ class Controller:
         over = -1.0 if first else pb.advance(dt_s * self.clipset.fps)
         if pb.held:
             over = 0.0  # ask again every frame while holding
+        if over < 0.0 and not first and isinstance(self.planner, InterruptingPlanner):
+            # A planner that may leave the clip early is asked once per frame while it plays.
+            sel = self.planner.interrupt(pb.clip, pb.tau, pb.sample().ground)
+            if sel is not None:
+                select_tests += sel.tests
+                selection = sel
+                if sel.status is SelectStatus.FALLBACK:
+                    forced = True
+                    self.forced_stops += 1
+                    events.append("forced_stop")
+                pb.start(sel.clip, sel.pose, 0.0, blend_frames=self.config.blend_frames,
+                         start_frame=sel.frame)
+                self._boxes = frame_aabbs_world(self.clipset, sel.clip, pb.pose)
+                changed = True
+                started.append(sel.clip)
+                events.append("clip_changed")
+                over = pb.tau - pb.n_frames
         while over >= 0.0:
             old = pb.clip
             force = self.clip_path.popleft() if self.clip_path else None
@@ -201,8 +224,9 @@ class Controller:
                 self.forced_stops += 1
                 events.append("forced_stop")
             carry = 0.0 if pb.held else over
-            pb.start(sel.clip, sel.pose, carry, blend_frames=self._edge_blend(old, sel.clip))
-            self._boxes = frame_aabbs_world(self.clipset, sel.clip, sel.pose)
+            pb.start(sel.clip, sel.pose, carry, blend_frames=self._edge_blend(old, sel.clip),
+                     start_frame=sel.frame)
+            self._boxes = frame_aabbs_world(self.clipset, sel.clip, pb.pose)
             changed = True
             started.append(sel.clip)
             events.append("clip_changed")
