@@ -20,8 +20,10 @@ Glossary:
   frame 0 (what the graph would show at the end pose): that row is one candidate, the
   inertialized switch hides the others' mismatch.
 - Obstacle rule (the canned table's): a candidate whose next ``horizon_s`` (frames
-  ``[f, f + H)`` from its start frame ``f``, cut at its clip's end), placed with frame ``f``
-  at the avatar's ground pose, collides is skipped; candidates are tried in cost order, at
+  ``[f, f + H)`` from its start frame ``f``, on through its clip's continuation past the end,
+  as the features run), placed with frame ``f`` at the avatar's ground pose, collides is
+  skipped (and so are its clip's frames within ``same_clip_window`` of it, which would mostly
+  collide as well); candidates are tried in cost order, at
   most ``max_candidates``. At a search where continuing would collide within the horizon the
   best free candidate is taken, margin or not. When no candidate is free the avatar stops: a
   clip that stays put (idle, stay, stop; frame 0, free in all its frames) is put on and the
@@ -164,10 +166,8 @@ class MatchingPlanner:
         cont_cost = float(np.sum((self.db.features[cur] - query) ** 2))
         tests = 0
         cont_free = True
-        if not self.config.blind and i + 1 < n:
-            tests += 1
-            cont_free = self._range_free(clip, i + 1, min(i + 1 + self._horizon, n),
-                                         self._origin)
+        if not self.config.blind:
+            cont_free, tests = self._ahead_free(clip, i + 1, self._origin)
         limit = cont_cost - self.config.switch_margin if cont_free else None
         row, cost, t = self._best_free(query, pose, cur, clip=clip, frame=i, limit=limit)
         tests += t
@@ -239,13 +239,34 @@ class MatchingPlanner:
             if self.config.blind:
                 return int(row), float(cost), tests
             c, f = int(self.db.row_clip[row]), int(self.db.row_frame[row])
-            n = int(self.clipset.n_frames[c])
-            origin = clip_origin_pose(self.clipset, c, f, pose)
-            tests += 1
-            if self._range_free(c, f, min(f + self._horizon, n), origin):
+            free, t = self._ahead_free(c, f, clip_origin_pose(self.clipset, c, f, pose))
+            tests += t
+            if free:
                 return int(row), float(cost), tests
-            allowed[row] = False
+            # Its neighbours in the clip would mostly collide too: try other motions first.
+            w = self.config.same_clip_window
+            n = int(self.clipset.n_frames[c])
+            allowed[self.db.row(c, max(0, f - w)) : self.db.row(c, 0) + min(n, f + w + 1)] = False
         return -1, math.inf, tests
+
+    def _ahead_free(self, clip: int, frame: int, origin: np.ndarray) -> tuple[bool, int]:
+        """Whether the ``horizon`` frames from ``frame`` of ``clip`` (origin at ``origin``) are
+        free, continuing through the clip's continuation at its end as the features do;
+        returns ``(free, tests)``."""
+        left = self._horizon
+        tests = 0
+        c, f, o = clip, frame, np.asarray(origin, dtype=np.float64)
+        while left > 0 and c >= 0:
+            n = int(self.clipset.n_frames[c])
+            if f < n:
+                stop = min(f + left, n)
+                tests += 1
+                if not self._range_free(c, f, stop, o):
+                    return False, tests
+                left -= stop - f
+            o = pose_compose(o, np.asarray(self.clipset.end_pose[c]))
+            c, f = int(self.db.continuation[c]), 0
+        return True, tests
 
     # -- selections ----------------------------------------------------------------------------
 
