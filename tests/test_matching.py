@@ -66,7 +66,8 @@ def test_kernel_and_kdtree_return_the_true_nearest_allowed_row_lowest_index_on_t
     costs = np.where(allowed, np.sum((feats - query) ** 2, axis=1), np.inf)
     if want[0] >= 0:
         assert want[0] == int(np.flatnonzero(costs == costs.min())[0])
-    for got in (search_brute(feats, query, allowed), KDTreeSearch(feats, first_k=2)(query, allowed)):
+    kd = KDTreeSearch(feats, first_k=2)
+    for got in (search_brute(feats, query, allowed), kd(query, allowed)):
         assert int(got[0]) == want[0]
         assert float(got[1]) == want[1]
 
@@ -258,8 +259,8 @@ def test_jumps_start_mid_clip_with_the_shown_frames_box():
             a = rng.uniform(-math.pi, math.pi)
             cmd = np.array([math.cos(a), math.sin(a)])
         st_ = ctrl.step(cmd, TestBudget(0), 1 / 30)
-        if st_.selection is not None and st_.started and st_.selection.status is not SelectStatus.HOLD:
-            sel = st_.selection
+        sel = st_.selection
+        if sel is not None and st_.started and sel.status is not SelectStatus.HOLD:
             origin = clip_origin_pose(cs, sel.clip, sel.frame, sel.pose)
             mid += sel.frame > 0
         want = frame_aabbs_world(cs, st_.clip, origin)[st_.clip_frame]
