@@ -172,7 +172,8 @@ def test_a_jump_mid_clip_keeps_the_drawn_pose_and_its_velocity():
     pb.tau -= eps
     earlier, y_earlier = pb.shown_local_pose()
     pb.tau += eps
-    pb.start(cs.index("walk_right_30"), pb.sample().ground, 0.0, start_frame=7)
+    pb.start(cs.index("walk_right_30"), pb.sample().ground, 0.0, start_frame=7,
+             leave_at=pb.tau)
     at, y_at = pb.shown_local_pose()
     pb.advance(eps)
     after, y_after = pb.shown_local_pose()

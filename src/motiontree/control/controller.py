@@ -199,7 +199,7 @@ class Controller:
                     self.forced_stops += 1
                     events.append("forced_stop")
                 pb.start(sel.clip, sel.pose, 0.0, blend_frames=self.config.blend_frames,
-                         start_frame=sel.frame)
+                         start_frame=sel.frame, leave_at=pb.tau)
                 self._boxes = frame_aabbs_world(self.clipset, sel.clip, pb.pose)
                 changed = True
                 started.append(sel.clip)

@@ -23,8 +23,8 @@ Glossary:
   pose nor its velocity jumps, and clips whose boundary poses match give a near-zero offset.
   At a clip end the switch is the boundary (the old clip at ``tau = F``, the new one at its
   start frame), not the render frame that noticed it, so the drawn pose depends only on the
-  timeline; a switch before the end (``Playback.start`` while the old clip still plays) is
-  taken at the old clip's current ``tau``. The ground pose needs no blending: the new clip
+  timeline; a jump out of a clip before its end (``Playback.start(..., leave_at=tau)``) is
+  taken at the clip time it leaves at. The ground pose needs no blending: the new clip
   starts where the old one is.
 - Start frame: a clip may start at any of its frames ``s``; ``pose`` is then frame ``s``'s
   ground pose and the clip's origin (its frame 0 root, what ``pose`` holds afterwards) is
@@ -169,13 +169,15 @@ class Playback:
         blend: bool = True,
         blend_frames: float | None = None,
         start_frame: int = 0,
+        leave_at: float | None = None,
     ) -> None:
         """Play ``clip`` from its frame ``start_frame``, whose ground pose is ``pose (3,)``
         (world), already ``tau`` frames in.
 
         With ``blend`` and a clip already on, the switch is inertialized over ``blend_frames``
-        clip frames (default: the length set at construction): from the old clip at its end if
-        its clock has reached it, else at its current clock.
+        clip frames (default: the length set at construction), from the old clip at clip time
+        ``leave_at`` (None: its end, the boundary of a clip change; a jump out of a clip
+        passes the clock it leaves at).
         """
         if blend_frames is not None:
             self.blend_frames = float(blend_frames)
@@ -186,7 +188,8 @@ class Playback:
                 f"[0, {int(self.clipset.n_frames[clip])})"
             )
         if blend and self.clip >= 0 and self.blend_frames > 0:
-            src_tau = min(self.tau, float(self.n_frames))
+            end = float(self.n_frames)
+            src_tau = end if leave_at is None else min(max(float(leave_at), 0.0), end)
             src_rot, src_w, src_y, src_vy = self._shown_motion(src_tau)
             dst_rot, dst_w, dst_y, dst_vy = self._clip_motion(int(clip), float(s))
             self._inert = Inertializer.transition(

@@ -48,7 +48,8 @@ from motiontree.graph.posedist import (
 )
 from motiontree.graph.spec import ClipSpec, GraphSpec, Take, TransitionSpec, build_graph
 from motiontree.motion.clip import Clip
-from motiontree.motion.quat import quat_about_axis, quat_conj, quat_identity, quat_mul, quat_slerp
+from motiontree.motion.inertialize import Inertializer, angular_velocity
+from motiontree.motion.quat import quat_about_axis, quat_conj, quat_mul
 from motiontree.motion.skeleton import forward_kinematics
 
 
@@ -471,11 +472,6 @@ def foot_slide(positions: np.ndarray, feet: np.ndarray, contact_y: np.ndarray) -
     return float(np.max(np.sum(step * both, axis=0)))
 
 
-def _smoothstep(u: np.ndarray) -> np.ndarray:
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
-
 def _root_relative(clip: Clip) -> np.ndarray:
     """Local rotations ``(F, J, 4)`` with the root's heading taken out."""
     rot = np.array(clip.rotations, dtype=np.float64)
@@ -494,13 +490,29 @@ def _blend_pose(a: Clip, b: Clip, blend_frames: int) -> tuple[np.ndarray, np.nda
         y_after = 2.0 * ya[-1] - ya[-2]
     else:
         after, y_after = ra[-1], ya[-1]
-    rb = _root_relative(b)[:n]
-    yb = np.asarray(b.translations[:n, 0, 1], dtype=np.float64)
-    off_rot = quat_mul(after, quat_conj(rb[0]))  # (J, 4)
-    off_y = y_after - yb[0]
-    w = _smoothstep(np.arange(n) / blend_frames) if blend_frames > 0 else np.ones(n)
-    fade = quat_slerp(np.broadcast_to(off_rot, rb.shape), quat_identity(rb.shape[:2]), w[:, None])
-    rot = quat_mul(fade, rb)
+    rb_all = _root_relative(b)
+    rb = rb_all[:n]
+    yb_all = np.asarray(b.translations[:, 0, 1], dtype=np.float64)
+    yb = yb_all[:n]
+    # The playback's inertialization (motion.inertialize): rates over a's last frame interval
+    # (to the frame after) and over b's first.
+    fps = float(b.fps)
+    src_w = angular_velocity(ra[-1], after, 1.0 / fps)
+    k1 = 1 if b.n_frames >= 2 else 0
+    dst_w = angular_velocity(rb_all[0], rb_all[k1], 1.0 / fps)
+    ins = (
+        Inertializer.transition(after, src_w, rb[0], dst_w, y_after, (y_after - ya[-1]) * fps,
+                                yb[0], (yb_all[k1] - yb[0]) * fps, blend_frames / fps)
+        if blend_frames > 0 else Inertializer.none(rb.shape[1])
+    )
+    rot = np.empty_like(rb)
+    y = np.empty(n)
+    for k in range(n):
+        if ins.active(k / fps):
+            q_off, y_off = ins.offset(k / fps)
+            rot[k], y[k] = quat_mul(q_off, rb[k]), yb[k] + y_off
+        else:
+            rot[k], y[k] = rb[k], yb[k]
     # b's ground track placed at a's end pose.
     ex, ez, eh = a.end_pose
     tx, tz, th = b.root_track[:n, 0], b.root_track[:n, 1], b.root_track[:n, 2]
@@ -508,7 +520,7 @@ def _blend_pose(a: Clip, b: Clip, blend_frames: int) -> tuple[np.ndarray, np.nda
     gx, gz, gh = ex + tx * c + tz * s, ez - tx * s + tz * c, eh + th
     rot[:, 0] = quat_mul(quat_about_axis("Y", gh), rot[:, 0])
     trans = np.array(b.translations[:n], dtype=np.float64)
-    trans[:, 0, 0], trans[:, 0, 1], trans[:, 0, 2] = gx, yb + off_y * (1.0 - w), gz
+    trans[:, 0, 0], trans[:, 0, 1], trans[:, 0, 2] = gx, y, gz
     return rot, trans
 
 
@@ -518,7 +530,8 @@ def blend_positions(a: Clip, b: Clip, blend_frames: int) -> np.ndarray:
     ``0 .. blend_frames`` with the boundary offset fading out (``control.playback``: ``b``
     starts at ``a``'s end pose; the offset is taken from ``a`` extrapolated one frame past its
     end, to ``b``'s first frame, in root height and in every joint's rotation, the root's
-    relative to its heading; it fades by slerp with weight ``smoothstep(k / blend_frames)``).
+    relative to its heading, with their rates; it decays by ``motion.inertialize``'s quintic
+    over ``blend_frames`` frames).
     """
     return blend_positions_many([(a, b)], blend_frames)[0]
 

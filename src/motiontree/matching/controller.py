@@ -144,7 +144,10 @@ class MatchingPlanner:
         if row >= 0:
             return self._take(int(self.db.row_clip[row]), int(self.db.row_frame[row]), end,
                               SelectStatus.OK, tests)
-        return self._stop(end, tests, hold=True)
+        stop = self._stop(end, tests)
+        if stop is not None:
+            return stop
+        return Selection(self._clip, end, SelectStatus.HOLD, tests + len(self._stops))
 
     def interrupt(self, clip: int, frame: float, pose: np.ndarray) -> Selection | None:
         """Once per frame while a clip plays: a jump when a search finds a better match (see
@@ -176,7 +179,7 @@ class MatchingPlanner:
             return self._take(int(self.db.row_clip[row]), int(self.db.row_frame[row]), pose,
                               SelectStatus.OK, tests)
         if not cont_free:
-            return self._stop(pose, tests, hold=False)
+            return self._stop(pose, tests)
         return None
 
     # -- the search ----------------------------------------------------------------------------
@@ -278,15 +281,13 @@ class MatchingPlanner:
                                                                        frame, pose)
         return Selection(clip, pose.copy(), status, tests, frame)
 
-    def _stop(self, pose: np.ndarray, tests: int, hold: bool) -> Selection | None:
+    def _stop(self, pose: np.ndarray, tests: int) -> Selection | None:
+        """A forced stop at ``pose``: the first stop clip free in all its frames (None: none)."""
         for c in self._stops:
             tests += 1
             if self._range_free(int(c), 0, int(self.clipset.n_frames[c]), pose):
                 return self._take(int(c), 0, pose, SelectStatus.FALLBACK, tests)
-        if not hold:
-            return None
-        end = np.asarray(pose, dtype=np.float64).reshape(3)
-        return Selection(self._clip, end, SelectStatus.HOLD, tests)
+        return None
 
     def _range_free(self, clip: int, f0: int, f1: int, origin: np.ndarray,
                     always: bool = False) -> bool:
