@@ -267,3 +267,45 @@ def test_jumps_start_mid_clip_with_the_shown_frames_box():
         want = frame_aabbs_world(cs, st_.clip, origin)[st_.clip_frame]
         assert np.array_equal(st_.aabb, want)
     assert mid > 0
+
+
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 2.0))
+def test_backends_agree_with_the_oracle_on_the_builtin_database(seed, noise):
+    """Queries near real rows: the kernel and the k-d tree return the oracle's row."""
+    db = database_build(GRAPH)
+    rng = np.random.default_rng(seed)
+    q = db.features[rng.integers(0, db.n_rows)] + rng.normal(scale=noise, size=db.n_features)
+    allowed = rng.random(db.n_rows) < 0.8
+    want = search_brute_numpy(db.features, q, allowed)
+    for got in (search_brute(db.features, q, allowed), KDTreeSearch(db.features)(q, allowed)):
+        assert int(got[0]) == want[0] and math.isclose(float(got[1]), want[1], rel_tol=1e-9)
+
+
+def test_boxed_in_mm_never_walks_into_the_walls_and_blind_mm_does():
+    """Walls 0.8 m around the start on every side and the key held forward: mm only plays
+    what is free for the next 0.5 s (turning, stopping, or a forced stop), so no shown frame
+    touches a wall; mm-blind walks on into the wall ahead."""
+    from types import SimpleNamespace
+
+    from motiontree.control.controller import Controller
+    from motiontree.planner import TestBudget
+
+    x, z, d, t = 10.0, 10.0, 0.8, 0.3
+    boxes = np.array([
+        [x - d - t, 0.0, z - d - t, x + d + t, 2.0, z - d],
+        [x - d - t, 0.0, z + d, x + d + t, 2.0, z + d + t],
+        [x - d - t, 0.0, z - d, x - d, 2.0, z + d],
+        [x + d, 0.0, z - d, x + d + t, 2.0, z + d],
+    ])
+    bounds = np.array([0.0, 0.0, 20.0, 20.0])
+    scene = SimpleNamespace(start=np.array([x, z, 0.0]), cameras=[], boxes=boxes,
+                            bounds=bounds, source="boxed")
+    world = CollisionWorld(boxes, bounds)
+    for make, collides in ((make_mm, False), (make_mm_blind, True)):
+        ctrl = Controller(GRAPH, scene, make(GRAPH, world), FAST)
+        hits = 0
+        for _ in range(240):
+            s = ctrl.step(np.array([0.0, 1.0]), TestBudget(0), 1 / 30)
+            lo, hi = s.aabb[:3], s.aabb[3:]
+            hits += bool(np.any(np.all((lo < boxes[:, 3:]) & (boxes[:, :3] < hi), axis=1)))
+        assert (hits > 0) == collides
