@@ -16,7 +16,8 @@ from motiontree.matching.database import MATCHING_DEFAULTS, MatchingConfig, data
 from motiontree.matching.search import KDTreeSearch, make_search, search_brute
 
 
-def _median_us(fn: Any, queries: np.ndarray, allowed: np.ndarray) -> float:
+def median_us(fn: Any, queries: np.ndarray, allowed: np.ndarray) -> float:
+    """Median wall time (microseconds) of ``fn(query, allowed)`` over ``queries (Q, D)``."""
     fn(queries[0], allowed)  # compile / warm up
     times = np.empty(len(queries))
     for k, q in enumerate(queries):
@@ -53,8 +54,8 @@ def bench_matching(
         "frames": db.n_rows,
         "features": db.n_features,
         "build_s": build_s,
-        "brute_us": _median_us(lambda q, a: search_brute(feats, q, a), queries, allowed),
-        "kdtree_us": _median_us(kd, queries, allowed),
+        "brute_us": median_us(lambda q, a: search_brute(feats, q, a), queries, allowed),
+        "kdtree_us": median_us(kd, queries, allowed),
         "default_backend": default,
-        "default_us": _median_us(make_search(feats, default), queries, allowed),
+        "default_us": median_us(make_search(feats, default), queries, allowed),
     }
