@@ -309,3 +309,39 @@ def test_boxed_in_mm_never_walks_into_the_walls_and_blind_mm_does():
             lo, hi = s.aabb[:3], s.aabb[3:]
             hits += bool(np.any(np.all((lo < boxes[:, 3:]) & (boxes[:, :3] < hi), axis=1)))
         assert (hits > 0) == collides
+
+
+def _reselections(config: MatchingConfig, frames: int = 900) -> int:
+    """Jumps (and clip-end choices) to a row shown within the config's history, on the maze
+    with the autopilot."""
+    from motiontree.control.autopilot import Autopilot
+    from motiontree.control.config import AUTOPILOT_DEFAULTS
+    from motiontree.control.controller import Controller
+    from motiontree.control.input import keys_to_command
+    from motiontree.matching import MatchingPlanner
+    from motiontree.planner import TestBudget
+
+    sc, world = _world("builtin:maze")
+    ctrl = Controller(GRAPH, sc, MatchingPlanner(GRAPH, world, config), FAST)
+    pilot = Autopilot(sc, AUTOPILOT_DEFAULTS, np.random.default_rng(2))
+    last_shown: dict[tuple[int, int], int] = {}
+    bad = 0
+    for k in range(frames):
+        dec = pilot.decide(k / 30, ctrl.ground_pose[:2], ctrl.rig.active_yaw)
+        s = ctrl.step(keys_to_command(dec.keys), TestBudget(0), 1 / 30)
+        sel = s.selection
+        if s.clip_changed and sel is not None and sel.status is SelectStatus.OK:
+            seen = last_shown.get((sel.clip, sel.frame))
+            bad += seen is not None and k - seen <= MATCHING_DEFAULTS.reselect_history_frames
+        elif not s.clip_changed:
+            last_shown[(s.clip, s.clip_frame)] = k
+    return bad
+
+
+def test_rows_shown_in_the_last_two_seconds_are_not_chosen_again():
+    """With the reselect history no selection goes back to a frame shown in the last 60
+    frames; without it the avatar does go back (it loops at a wall corner of the maze)."""
+    from dataclasses import replace
+
+    assert _reselections(MATCHING_DEFAULTS) == 0
+    assert _reselections(replace(MATCHING_DEFAULTS, reselect_history_frames=0)) > 0

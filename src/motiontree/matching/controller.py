@@ -14,7 +14,9 @@ Glossary:
   command changes (its direction turns by more than ``command_change_rad``, or it starts or
   stops); it jumps when the best match costs less than continuing by ``switch_margin``.
   Candidates in the playing clip within ``same_clip_window`` frames of the row shown are not
-  jumps and are skipped.
+  jumps and are skipped, and so are rows shown in the last ``reselect_history_frames`` frames
+  (UE5 Pose Search's pose reselect history: without it the avatar can loop through the same
+  few frames, e.g. the standing start of a walk that a wall then stops each time).
 - Clip end (``select_next``): a forced search over the whole database, no margin (Clavet's and
   Holden's rule at the end of an animation), with the pose features of the continuation's
   frame 0 (what the graph would show at the end pose): that row is one candidate, the
@@ -92,6 +94,9 @@ class MatchingPlanner:
         self._u = np.zeros(2)
         self._u_searched = np.zeros(2)
         self._since_search = 0
+        # Frame count at which each row was last shown (reselect history).
+        self._tick = 0
+        self._shown_at = np.full(self.db.n_rows, -(2**62), dtype=np.int64)
         self.searches = 0
         self.jumps = 0
 
@@ -154,6 +159,9 @@ class MatchingPlanner:
         the module glossary), else ``None``."""
         if self._clip < 0:
             raise RuntimeError("call MatchingPlanner.reset(clip, pose) first")
+        self._tick += 1
+        n_clip = int(self.clipset.n_frames[int(clip)])
+        self._shown_at[self.db.row(int(clip), min(int(math.floor(frame)), n_clip - 1))] = self._tick
         self._since_search += 1
         if self._since_search < self.config.search_interval_frames and not self._command_changed():
             return None
@@ -226,7 +234,7 @@ class MatchingPlanner:
         reach it). Skips ``skip_row`` and rows of ``clip`` within the same-clip window of
         ``frame``. Returns ``(row, cost, tests)``, row -1 when none."""
         allowed = self._allowed
-        allowed[:] = True
+        allowed[:] = self._tick - self._shown_at > self.config.reselect_history_frames
         if skip_row >= 0:
             allowed[skip_row] = False
         if clip >= 0:

@@ -75,6 +75,9 @@ class MatchingConfig:
     # Candidates in the same clip this close (frames) to the frame that plays next are not
     # jumps: they are skipped.
     same_clip_window: int = 6
+    # Rows shown within this many frames (2 s at 30 fps) are not candidates: no loops through
+    # the same few frames (docs/MATCHING.md has the measurements); 0 turns the history off.
+    reselect_history_frames: int = 60
     # Goal speed of the desired trajectory, m/s; None: the ground speed of the fastest clip
     # (a held key asks for full speed).
     speed_mps: float | None = None
