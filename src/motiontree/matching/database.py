@@ -89,8 +89,6 @@ class MatchingConfig:
     max_candidates: int = 48
     # No obstacle rule at all (``mm-blind``).
     blind: bool = False
-    # Clip frames over which a jump is inertialized.
-    blend_frames: float = 6.0
 
     def weights(self) -> np.ndarray:
         """Per-group weights ``(5,)`` in ``FEATURE_GROUPS`` order."""
