@@ -50,7 +50,7 @@ from motiontree.matching.database import (
 from motiontree.matching.search import make_search
 from motiontree.motion.clip import clip_origin_pose, pose_compose
 from motiontree.motion.spring import desired_trajectory
-from motiontree.planner import Budget, GrowReport, Selection, SelectStatus
+from motiontree.planner import Budget, GrowReport, GrowStop, Selection, SelectStatus
 from motiontree.scene.collision import CollisionWorld, clip_range_is_free, clipset_kernel_args
 
 
@@ -127,7 +127,7 @@ class MatchingPlanner:
         self._u = np.asarray(u_world, dtype=np.float64).reshape(2).copy()
 
     def grow(self, budget: Budget) -> GrowReport:  # noqa: ARG002  (no tree to grow)
-        return GrowReport(0, 0, 0.0, 0.0, "empty")
+        return GrowReport(0, 0, 0.0, 0.0, GrowStop.EMPTY)
 
     def select_next(self, force_clip: int | None = None) -> Selection:
         """At the playing clip's end: ``force_clip`` from its frame 0, else a forced search
