@@ -155,21 +155,23 @@ def test_exits_join_matching_poses(graph, segmented):
     assert worst < cfg.exit_threshold_m
 
 
-def test_baked_transition_ends_on_the_target_motion(graph):
-    """The blend has faded out by a transition's last frame: it equals the target's frame."""
+def test_baked_transition_fades_into_the_target_motion(graph):
+    """A baked transition starts at the pose left and its offset falls frame by frame until,
+    where the range ends, the avatar is on the target's own motion (the playback's
+    inertialization, zero with zero rate at the blend's end)."""
     cs = graph.clipset
     a = cs.clips[graph.names.index("walk")]
     c = cs.clips[graph.names.index("walk_left_30")]
     t = baked_transition(a, 12, c, 10, 18, "t")
     plain = segment_clip(c, 10, 18, "p")
-    np.testing.assert_allclose(t.positions[-1], plain.positions[-1], atol=1e-6)
     np.testing.assert_allclose(t.end_pose, plain.end_pose, atol=1e-6)
+    gap = np.linalg.norm(t.positions - plain.positions, axis=-1).mean(axis=-1)  # (8,)
+    assert gap[0] > 1e-3  # the two poses differ
+    assert np.all(np.diff(gap) <= 1e-6)
+    assert gap[-1] < 0.05 * gap[0]
     _, y_a = root_relative(a)
     _, y_t = root_relative(t)
-    _, y_c = root_relative(c)
-    # The first frame keeps most of the offset: its root height is near the source's.
-    assert abs(y_c[10] - y_a[12]) > 1e-3
-    assert abs(y_t[0] - y_a[12]) <= 0.3 * abs(y_c[10] - y_a[12])
+    assert abs(y_t[0] - y_a[12]) < 1e-9  # frame 0 is the source's pose
 
 
 def test_segment_config_that_cannot_cut_is_refused(graph):
@@ -197,6 +199,33 @@ def test_a_graph_built_from_takes_segments_into_a_playable_graph(shared_data):
         target = source.clipset.clips[seg.source_clip[i]]
         f0, f1 = int(seg.first_frame[i]), int(seg.stop_frame[i])
         plain = segment_clip(target, f0, f1, "p", margins=None)
-        # The blended first frame's root may turn a hair differently from the target's, which
-        # turns the whole segment by as much: a tenth of a millimetre at the body's reach.
-        np.testing.assert_allclose(cs.clips[i].positions[-1], plain.positions[-1], atol=1e-4)
+        # The offset is gone one frame after the range; in its last frame at most a few
+        # millimetres are left, and the root may turn a hair off the target's.
+        gap = np.linalg.norm(cs.clips[i].positions[-1] - plain.positions[-1], axis=-1).mean()
+        assert gap < 5e-3
+
+
+def test_the_avatar_shows_the_frames_the_collision_test_checks(segmented):
+    """Driving the frame loop on a segmented graph, every drawn pose is a frame of the segment
+    playing, placed where the planner placed it: no blend is added at run time, so the boxes
+    the planner tested are the boxes of what is shown."""
+    from motiontree.control import Controller
+    from motiontree.motion.clip import to_world
+    from motiontree.planner import Planner, TestBudget
+    from motiontree.scene import load_scene
+    from motiontree.scene.collision import CollisionWorld
+
+    scene = load_scene("builtin:open")
+    g = segmented.graph
+    planner = Planner(g, CollisionWorld(scene.boxes, scene.bounds))
+    ctrl = Controller(g, scene, planner)
+    cs = g.clipset
+    changes = 0
+    for k in range(150):
+        cmd = np.array([1.0, 0.0]) if k < 60 else np.array([0.0, 1.0])
+        st = ctrl.step(cmd, TestBudget(200), 1.0 / 30.0)
+        changes += int(st.clip_changed)
+        pb = ctrl.playback
+        want = to_world(cs.clips[st.clip].positions[st.clip_frame].astype(np.float64), pb.pose)
+        np.testing.assert_allclose(st.joints, want, atol=1e-5)
+    assert changes >= 20  # it went through many segments, exits and clip ends included

@@ -56,6 +56,9 @@ class MotionGraph:
     blend_frames: np.ndarray | None = None  # (E,) int64, or None for no blending
     name: str = ""
     source: str = ""  # where the graph came from: a spec path or "builtin:NAME"
+    # The blend of every edge is already in the target clip's frames (a segmented graph's baked
+    # transitions): playback starts an edge's target without blending on top.
+    baked: bool = False
     pred_offset: np.ndarray = field(init=False, repr=False)  # (C + 1,) int64
     pred: np.ndarray = field(init=False, repr=False)  # (E,) int64, sorted per clip
 
@@ -89,6 +92,7 @@ class MotionGraph:
         blend_frames: Sequence[int] | np.ndarray | None = None,
         name: str = "",
         source: str = "",
+        baked: bool = False,
     ) -> MotionGraph:
         """A graph from ``(source, target)`` clip index pairs ``(E, 2)``.
 
@@ -117,6 +121,7 @@ class MotionGraph:
             blend_frames=blend,
             name=name,
             source=source,
+            baked=baked,
         )
 
     @property
@@ -204,7 +209,8 @@ class MotionGraph:
         )
         blend = None if self.blend_frames is None else self.blend_frames[mask]
         return MotionGraph.from_edges(
-            clipset, new_index[e[mask]], blend, name=self.name, source=self.source
+            clipset, new_index[e[mask]], blend, name=self.name, source=self.source,
+            baked=self.baked,
         )
 
     def to_dot(self) -> str:

@@ -47,7 +47,6 @@ class SegmentConfig:
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
     max_exits: int = 6  # exits kept per decision point, best first, one per target clip
-    exact_m: float = 1e-6  # clip-end edges closer than this need no baked blend
 
 
 SEGMENT_DEFAULTS = SegmentConfig()
@@ -261,6 +260,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         arr,
         name=f"{graph.name or 'graph'} in segments",
         source=f"{graph.source or graph.name}",
+        baked=True,
     )
     edge_info = {
         (int(i), int(j)): (kinds[int(o)], costs[int(o)])

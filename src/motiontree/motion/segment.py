@@ -9,31 +9,26 @@ Glossary:
   clip's length) seen from frame ``f0``.
 - Root-relative rotation: joint 0's rotation with the ground heading taken out,
   ``yaw(-heading) * q_root``; blending offsets never fight the heading of the ground pose.
-- A baked transition: the frames of a target range with a pose offset added that starts at
-  the pose the avatar is leaving (root height, root-relative and local joint rotations) and
-  fades to nothing by the range's last frame. The result is a clip whose frames are exactly
-  what the avatar shows, so the collision test checks the blend itself.
+- A baked transition: the frames of a target range with the offset of the switch added, the
+  one playback hides every clip change with (``motion.inertialize``: the offset between the
+  pose the avatar is leaving and the target's, in root height, root-relative and local joint
+  rotations and their rates, decayed by Bollo's quintic), decayed to nothing by the end of the
+  range. The result is a clip whose frames are exactly what the avatar shows, so the collision
+  test checks the blend itself.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from motiontree.motion.clip import BodyMargins, Clip, clip_from_motion, pose_compose
-from motiontree.motion.quat import (
-    quat_about_axis,
-    quat_conj,
-    quat_identity,
-    quat_mul,
-    quat_slerp,
-    quat_yaw,
-)
+from motiontree.motion.inertialize import Inertializer, angular_velocity
+from motiontree.motion.quat import quat_about_axis, quat_mul, quat_yaw
 from motiontree.motion.skeleton import Motion
 
 __all__ = [
-    "BlendCurve",
     "baked_transition",
     "clip_frame_after",
     "pose_inverse",
@@ -41,16 +36,6 @@ __all__ = [
     "root_relative",
     "segment_clip",
 ]
-
-#: Weight of the target motion at a frame of a baked transition: ``curve(u)`` for ``u`` in
-#: ``(0, 1]``, 0 meaning all offset, 1 none; it must reach 1 at ``u = 1``.
-BlendCurve = Callable[[np.ndarray], np.ndarray]
-
-
-def _smooth(u: np.ndarray) -> np.ndarray:
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
 
 def pose_inverse(pose: np.ndarray) -> np.ndarray:
     """Ground pose ``(3,)`` ``q`` with ``pose_compose(pose, q)`` the origin facing +Z."""
@@ -174,17 +159,17 @@ def baked_transition(
     name: str,
     tags: Sequence[str] | None = None,
     margins: BodyMargins | None = None,
-    curve: BlendCurve = _smooth,
 ) -> Clip:
     """Frames ``[f0, f1)`` of ``target`` entered from ``source``'s frame ``source_frame``.
 
-    The avatar shows ``source`` at ``source_frame`` (``source.n_frames`` means the frame after
+    The avatar shows ``source`` up to ``source_frame`` (``source.n_frames`` means the frame after
     its last) and goes on with ``target`` from ``f0``. Frame ``k`` of the result is target frame
-    ``f0 + k`` plus the offset between the two poses (root height; root-relative rotation of
-    joint 0; local rotations of the others) scaled by ``1 - curve((k + 1) / (f1 - f0))``: close
-    to the source pose at first, exactly the target's by the last frame. The ground track is
-    the target's (the avatar starts where the source left it, as every transition does).
-    Same frame conventions and errors as ``segment_clip``.
+    ``f0 + k`` plus the inertialization offset of that switch ``k / fps`` seconds after it,
+    decayed over the range's ``(f1 - f0) / fps`` seconds: frame 0 is the source's pose at
+    ``source_frame``, moving as the source moved into it, and the offset is zero, with zero
+    rate, where the range ends. The ground track is the target's (the avatar starts where the
+    source left it, as every transition does). Same frame conventions and errors as
+    ``segment_clip``.
     """
     if not 0 <= source_frame <= source.n_frames:
         raise ValueError(
@@ -196,26 +181,31 @@ def baked_transition(
         )
     if source.joint_names != target.joint_names:
         raise ValueError(f"clips {source.name!r} and {target.name!r} have different skeletons")
+    dt = 1.0 / target.fps
     src_rot, src_y = root_relative(source)
     tgt_rot, tgt_y = root_relative(target)
-    off_rot = quat_mul(src_rot[source_frame], quat_conj(tgt_rot[f0]))  # (J, 4)
-    off_y = float(src_y[source_frame] - tgt_y[f0])
+    # Rates as the avatar arrives at the source frame, and as the target leaves its start.
+    a0, a1 = (source_frame - 1, source_frame) if source_frame > 0 else (0, 1)
+    inert = Inertializer.transition(
+        src_rot[source_frame], angular_velocity(src_rot[a0], src_rot[a1], dt),
+        tgt_rot[f0], angular_velocity(tgt_rot[f0], tgt_rot[f0 + 1], dt),
+        float(src_y[source_frame]), float(src_y[a1] - src_y[a0]) / dt,
+        float(tgt_y[f0]), float(tgt_y[f0 + 1] - tgt_y[f0]) / dt,
+        (f1 - f0) * dt,
+    )
     n = f1 - f0
-    w = curve(np.arange(1, n + 1, dtype=np.float64) / n)  # (n,)
     rot, trans = _frames_with_after(target)
     rot = rot[f0 : f1 + 1].copy()
     trans = trans[f0 : f1 + 1].copy()
     heading = np.append(target.root_track[:, 2], target.end_pose[2])[f0:f1] - _heading_offset(
         target
     )
-    ident = quat_identity(off_rot.shape[:1])
     for k in range(n):
-        fade = quat_slerp(off_rot, ident, float(w[k]))
-        local = tgt_rot[f0 + k].copy()
-        local = quat_mul(fade, local)
+        q_off, y_off = inert.offset(k * dt)
+        local = quat_mul(q_off, tgt_rot[f0 + k])
         local[0] = quat_mul(quat_about_axis("Y", heading[k]), local[0])
         rot[k] = local
-        trans[k, 0, 1] = tgt_y[f0 + k] + off_y * (1.0 - float(w[k]))
+        trans[k, 0, 1] = tgt_y[f0 + k] + y_off
     return _as_clip(
         target,
         rot,
