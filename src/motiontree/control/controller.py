@@ -154,15 +154,16 @@ class Controller:
     def _edge_blend(self, old: int, new: int) -> float:
         """Blend length in clip frames for the transition ``old -> new`` (0 for an edge of a
         graph whose clips hold their blends: what the collision test saw is what is shown)."""
+        bf = getattr(self.graph, "blend_frames", None)
+        baked = getattr(self.graph, "baked", False)
+        if bf is None and not baked:
+            return self.config.blend_frames
         succ = self.graph.successors(old)
         k = np.flatnonzero(succ == new)
         if len(k) == 0:
             return self.config.blend_frames
-        if self.graph.baked:
-            return 0.0
-        bf = self.graph.blend_frames
-        if bf is None:
-            return self.config.blend_frames
+        if baked or bf is None:
+            return 0.0 if baked else self.config.blend_frames
         edge = int(self.graph.succ_offset[old] + k[0])
         return float(max(int(bf[edge]), self.config.blend_frames))
 
