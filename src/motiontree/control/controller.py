@@ -163,7 +163,7 @@ class Controller:
         if len(k) == 0:
             return self.config.blend_frames
         if baked or bf is None:
-            return 0.0 if baked else self.config.blend_frames
+            return 0.0
         edge = int(self.graph.succ_offset[old] + k[0])
         return float(max(int(bf[edge]), self.config.blend_frames))
 
