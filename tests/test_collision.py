@@ -287,30 +287,11 @@ def test_boxes_overlap_is_strict_and_symmetric():
 
 
 @njit(cache=True)
-def _count_free_in_njit(clips, poses, args, world_args, scratch):
-    (frame_offset, hull, y_range, clip_poly, clip_y, margin) = args
-    (boxes, bounds, origin, cell, shape, cell_start, cell_items) = world_args
+def _count_free_in_njit(clips, poses, clip_arrays, world_arrays, scratch):
     n = 0
     for i in range(clips.shape[0]):
         if clip_is_free(
-            clips[i],
-            poses[i, 0],
-            poses[i, 1],
-            poses[i, 2],
-            frame_offset,
-            hull,
-            y_range,
-            clip_poly,
-            clip_y,
-            margin,
-            boxes,
-            bounds,
-            origin,
-            cell,
-            shape,
-            cell_start,
-            cell_items,
-            scratch,
+            clips[i], poses[i, 0], poses[i, 1], poses[i, 2], clip_arrays, world_arrays, scratch
         ):
             n += 1
     return n

@@ -20,6 +20,7 @@ from motiontree.planner import (
     SelectStatus,
     TestBudget,
 )
+from motiontree.planner import kernels as K
 from motiontree.scene.collision import CollisionWorld, feasible_batch_numpy
 from strategies import obstacle_boxes, toy_graph, toy_graphs
 
@@ -53,6 +54,15 @@ def check_tree(planner: Planner, graph, world: CollisionWorld) -> None:
     np.testing.assert_allclose(snap.end, ends, atol=1e-3)
     assert snap.depth[0] == 0 and snap.parent[0] == -1
     assert snap.depth.max() <= planner.config.max_depth
+
+
+def test_parameter_layouts_name_every_slot_once() -> None:
+    """The ``fpar`` and ``meta`` index lists cover their arrays with no gap and no slot twice,
+    and the planner allocates exactly that many."""
+    assert sorted(K.FPAR_LAYOUT) == list(range(K.N_FPAR))
+    assert sorted(K.META_LAYOUT) == list(range(K.N_META))
+    p = Planner(toy_graph(), open_world(), PlannerConfig(max_nodes=10))
+    assert p.fpar.shape == (K.N_FPAR,) and p.meta.shape == (K.N_META,)
 
 
 def test_bytes_per_node_within_target() -> None:

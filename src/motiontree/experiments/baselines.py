@@ -325,7 +325,7 @@ class CannedPlanner:
     def is_free(self, clip: int, pose: np.ndarray) -> bool:
         """Whether ``clip`` played from world ``pose (3,)`` is collision-free."""
         return bool(clip_is_free(int(clip), float(pose[0]), float(pose[1]), float(pose[2]),
-                                 *self._clip_args, *self._world_args, self._scratch))
+                                 self._clip_args, self._world_args, self._scratch))
 
     def _fallback_clips(self) -> np.ndarray:
         """Clips a forced stop puts on: idle ones first, then any that stay, then stops (the

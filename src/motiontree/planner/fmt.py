@@ -146,8 +146,8 @@ class Planner:
         self._a = {
             name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()
         }
-        self.meta = np.zeros(8, dtype=np.int64)
-        self.fpar = np.zeros(19, dtype=np.float64)
+        self.meta = np.zeros(K.N_META, dtype=np.int64)
+        self.fpar = np.zeros(K.N_FPAR, dtype=np.float64)
         c = self.config
         self.fpar[K.P_LO], self.fpar[K.P_HI], self.fpar[K.P_POW] = c.g_lo, c.g_hi, c.g_power
         self.fpar[K.P_STAY_SCALE] = c.stay_scale_m
@@ -173,11 +173,13 @@ class Planner:
         self._cell_p = np.ascontiguousarray(cell_p)
         self._trans_p = np.ascontiguousarray(trans_p)
         self._counts = np.zeros(2, dtype=np.int64)
-        # The kernels' argument tuples (see the kernels module glossary).
-        self._tree = (self.meta, *self._a.values())
-        self._prio = (self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur)
-        self._graph = (self._succ_offset, self._succ, self._end_pose)
-        self._coll = (*self._clip_args, *self._world_args, self._scratch)
+        # The kernels' argument bundles (see the kernels module glossary).
+        self._tree = K.TreeArrays(meta=self.meta, **self._a)
+        self._prio = K.PrioArrays(
+            self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur
+        )
+        self._graph = K.GraphArrays(self._succ_offset, self._succ, self._end_pose)
+        self._coll = K.CollisionArrays(self._clip_args, self._world_args, self._scratch)
         # Where the refresh of all priorities (types 1, 4) stands: [cursor, nodes visited].
         self._walk = np.array([K.WALK_DONE, 0], dtype=np.int64)
         self._rate_visits_per_s = 5e6  # first guess; measured as refreshes run
@@ -397,7 +399,8 @@ class Planner:
     def is_free(self, clip: int, pose: np.ndarray) -> bool:
         """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test)."""
         x, z, h = (float(v) for v in pose[:3])
-        return bool(clip_is_free(int(clip), x, z, h, *self._coll))
+        coll = self._coll
+        return bool(clip_is_free(int(clip), x, z, h, coll.clips, coll.world, coll.scratch))
 
     # -- internals -----------------------------------------------------------------------
 

@@ -17,23 +17,26 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   Entries are deleted lazily: one is stale when its node is dead, expanded, or its key no
   longer equals the node's key.
 - ``defer (N,) int32``: leaves at the depth cut-off, re-queued when re-rooting lifts them.
-- ``meta (8,) int64``: see the ``M_*`` indices. ``fpar (19,) float64``: see ``P_*``.
+- ``meta (N_META,) int64``: see the ``M_*`` indices. ``fpar (N_FPAR,) float64``: see ``P_*``
+  (``FPAR_LAYOUT`` lists them in order).
 
-The public kernels take four tuples so that argument lists stay short:
-``tree = (meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode,
-defer)``, ``prio = (fpar, stat_shape, cell_p, trans_p, clip_dur)``, ``graph = (succ_offset,
-succ, end_pose)`` and ``coll`` = the collision kernel's arguments after the pose
-(``clipset_kernel_args + CollisionWorld.kernel_args + (scratch,)``).
+The public kernels take four named bundles (NamedTuples numba compiles field access of, so
+argument lists stay short and fields are read by name, never by position): ``TreeArrays``
+(the node arrays, heap and cut-off queue), ``PrioArrays`` (what a node's priority is made
+of), ``GraphArrays`` (successor lists and clip end poses) and ``CollisionArrays`` (the
+collision query's ``ClipArrays``, ``WorldArrays`` and scratch buffer).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from motiontree.scene.collision import clip_is_free
+from motiontree.planner.strategies import BASE_DEPTH, BASE_HYBRID, BASE_STATISTICS
+from motiontree.scene.collision import ClipArrays, WorldArrays, clip_is_free
 
 ALIVE = np.uint8(1)
 EXPANDED = np.uint8(2)
@@ -48,15 +51,17 @@ M_HWM = 4  # slots [0, hwm) have been used at least once
 M_DEFER = 5  # entries in defer
 M_STRATEGY = 6  # BASE_* code of the strategy
 M_MAXDEPTH = 7
+META_LAYOUT = (M_ROOT, M_HEAP, M_FREE, M_ALIVE, M_HWM, M_DEFER, M_STRATEGY, M_MAXDEPTH)
+N_META = len(META_LAYOUT)
 
 # fpar indices
-P_UX = 0
+P_UX = 0  # the command (world x, z); its length does not matter
 P_UZ = 1
 P_STAY = 2  # 1.0 when the command is zero
-P_LO = 3
+P_LO = 3  # g_lo, g_hi, g_power of PlannerConfig
 P_HI = 4
 P_POW = 5
-P_STAY_SCALE = 6
+P_STAY_SCALE = 6  # metres
 P_HYBRID_W = 7
 P_ROOT_SX = 8  # root start x, z
 P_ROOT_SZ = 9
@@ -67,13 +72,80 @@ P_STAT_OX = 13  # statistics grid origin and cell
 P_STAT_OZ = 14
 P_STAT_CELL = 15
 P_PROGRESS_W = 16  # weight of a clip's own progress along the command
-P_SELECT_BEST = 18  # 1.0: score a branch by its best node per depth, 0.0: by all nodes
 P_PROGRESS_REF = 17  # speed along the command that counts as full progress, m/s
+P_SELECT_BEST = 18  # 1.0: score a branch by its best node per depth, 0.0: by all nodes
+FPAR_LAYOUT = (
+    P_UX,
+    P_UZ,
+    P_STAY,
+    P_LO,
+    P_HI,
+    P_POW,
+    P_STAY_SCALE,
+    P_HYBRID_W,
+    P_ROOT_SX,
+    P_ROOT_SZ,
+    P_ROOT_EX,
+    P_ROOT_EZ,
+    P_DEPTH_W,
+    P_STAT_OX,
+    P_STAT_OZ,
+    P_STAT_CELL,
+    P_PROGRESS_W,
+    P_PROGRESS_REF,
+    P_SELECT_BEST,
+)
+N_FPAR = len(FPAR_LAYOUT)
 
 # grow() stop reasons
 R_BUDGET = 0
 R_EMPTY = 1  # nothing left to expand (all leaves at the cut-off or dead ends)
 R_FULL = 2  # capacity reached
+
+
+class TreeArrays(NamedTuple):
+    """The tree's storage (``N`` = capacity; see the module glossary for each field)."""
+
+    meta: np.ndarray  # (N_META,) int64
+    clip: np.ndarray  # (N,) int32
+    parent: np.ndarray  # (N,) int32
+    child: np.ndarray  # (N,) int32
+    sib: np.ndarray  # (N,) int32
+    depth: np.ndarray  # (N,) int32
+    flags: np.ndarray  # (N,) uint8
+    pose: np.ndarray  # (N, 3) float32, metres and radians
+    end: np.ndarray  # (N, 2) float32, metres
+    base: np.ndarray  # (N,) float32
+    logp: np.ndarray  # (N,) float32
+    hkey: np.ndarray  # (N,) float32
+    hnode: np.ndarray  # (N,) int32
+    defer: np.ndarray  # (N,) int32
+
+
+class PrioArrays(NamedTuple):
+    """What a node's base priority is made of."""
+
+    fpar: np.ndarray  # (N_FPAR,) float64, see P_*
+    stat_shape: np.ndarray  # (2,) int64 statistics grid (nx, nz)
+    cell_p: np.ndarray  # (nx nz, C) float32 P(clip | cell)
+    trans_p: np.ndarray  # (C, C) float32 P(clip | previous clip)
+    clip_dur: np.ndarray  # (C,) float64 seconds
+
+
+class GraphArrays(NamedTuple):
+    """The motion graph as the kernels read it."""
+
+    succ_offset: np.ndarray  # (C + 1,) int64
+    succ: np.ndarray  # (E,) int64 successor clips, clip c's at succ_offset[c]:succ_offset[c + 1]
+    end_pose: np.ndarray  # (C, 3) float64 (dx, dz, dheading) in the clip frame
+
+
+class CollisionArrays(NamedTuple):
+    """The collision query's arguments after the pose (see ``clip_is_free``)."""
+
+    clips: ClipArrays
+    world: WorldArrays
+    scratch: np.ndarray  # (1 + 2 B,) int64
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -129,13 +201,16 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
 def node_base(
     k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
 ) -> float:
-    # The last five arguments are the ``prio`` tuple.
-    """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes)."""
+    """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes).
+
+    The arrays are the ``TreeArrays`` and ``PrioArrays`` fields of those names: helpers on the
+    hot path take arrays, not bundles, since every field read from a bundle is a reference
+    count taken and dropped (about a sixth of the growth rate when done per node)."""
     s = meta[M_STRATEGY]
-    if s == 2:
+    if s == BASE_STATISTICS:
         return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
     cm = _cmd_base(k, clip, pose, end, clip_dur, fpar)
-    if s == 3:
+    if s == BASE_HYBRID:
         w = fpar[P_HYBRID_W]
         return w * cm + (1.0 - w) * _stat_base(
             k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p
@@ -145,7 +220,8 @@ def node_base(
 
 @njit(cache=True, nogil=True, inline="always")
 def node_key(k, meta, depth, logp) -> float:
-    if meta[M_STRATEGY] == 0:
+    """Heap key of node ``k``: minus its depth for breadth-first, else its log path priority."""
+    if meta[M_STRATEGY] == BASE_DEPTH:
         return -float(depth[k])
     return float(logp[k])
 
@@ -237,6 +313,7 @@ def _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer) -> None:
 
 @njit(cache=True, nogil=True)
 def alloc_node(meta, sib) -> int:
+    """A free slot (from the free list, else the next never-used one); counts it alive."""
     k = meta[M_FREE]
     if k >= 0:
         meta[M_FREE] = sib[k]
@@ -292,13 +369,35 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     """Test every successor of ``leaf``'s clip at the pose where it ends; feasible ones become
     its children (in successor order) and are queued. Returns ``(tests, nodes added)``.
 
-    ``tree``, ``prio``, ``graph`` and ``coll`` are the tuples ``fmt.Planner`` builds (see the
-    module glossary); ``coll`` is the collision kernel's arguments after the pose.
+    ``tree``, ``prio``, ``graph`` and ``coll`` are the bundles ``fmt.Planner`` builds (see the
+    module glossary).
     """
-    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
-    succ_offset, succ, end_pose = graph
-    # Unpacked once: passing the tuple on with * at every test costs a third of the speed.
-    fo, hull, yr, poly, cy, margin, boxes, bounds, go, gc, gs, cst, citems, scratch = coll
+    # Fields read once, by name: a bundle field read per node or per test costs speed.
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    depth = tree.depth
+    flags = tree.flags
+    pose = tree.pose
+    end = tree.end
+    base = tree.base
+    logp = tree.logp
+    hkey = tree.hkey
+    hnode = tree.hnode
+    defer = tree.defer
+    fpar = prio.fpar
+    stat_shape = prio.stat_shape
+    cell_p = prio.cell_p
+    trans_p = prio.trans_p
+    clip_dur = prio.clip_dur
+    succ_offset = graph.succ_offset
+    succ = graph.succ
+    end_pose = graph.end_pose
+    clip_arrays = coll.clips
+    world_arrays = coll.world
+    scratch = coll.scratch
     c = clip[leaf]
     h0 = float(pose[leaf, 2])
     cs = math.cos(h0)
@@ -317,26 +416,7 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     for e in range(succ_offset[c + 1] - 1, succ_offset[c] - 1, -1):
         s = succ[e]
         tests += 1
-        if not clip_is_free(
-            s,
-            px,
-            pz,
-            ph,
-            fo,
-            hull,
-            yr,
-            poly,
-            cy,
-            margin,
-            boxes,
-            bounds,
-            go,
-            gc,
-            gs,
-            cst,
-            citems,
-            scratch,
-        ):
+        if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
             continue
         k = alloc_node(meta, sib)
         clip[k] = s
@@ -353,7 +433,9 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
         ez = end_pose[s, 1]
         end[k, 0] = px + ex * cs2 + ez * sn2
         end[k, 1] = pz - ex * sn2 + ez * cs2
-        b = node_base(k, meta, clip, parent, pose, end, *prio)
+        b = node_base(
+            k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+        )
         base[k] = b
         logp[k] = logp[leaf] + math.log(b)
         _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
@@ -371,8 +453,15 @@ def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
     Adds the tests done and nodes added to ``counts[0]`` and ``counts[1]``; returns the stop
     reason (R_BUDGET, R_EMPTY or R_FULL).
     """
-    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
-    succ_offset = graph[0]
+    meta = tree.meta
+    clip = tree.clip
+    depth = tree.depth
+    flags = tree.flags
+    logp = tree.logp
+    hkey = tree.hkey
+    hnode = tree.hnode
+    defer = tree.defer
+    succ_offset = graph.succ_offset
     cap = clip.shape[0]
     tests = 0
     pops = 0
@@ -425,7 +514,25 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
     wait until this returns True. A wall-clock budget can thus spread the refresh of a large
     tree over several chunks, or frames, without overrunning.
     """
-    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    depth = tree.depth
+    flags = tree.flags
+    pose = tree.pose
+    end = tree.end
+    base = tree.base
+    logp = tree.logp
+    hkey = tree.hkey
+    hnode = tree.hnode
+    defer = tree.defer
+    fpar = prio.fpar
+    stat_shape = prio.stat_shape
+    cell_p = prio.cell_p
+    trans_p = prio.trans_p
+    clip_dur = prio.clip_dur
     r = meta[M_ROOT]
     n = walk[0]
     if n == WALK_DONE:
@@ -439,7 +546,9 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
     visits = 0
     while n >= 0 and visits < max_visits:
         if n != r:
-            b = node_base(n, meta, clip, parent, pose, end, *prio)
+            b = node_base(
+                n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+            )
             base[n] = b
             logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED
@@ -469,9 +578,15 @@ def command_priorities(tree, prio, out_p, out_order) -> int:
     """Path priorities under command matching with the current command, for display and
     selection whatever the strategy. Fills ``out_p[k]`` for every alive node and lists the
     nodes in pre-order in ``out_order``; returns how many."""
-    meta, clip, parent, child, sib = tree[0], tree[1], tree[2], tree[3], tree[4]
-    pose, end = tree[7], tree[8]
-    fpar, clip_dur = prio[0], prio[4]
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    pose = tree.pose
+    end = tree.end
+    fpar = prio.fpar
+    clip_dur = prio.clip_dur
     r = meta[M_ROOT]
     out_p[r] = 1.0
     m = 0
@@ -492,8 +607,17 @@ def branch_scores(tree, prio, max_depth, out_child, out_score) -> int:
     sum), or with ``P_SELECT_BEST`` of the best node at each depth. A branch with no
     unexpanded node left is a proven dead end and scores almost nothing. Returns the child
     count."""
-    meta, clip, parent, child, sib, depth, flags, pose, end = tree[:9]
-    fpar, clip_dur = prio[0], prio[4]
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    depth = tree.depth
+    flags = tree.flags
+    pose = tree.pose
+    end = tree.end
+    fpar = prio.fpar
+    clip_dur = prio.clip_dur
     r = meta[M_ROOT]
     w = fpar[P_DEPTH_W]
     best_only = fpar[P_SELECT_BEST] > 0.5
@@ -536,7 +660,16 @@ def reroot(new_root, tree) -> int:
     """Make child ``new_root`` of the root the root; free the old root and the other branches in
     time proportional to what is freed; re-queue deferred leaves the move lifts above the cut-off.
     Returns the number of nodes freed."""
-    meta, clip, parent, child, sib, depth, flags, pose, end, base, logp, hkey, hnode, defer = tree
+    meta = tree.meta
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    depth = tree.depth
+    flags = tree.flags
+    logp = tree.logp
+    hkey = tree.hkey
+    hnode = tree.hnode
+    defer = tree.defer
     old = meta[M_ROOT]
     freed = 0
     c = child[old]

@@ -23,9 +23,11 @@ Glossary:
   ``(ix, iz)`` has flat id ``ix * nz + iz``; its boxes are
   ``cell_items[cell_start[id]:cell_start[id + 1]]`` (CSR).
 
-The numba kernels (``clip_is_free``, ``feasible_batch_kernel``) take plain arrays so that the
-planner's own compiled growth loop can call them; ``feasible_batch_numpy`` is the brute-force
-oracle they are tested against.
+The numba kernels (``clip_is_free``, ``clip_range_is_free``, ``feasible_batch_kernel``) take the
+clip set's and the world's arrays as two named bundles, ``ClipArrays`` and ``WorldArrays``
+(NamedTuples numba compiles field access of), so that the planner's own compiled growth loop
+can call them and no two arrays can be swapped by position; ``feasible_batch_numpy`` and
+``range_free_numpy`` are the brute-force oracles they are tested against.
 """
 
 from __future__ import annotations
@@ -317,24 +319,25 @@ def _rows_free(
     x: float,
     z: float,
     heading: float,
-    frame_offset: np.ndarray,
-    hull: np.ndarray,
-    y_range: np.ndarray,
-    clip_poly: np.ndarray,
-    clip_y: np.ndarray,
-    margin: float,
-    boxes: np.ndarray,
-    bounds: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
+    clips: ClipArrays,
+    world: WorldArrays,
     scratch: np.ndarray,
 ) -> bool:
     """True iff frame rows ``[r0, r1)`` (rows of ``hull`` and ``y_range``, all of clip ``c``)
     are free with the clip's frame 0 root at ``(x, z, heading)``; the broad phase is the whole
     clip's (a superset of any of its frame ranges). See ``clip_is_free``."""
+    hull = clips.hull
+    y_range = clips.y_range
+    clip_poly = clips.clip_poly
+    clip_y = clips.clip_y
+    margin = clips.margin
+    boxes = world.boxes
+    bounds = world.bounds
+    grid_origin = world.grid_origin
+    grid_cell = world.grid_cell
+    grid_shape = world.grid_shape
+    cell_start = world.cell_start
+    cell_items = world.cell_items
     cs = math.cos(heading)
     sn = math.sin(heading)
     inf = math.inf
@@ -446,42 +449,22 @@ def _rows_free(
     return True
 
 
-
-
 @njit(cache=True, nogil=True)
 def clip_is_free(
     c: int,
     x: float,
     z: float,
     heading: float,
-    frame_offset: np.ndarray,
-    hull: np.ndarray,
-    y_range: np.ndarray,
-    clip_poly: np.ndarray,
-    clip_y: np.ndarray,
-    margin: float,
-    boxes: np.ndarray,
-    bounds: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
+    clips: ClipArrays,
+    world: WorldArrays,
     scratch: np.ndarray,
 ) -> bool:
     """True iff clip ``c`` placed at ground pose ``(x, z, heading)`` is free in every frame.
 
-    Arguments, in order (``clipset_kernel_args`` + ``CollisionWorld.kernel_args`` give them):
     - ``c``: int, clip index in ``[0, C)`` (not checked).
     - ``x, z``: float, metres; ``heading``: float, radians. The pose of the clip's frame 0 root.
-    - ``frame_offset``: ``(C + 1,)`` int64; ``hull``: ``(T, K, 2)`` float64 clip-frame (x, z);
-      ``y_range``: ``(T, 2)`` float64; ``clip_poly``: ``(C, P, 2)`` float64 clip-frame (x, z),
-      any polygon containing every frame hull of the clip (``clip_octagons``, or the raw
-      ``ClipSet.clip_hull``, which is exact but has more vertices);
-      ``clip_y``: ``(C, 2)`` float64; ``margin``: float, metres (``ClipSet.margin_xz``).
-    - ``boxes``: ``(B, 6)`` float64; ``bounds``: ``(4,)`` float64 ``(minx, minz, maxx, maxz)``.
-    - ``grid_origin``: ``(2,)`` float64; ``grid_cell``: float, metres; ``grid_shape``: ``(2,)``
-      int64 ``(nx, nz)``; ``cell_start``: ``(nx nz + 1,)`` int64; ``cell_items``: ``(M,)`` int64.
+    - ``clips``: the clip set's ``ClipArrays`` (``clipset_kernel_args``).
+    - ``world``: the obstacles' ``WorldArrays`` (``CollisionWorld.kernel_args``).
     - ``scratch``: ``(1 + 2 B,)`` int64, from ``CollisionWorld.new_scratch``; ``scratch[0]`` is
       a generation counter, ``scratch[1:1 + B]`` per-box stamps, ``scratch[1 + B:]`` the
       candidate list. Modified in place; one buffer per thread; never reset it between calls.
@@ -493,28 +476,8 @@ def clip_is_free(
     Frames go last to first: the start pose is usually free (the planner expands from feasible
     nodes), so a collision, if any, tends to lie near the end and is found sooner.
     """
-    return _rows_free(
-        c,
-        frame_offset[c],
-        frame_offset[c + 1],
-        x,
-        z,
-        heading,
-        frame_offset,
-        hull,
-        y_range,
-        clip_poly,
-        clip_y,
-        margin,
-        boxes,
-        bounds,
-        grid_origin,
-        grid_cell,
-        grid_shape,
-        cell_start,
-        cell_items,
-        scratch,
-    )
+    fo = clips.frame_offset
+    return _rows_free(c, fo[c], fo[c + 1], x, z, heading, clips, world, scratch)
 
 
 @njit(cache=True, nogil=True)
@@ -539,72 +502,23 @@ def clip_range_is_free(
     ``clip_range_is_free(c, 0, F, ...)`` equals ``clip_is_free(c, ...)``. Allocates nothing.
     """
     r0 = clips.frame_offset[c]
-    return _rows_free(
-        c,
-        r0 + f0,
-        r0 + f1,
-        x,
-        z,
-        heading,
-        clips.frame_offset,
-        clips.hull,
-        clips.y_range,
-        clips.clip_poly,
-        clips.clip_y,
-        clips.margin,
-        world.boxes,
-        world.bounds,
-        world.grid_origin,
-        world.grid_cell,
-        world.grid_shape,
-        world.cell_start,
-        world.cell_items,
-        scratch,
-    )
+    return _rows_free(c, r0 + f0, r0 + f1, x, z, heading, clips, world, scratch)
 
 
 @njit(cache=True, nogil=True)
 def feasible_batch_kernel(
-    clips: np.ndarray,
+    clip_ids: np.ndarray,
     poses: np.ndarray,
     out: np.ndarray,
-    frame_offset: np.ndarray,
-    hull: np.ndarray,
-    y_range: np.ndarray,
-    clip_poly: np.ndarray,
-    clip_y: np.ndarray,
-    margin: float,
-    boxes: np.ndarray,
-    bounds: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
+    clips: ClipArrays,
+    world: WorldArrays,
     scratch: np.ndarray,
 ) -> None:
-    """``out[i] = clip_is_free(clips[i], *poses[i], ...)`` for ``clips (N,) int64``,
-    ``poses (N, 3) float64`` and ``out (N,) bool``; the other arguments as in ``clip_is_free``."""
-    for i in range(clips.shape[0]):
+    """``out[i] = clip_is_free(clip_ids[i], *poses[i], clips, world, scratch)`` for
+    ``clip_ids (N,) int64``, ``poses (N, 3) float64`` and ``out (N,) bool``."""
+    for i in range(clip_ids.shape[0]):
         out[i] = clip_is_free(
-            clips[i],
-            poses[i, 0],
-            poses[i, 1],
-            poses[i, 2],
-            frame_offset,
-            hull,
-            y_range,
-            clip_poly,
-            clip_y,
-            margin,
-            boxes,
-            bounds,
-            grid_origin,
-            grid_cell,
-            grid_shape,
-            cell_start,
-            cell_items,
-            scratch,
+            clip_ids[i], poses[i, 0], poses[i, 1], poses[i, 2], clips, world, scratch
         )
 
 
@@ -629,7 +543,7 @@ def feasible_batch(
     cl, ps = _check_candidates(clipset, clips, poses)
     out = np.empty(cl.shape[0], dtype=np.bool_)
     feasible_batch_kernel(
-        cl, ps, out, *clipset_kernel_args(clipset), *world.kernel_args(), world.new_scratch()
+        cl, ps, out, clipset_kernel_args(clipset), world.kernel_args(), world.new_scratch()
     )
     return out
 
@@ -799,16 +713,13 @@ def range_free_numpy(
 
 
 @njit(cache=True)
-def _points_clear(
-    points: np.ndarray,
-    body_height: float,
-    boxes: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
-) -> np.ndarray:
+def _points_clear(points: np.ndarray, body_height: float, world: WorldArrays) -> np.ndarray:
+    boxes = world.boxes
+    grid_origin = world.grid_origin
+    grid_cell = world.grid_cell
+    grid_shape = world.grid_shape
+    cell_start = world.cell_start
+    cell_items = world.cell_items
     out = np.ones(points.shape[0], dtype=np.bool_)
     inv = 1.0 / grid_cell
     for i in range(points.shape[0]):
@@ -845,16 +756,7 @@ def sample_free_poses(
     out = np.empty((0, 2))
     for _ in range(100):
         pts = rng.uniform(lo, hi, size=(2 * n + 16, 2))
-        keep = _points_clear(
-            pts,
-            body_height_m,
-            world.boxes,
-            world.grid_origin,
-            world.grid_cell,
-            world.grid_shape,
-            world.cell_start,
-            world.cell_items,
-        )
+        keep = _points_clear(pts, body_height_m, world.kernel_args())
         out = np.concatenate((out, pts[keep]))
         if out.shape[0] >= n:
             heading = rng.uniform(-math.pi, math.pi, size=n)
@@ -886,7 +788,7 @@ def benchmark_kernel(
     times = []
     for _ in range(defaults.bench_repeats):
         t0 = time.perf_counter()
-        feasible_batch_kernel(clips, poses, out, *cargs, *wargs, scratch)
+        feasible_batch_kernel(clips, poses, out, cargs, wargs, scratch)
         times.append(time.perf_counter() - t0)
     kernel_per_s = n / float(np.median(times))
 
