@@ -15,9 +15,10 @@ import math
 
 import numpy as np
 
+from motiontree.bench.collision import benchmark_kernel
 from motiontree.motion.clip import DEFAULT_MARGINS, Clip, ClipSet
 from motiontree.motion.library import builtin_clips
-from motiontree.scene.collision import CollisionWorld, benchmark_kernel
+from motiontree.scene.collision import CollisionWorld
 
 FPS = 30.0
 N_FRAMES = 30

@@ -14,7 +14,6 @@ from numba import njit
 from motiontree.motion.clip import ClipSet, to_world
 from motiontree.scene.collision import (
     CollisionWorld,
-    benchmark_kernel,
     boxes_overlap,
     clip_is_free,
     clip_octagons,
@@ -355,17 +354,3 @@ def test_sample_free_poses_avoid_low_boxes():
     covered = CollisionWorld(np.array([[-5.0, 0.0, -5.0, 5.0, 2.0, 5.0]]), BOUNDS)
     with pytest.raises(ValueError, match="covered"):
         sample_free_poses(covered, 10, rng)
-
-
-def test_benchmark_kernel_reports_rates_and_agreement():
-    """The benchmark entry point returns positive rates and the kernel agrees with the oracle."""
-    rng = np.random.default_rng(2)
-    clipset = ClipSet.from_clips([random_walk_clip(rng, f"c{i}", 30, 25) for i in range(4)])
-    lo = rng.uniform(-4, 4, (40, 3))
-    lo[:, 1] = 0.0
-    world = CollisionWorld(np.hstack((lo, lo + 0.5)), BOUNDS)
-    r = benchmark_kernel(clipset, world, 2000, rng)
-    assert r["kernel_per_s"] > 0 and r["numpy_per_s"] > 0
-    assert r["agree"] == 1.0
-    assert 0.0 <= r["feasible_fraction"] <= r["in_bounds_fraction"] <= 1.0
-    assert 0.0 <= r["broad_free_fraction"] <= 1.0

@@ -17,16 +17,17 @@ def bench(
     graph: str = typer.Option("builtin:default", help="Motion graph spec to benchmark with."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead."),
     quick: bool = typer.Option(False, help="A tenth of the work (a smoke run, noisier)."),
-    large_map: Path | None = typer.Option(None, help="A 512x512 Moving AI map to use."),
+    large_map: Path | None = typer.Option(
+        None,
+        "--map",
+        help="A 512x512 Moving AI map for the large scene, e.g. "
+        "../shared/data/movingai/8room_000.map; without it a generated room map is used.",
+    ),
 ) -> None:
     """Measure the collision kernel, the numpy oracle, tree growth and deadline overruns."""
-    from motiontree.planner.bench import BenchConfig, run_bench
+    from motiontree.bench.run import QUICK, BenchConfig, run_bench
 
-    cfg = BenchConfig()
-    if quick:
-        cfg = BenchConfig(
-            kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60
-        )
+    cfg = QUICK if quick else BenchConfig()
     err = Console(stderr=True)
 
     def say(message: str) -> None:
@@ -51,5 +52,10 @@ def bench(
     ]
     for label, key, fmt in rows:
         table.add_row(label, *(fmt.format(sc[key]) for sc in result["scenes"]))
-    Console().print(table)
-    Console().print(f"bytes per node: {result['bytes_per_node']}")
+    console = Console()
+    console.print(table)
+    if result["large_map"] == "generated":
+        console.print("large map: a generated 512x512 room map (pass --map PATH for a real one)")
+    else:
+        console.print(f"large map: {result['large_map']}")
+    console.print(f"bytes per node: {result['bytes_per_node']}")

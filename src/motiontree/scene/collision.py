@@ -33,7 +33,6 @@ can call them and no two arrays can be swapped by position; ``feasible_batch_num
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -46,7 +45,6 @@ __all__ = [
     "COLLISION_DEFAULTS",
     "CollisionDefaults",
     "CollisionWorld",
-    "benchmark_kernel",
     "boxes_overlap",
     "clip_is_free",
     "ClipArrays",
@@ -66,15 +64,13 @@ __all__ = [
 
 @dataclass(frozen=True)
 class CollisionDefaults:
-    """Defaults of the collision broad phase and its benchmark."""
+    """Defaults of the collision broad phase and of free-pose sampling."""
 
     cell_min_m: float = 0.5  # smaller cells register each box in too many cells
     cell_max_m: float = 2.0  # larger cells hand the narrow phase boxes far from the clip
     clip_extent_m: float = 1.5  # typical side of a clip's ground AABB (about one stride)
     max_cells: int = 4_000_000  # the grid grows its cells rather than exceed this many
-    bench_repeats: int = 5
-    bench_numpy_fraction: float = 0.02  # share of the candidates the oracle is timed on
-    bench_body_height_m: float = 1.0  # a pose is "free" when no box is at the root below this
+    sample_body_height_m: float = 1.0  # a sampled pose is "free" when no box at its root is lower
 
 
 COLLISION_DEFAULTS = CollisionDefaults()
@@ -744,7 +740,7 @@ def sample_free_poses(
     world: CollisionWorld,
     n: int,
     rng: np.random.Generator,
-    body_height_m: float = COLLISION_DEFAULTS.bench_body_height_m,
+    body_height_m: float = COLLISION_DEFAULTS.sample_body_height_m,
 ) -> np.ndarray:
     """``(n, 3)`` float64 poses uniform over the bounds whose root is in no box reaching below
     ``body_height_m``, with uniform headings: the kind of pose a planner expands from.
@@ -762,81 +758,3 @@ def sample_free_poses(
             heading = rng.uniform(-math.pi, math.pi, size=n)
             return np.column_stack((out[:n], heading))
     raise ValueError("could not find free poses: the floor is covered by boxes")
-
-
-def benchmark_kernel(
-    clipset: ClipSet,
-    world: CollisionWorld,
-    n: int,
-    rng: np.random.Generator,
-    defaults: CollisionDefaults = COLLISION_DEFAULTS,
-) -> dict[str, float]:
-    """Time the kernel (one core) and the numpy oracle on ``n`` random free-pose candidates.
-
-    Returns ``kernel_per_s`` and ``numpy_per_s`` (median candidates per second over
-    ``defaults.bench_repeats`` runs; the oracle runs on a ``bench_numpy_fraction`` share),
-    ``feasible_fraction``, ``broad_free_fraction`` (candidates whose whole-clip box meets no
-    box) and ``agree`` (1.0 when kernel and oracle answered alike on the oracle's share).
-    """
-    poses = sample_free_poses(world, n, rng)
-    clips = rng.integers(0, clipset.n_clips, size=n)
-    out = feasible_batch(world, clipset, clips[:1], poses[:1])  # compile / load the cache
-    cargs = clipset_kernel_args(clipset)
-    wargs = world.kernel_args()
-    scratch = world.new_scratch()
-    out = np.empty(n, dtype=np.bool_)
-    times = []
-    for _ in range(defaults.bench_repeats):
-        t0 = time.perf_counter()
-        feasible_batch_kernel(clips, poses, out, cargs, wargs, scratch)
-        times.append(time.perf_counter() - t0)
-    kernel_per_s = n / float(np.median(times))
-
-    m = max(1, int(n * defaults.bench_numpy_fraction))
-    np_times = []
-    ref = np.empty(0, dtype=np.bool_)
-    for _ in range(max(1, defaults.bench_repeats // 2)):
-        t0 = time.perf_counter()
-        ref = feasible_batch_numpy(world.boxes, world.bounds, clipset, clips[:m], poses[:m])
-        np_times.append(time.perf_counter() - t0)
-    numpy_per_s = m / float(np.median(np_times))
-
-    empty = CollisionWorld(np.zeros((0, 6)), world.bounds)
-    no_box = feasible_batch(empty, clipset, clips, poses)
-    broad = _broad_free_fraction(world, clipset, clips, poses)
-    return {
-        "n": float(n),
-        "kernel_per_s": kernel_per_s,
-        "numpy_per_s": numpy_per_s,
-        "feasible_fraction": float(out.mean()),
-        "in_bounds_fraction": float(no_box.mean()),
-        "broad_free_fraction": broad,
-        "agree": float(np.array_equal(ref, out[:m])),
-    }
-
-
-def _broad_free_fraction(
-    world: CollisionWorld, clipset: ClipSet, clips: np.ndarray, poses: np.ndarray
-) -> float:
-    """Share of candidates whose padded whole-clip box overlaps no obstacle (numpy, chunked)."""
-    cs, sn = _cos_sin(poses[:, 2])
-    poly = clip_octagons(clipset.clip_hull)
-    hx = poly[clips, :, 0]
-    hz = poly[clips, :, 1]
-    wx = poses[:, 0, None] + hx * cs[:, None] + hz * sn[:, None]
-    wz = poses[:, 1, None] - hx * sn[:, None] + hz * cs[:, None]
-    m = clipset.margin_xz
-    cb = np.column_stack(
-        (
-            wx.min(axis=1) - m,
-            clipset.clip_y[clips, 0],
-            wz.min(axis=1) - m,
-            wx.max(axis=1) + m,
-            clipset.clip_y[clips, 1],
-            wz.max(axis=1) + m,
-        )
-    )
-    if world.n_boxes == 0:
-        return 1.0
-    sub = cb[: min(len(cb), 2000)]
-    return float(1.0 - boxes_overlap(sub, world.boxes).any(axis=1).mean())

@@ -1,8 +1,11 @@
 """``motiontree bench``: how fast the collision kernel and the tree growth run on this machine.
 
-Speed is measured here, never in pass/fail tests. Each figure is a median over repeats on one
-core (numba kernels run single-threaded), taken in one run so ratios between them are fair on
-a shared, noisy machine.
+Each figure is a median over repeats on one core (numba kernels run single-threaded), taken
+in one run so ratios between them are fair on a shared, noisy machine.
+
+Scenes: ``builtin:maze``, and a large 512 x 512 Moving AI map at ``large_map_cell_m`` cells:
+the one passed (``motiontree bench --map PATH``, e.g. the benchmark data's ``8room_000.map``)
+or, without one, a generated map of rooms of the same size (the result says which).
 
 Figures per scene:
 - ``kernel_tests_per_s``: candidates (clip, pose) per second through the numba kernel alone;
@@ -17,9 +20,8 @@ Figures per scene:
 
 from __future__ import annotations
 
-import math
 import platform
-import time
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,12 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from motiontree.planner.budget import Deadline, TestBudget
-from motiontree.planner.config import PlannerConfig
-from motiontree.planner.fmt import BYTES_PER_NODE, Planner
-from motiontree.scene.collision import CollisionWorld, benchmark_kernel, sample_free_poses
+from motiontree.bench.collision import benchmark_kernel
+from motiontree.bench.growth import growth_rates, spin_overruns
+from motiontree.errors import InputError
+from motiontree.planner.fmt import BYTES_PER_NODE
+from motiontree.scene.collision import CollisionWorld
 
-LARGE_MAP = Path(__file__).resolve().parents[4] / "shared" / "data" / "movingai" / "8room_000.map"
+GENERATED_MAP_NAME = "generated-room-512.map"
 
 
 @dataclass(frozen=True)
@@ -40,13 +43,22 @@ class BenchConfig:
     """Sizes of the benchmark's work."""
 
     kernel_candidates: int = 200_000
-    growth_trees: int = 12  # fresh trees grown per strategy
+    kernel_repeats: int = 5
+    oracle_fraction: float = 0.02  # share of the candidates the numpy oracle is timed on
+    growth_trees: int = 12  # fresh trees grown per scene
     growth_tests: int = 40_000  # tests per tree
     growth_max_depth: int = 12  # deep enough that growth is not cut short on open floors
     deadline_ms: float = 5.0  # wall-clock budget per frame in the overrun measurement
     deadline_frames: int = 300
     large_map_cell_m: float = 1.5
+    generated_map_cells: int = 512
+    generated_room_cells: int = 32
     seed: int = 0
+
+
+QUICK = BenchConfig(
+    kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60
+)
 
 
 def generated_room_map(size: int = 512, room: int = 32, rng_seed: int = 0) -> str:
@@ -60,74 +72,26 @@ def generated_room_map(size: int = 512, room: int = 32, rng_seed: int = 0) -> st
         for c in range(0, size, room):
             grid[r, c + 1 + rng.integers(room - 2)] = "."
             grid[r + 1 + rng.integers(room - 2), c] = "."
-    rows = ["".join(row) for row in grid]
-    body = "\n".join(rows)
+    body = "\n".join("".join(row) for row in grid)
     return f"type octile\nheight {size}\nwidth {size}\nmap\n{body}\n"
 
 
 def _scenes(cfg: BenchConfig, tmp_dir: Path, large_map: Path | None) -> list[tuple[str, Any]]:
     from motiontree.scene import load_scene
 
-    path = large_map or LARGE_MAP
-    if not path.is_file():
-        path = tmp_dir / "generated-room-512.map"
-        path.write_text(generated_room_map())
+    if large_map is None:
+        path = tmp_dir / GENERATED_MAP_NAME
+        path.write_text(
+            generated_room_map(cfg.generated_map_cells, cfg.generated_room_cells, cfg.seed)
+        )
+    elif not large_map.is_file():
+        raise InputError("no such map file", str(large_map))
+    else:
+        path = large_map
     return [
         ("builtin:maze", load_scene("builtin:maze")),
         (path.name, load_scene(str(path), cell_m=cfg.large_map_cell_m)),
     ]
-
-
-def spin_overruns(deadline_s: float, frames: int) -> np.ndarray:
-    """Overruns ``(frames,)`` in ms of a loop that does nothing but read the clock until a
-    deadline: the floor this machine (its scheduler, a virtual machine's stolen time) puts
-    under any wall-clock budget, to read the planner's overruns against."""
-    out = np.empty(frames)
-    for i in range(frames):
-        deadline = time.perf_counter() + deadline_s
-        now = time.perf_counter()
-        while now < deadline:
-            now = time.perf_counter()
-        out[i] = (now - deadline) * 1000.0
-    return out
-
-
-def _growth(graph: Any, world: CollisionWorld, cfg: BenchConfig, rng: np.random.Generator):
-    """End-to-end growth rate and wall-clock overruns on ``world``."""
-    cs = graph.clipset
-    idle = int(cs.tagged("idle")[0]) if len(cs.tagged("idle")) else 0
-    starts = [p for p in sample_free_poses(world, 400, rng)]
-    planner = Planner(graph, world, PlannerConfig(max_depth=cfg.growth_max_depth), strategy=1)
-
-    def fresh_tree() -> None:
-        while starts:
-            pose = starts.pop()
-            if planner.is_free(idle, pose):
-                planner.reset(idle, pose)
-                angle = rng.uniform(-math.pi, math.pi)
-                planner.set_command(np.array([math.sin(angle), math.cos(angle)]))
-                return
-        raise RuntimeError("no free start pose for the benchmark")
-
-    fresh_tree()
-    planner.grow(TestBudget(2000))  # compile or load the kernels outside the timing
-    rates, node_rates = [], []
-    for _ in range(cfg.growth_trees):
-        fresh_tree()
-        t0 = time.perf_counter()
-        report = planner.grow(TestBudget(cfg.growth_tests))
-        dt = time.perf_counter() - t0
-        rates.append(report.tests / dt)
-        node_rates.append(report.nodes_added / dt)
-    overruns = []
-    fresh_tree()
-    for frame in range(cfg.deadline_frames):
-        report = planner.grow(Deadline(cfg.deadline_ms / 1000.0))
-        overruns.append(report.overrun_s * 1000.0)
-        if report.reason != "budget" or frame % 30 == 29:
-            if planner.select_next().status.value != "ok" or planner.size > 60_000:
-                fresh_tree()
-    return float(np.median(rates)), float(np.median(node_rates)), np.array(overruns)
 
 
 def run_bench(
@@ -137,10 +101,8 @@ def run_bench(
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Run every measurement; returns one JSON-ready dict (``scenes`` lists per-scene figures,
-    the top level repeats the large map's, the harder case). ``large_map`` is a 512 x 512
-    Moving AI map; by default the benchmark data's room map, else a generated one."""
-    import tempfile
-
+    the top level repeats the large map's, the harder case, and ``large_map`` names the map
+    file used, or ``"generated"``). ``InputError`` when ``large_map`` is not a readable map."""
     from motiontree.graph import load_graph
 
     graph = load_graph(graph_spec)
@@ -151,6 +113,7 @@ def run_bench(
         "bytes_per_node": BYTES_PER_NODE,
         "machine": f"{platform.machine()} {platform.python_implementation()} "
         f"{platform.python_version()}",
+        "large_map": "generated" if large_map is None else str(large_map),
         "scenes": [],
     }
     with tempfile.TemporaryDirectory() as tmp:
@@ -158,10 +121,26 @@ def run_bench(
             if progress:
                 progress(f"{name}: collision kernel")
             world = CollisionWorld(scene.boxes, scene.bounds)
-            k = benchmark_kernel(graph.clipset, world, cfg.kernel_candidates, rng)
+            k = benchmark_kernel(
+                graph.clipset,
+                world,
+                cfg.kernel_candidates,
+                rng,
+                repeats=cfg.kernel_repeats,
+                numpy_fraction=cfg.oracle_fraction,
+            )
             if progress:
                 progress(f"{name}: tree growth")
-            tests_per_s, nodes_per_s, overruns = _growth(graph, world, cfg, rng)
+            tests_per_s, nodes_per_s, overruns = growth_rates(
+                graph,
+                world,
+                rng,
+                trees=cfg.growth_trees,
+                tests_per_tree=cfg.growth_tests,
+                max_depth=cfg.growth_max_depth,
+                deadline_ms=cfg.deadline_ms,
+                deadline_frames=cfg.deadline_frames,
+            )
             spin = spin_overruns(cfg.deadline_ms / 1000.0, cfg.deadline_frames)
             out["scenes"].append(
                 {
