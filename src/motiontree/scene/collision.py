@@ -23,15 +23,16 @@ Glossary:
   ``(ix, iz)`` has flat id ``ix * nz + iz``; its boxes are
   ``cell_items[cell_start[id]:cell_start[id + 1]]`` (CSR).
 
-The numba kernels (``clip_is_free``, ``feasible_batch_kernel``) take plain arrays so that the
-planner's own compiled growth loop can call them; ``feasible_batch_numpy`` is the brute-force
-oracle they are tested against.
+The numba kernels (``clip_is_free``, ``clip_range_is_free``, ``feasible_batch_kernel``) take the
+clip set's and the world's arrays as two named bundles, ``ClipArrays`` and ``WorldArrays``
+(NamedTuples numba compiles field access of), so that the planner's own compiled growth loop
+can call them and no two arrays can be swapped by position; ``feasible_batch_numpy`` and
+``range_free_numpy`` are the brute-force oracles they are tested against.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -44,7 +45,6 @@ __all__ = [
     "COLLISION_DEFAULTS",
     "CollisionDefaults",
     "CollisionWorld",
-    "benchmark_kernel",
     "boxes_overlap",
     "clip_is_free",
     "ClipArrays",
@@ -64,15 +64,13 @@ __all__ = [
 
 @dataclass(frozen=True)
 class CollisionDefaults:
-    """Defaults of the collision broad phase and its benchmark."""
+    """Defaults of the collision broad phase and of free-pose sampling."""
 
     cell_min_m: float = 0.5  # smaller cells register each box in too many cells
     cell_max_m: float = 2.0  # larger cells hand the narrow phase boxes far from the clip
     clip_extent_m: float = 1.5  # typical side of a clip's ground AABB (about one stride)
     max_cells: int = 4_000_000  # the grid grows its cells rather than exceed this many
-    bench_repeats: int = 5
-    bench_numpy_fraction: float = 0.02  # share of the candidates the oracle is timed on
-    bench_body_height_m: float = 1.0  # a pose is "free" when no box is at the root below this
+    sample_body_height_m: float = 1.0  # a sampled pose is "free" when no box at its root is lower
 
 
 COLLISION_DEFAULTS = CollisionDefaults()
@@ -317,24 +315,25 @@ def _rows_free(
     x: float,
     z: float,
     heading: float,
-    frame_offset: np.ndarray,
-    hull: np.ndarray,
-    y_range: np.ndarray,
-    clip_poly: np.ndarray,
-    clip_y: np.ndarray,
-    margin: float,
-    boxes: np.ndarray,
-    bounds: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
+    clips: ClipArrays,
+    world: WorldArrays,
     scratch: np.ndarray,
 ) -> bool:
     """True iff frame rows ``[r0, r1)`` (rows of ``hull`` and ``y_range``, all of clip ``c``)
     are free with the clip's frame 0 root at ``(x, z, heading)``; the broad phase is the whole
     clip's (a superset of any of its frame ranges). See ``clip_is_free``."""
+    hull = clips.hull
+    y_range = clips.y_range
+    clip_poly = clips.clip_poly
+    clip_y = clips.clip_y
+    margin = clips.margin
+    boxes = world.boxes
+    bounds = world.bounds
+    grid_origin = world.grid_origin
+    grid_cell = world.grid_cell
+    grid_shape = world.grid_shape
+    cell_start = world.cell_start
+    cell_items = world.cell_items
     cs = math.cos(heading)
     sn = math.sin(heading)
     inf = math.inf
@@ -446,42 +445,22 @@ def _rows_free(
     return True
 
 
-
-
 @njit(cache=True, nogil=True)
 def clip_is_free(
     c: int,
     x: float,
     z: float,
     heading: float,
-    frame_offset: np.ndarray,
-    hull: np.ndarray,
-    y_range: np.ndarray,
-    clip_poly: np.ndarray,
-    clip_y: np.ndarray,
-    margin: float,
-    boxes: np.ndarray,
-    bounds: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
+    clips: ClipArrays,
+    world: WorldArrays,
     scratch: np.ndarray,
 ) -> bool:
     """True iff clip ``c`` placed at ground pose ``(x, z, heading)`` is free in every frame.
 
-    Arguments, in order (``clipset_kernel_args`` + ``CollisionWorld.kernel_args`` give them):
     - ``c``: int, clip index in ``[0, C)`` (not checked).
     - ``x, z``: float, metres; ``heading``: float, radians. The pose of the clip's frame 0 root.
-    - ``frame_offset``: ``(C + 1,)`` int64; ``hull``: ``(T, K, 2)`` float64 clip-frame (x, z);
-      ``y_range``: ``(T, 2)`` float64; ``clip_poly``: ``(C, P, 2)`` float64 clip-frame (x, z),
-      any polygon containing every frame hull of the clip (``clip_octagons``, or the raw
-      ``ClipSet.clip_hull``, which is exact but has more vertices);
-      ``clip_y``: ``(C, 2)`` float64; ``margin``: float, metres (``ClipSet.margin_xz``).
-    - ``boxes``: ``(B, 6)`` float64; ``bounds``: ``(4,)`` float64 ``(minx, minz, maxx, maxz)``.
-    - ``grid_origin``: ``(2,)`` float64; ``grid_cell``: float, metres; ``grid_shape``: ``(2,)``
-      int64 ``(nx, nz)``; ``cell_start``: ``(nx nz + 1,)`` int64; ``cell_items``: ``(M,)`` int64.
+    - ``clips``: the clip set's ``ClipArrays`` (``clipset_kernel_args``).
+    - ``world``: the obstacles' ``WorldArrays`` (``CollisionWorld.kernel_args``).
     - ``scratch``: ``(1 + 2 B,)`` int64, from ``CollisionWorld.new_scratch``; ``scratch[0]`` is
       a generation counter, ``scratch[1:1 + B]`` per-box stamps, ``scratch[1 + B:]`` the
       candidate list. Modified in place; one buffer per thread; never reset it between calls.
@@ -493,28 +472,8 @@ def clip_is_free(
     Frames go last to first: the start pose is usually free (the planner expands from feasible
     nodes), so a collision, if any, tends to lie near the end and is found sooner.
     """
-    return _rows_free(
-        c,
-        frame_offset[c],
-        frame_offset[c + 1],
-        x,
-        z,
-        heading,
-        frame_offset,
-        hull,
-        y_range,
-        clip_poly,
-        clip_y,
-        margin,
-        boxes,
-        bounds,
-        grid_origin,
-        grid_cell,
-        grid_shape,
-        cell_start,
-        cell_items,
-        scratch,
-    )
+    fo = clips.frame_offset
+    return _rows_free(c, fo[c], fo[c + 1], x, z, heading, clips, world, scratch)
 
 
 @njit(cache=True, nogil=True)
@@ -539,72 +498,23 @@ def clip_range_is_free(
     ``clip_range_is_free(c, 0, F, ...)`` equals ``clip_is_free(c, ...)``. Allocates nothing.
     """
     r0 = clips.frame_offset[c]
-    return _rows_free(
-        c,
-        r0 + f0,
-        r0 + f1,
-        x,
-        z,
-        heading,
-        clips.frame_offset,
-        clips.hull,
-        clips.y_range,
-        clips.clip_poly,
-        clips.clip_y,
-        clips.margin,
-        world.boxes,
-        world.bounds,
-        world.grid_origin,
-        world.grid_cell,
-        world.grid_shape,
-        world.cell_start,
-        world.cell_items,
-        scratch,
-    )
+    return _rows_free(c, r0 + f0, r0 + f1, x, z, heading, clips, world, scratch)
 
 
 @njit(cache=True, nogil=True)
 def feasible_batch_kernel(
-    clips: np.ndarray,
+    clip_ids: np.ndarray,
     poses: np.ndarray,
     out: np.ndarray,
-    frame_offset: np.ndarray,
-    hull: np.ndarray,
-    y_range: np.ndarray,
-    clip_poly: np.ndarray,
-    clip_y: np.ndarray,
-    margin: float,
-    boxes: np.ndarray,
-    bounds: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
+    clips: ClipArrays,
+    world: WorldArrays,
     scratch: np.ndarray,
 ) -> None:
-    """``out[i] = clip_is_free(clips[i], *poses[i], ...)`` for ``clips (N,) int64``,
-    ``poses (N, 3) float64`` and ``out (N,) bool``; the other arguments as in ``clip_is_free``."""
-    for i in range(clips.shape[0]):
+    """``out[i] = clip_is_free(clip_ids[i], *poses[i], clips, world, scratch)`` for
+    ``clip_ids (N,) int64``, ``poses (N, 3) float64`` and ``out (N,) bool``."""
+    for i in range(clip_ids.shape[0]):
         out[i] = clip_is_free(
-            clips[i],
-            poses[i, 0],
-            poses[i, 1],
-            poses[i, 2],
-            frame_offset,
-            hull,
-            y_range,
-            clip_poly,
-            clip_y,
-            margin,
-            boxes,
-            bounds,
-            grid_origin,
-            grid_cell,
-            grid_shape,
-            cell_start,
-            cell_items,
-            scratch,
+            clip_ids[i], poses[i, 0], poses[i, 1], poses[i, 2], clips, world, scratch
         )
 
 
@@ -629,7 +539,7 @@ def feasible_batch(
     cl, ps = _check_candidates(clipset, clips, poses)
     out = np.empty(cl.shape[0], dtype=np.bool_)
     feasible_batch_kernel(
-        cl, ps, out, *clipset_kernel_args(clipset), *world.kernel_args(), world.new_scratch()
+        cl, ps, out, clipset_kernel_args(clipset), world.kernel_args(), world.new_scratch()
     )
     return out
 
@@ -799,16 +709,13 @@ def range_free_numpy(
 
 
 @njit(cache=True)
-def _points_clear(
-    points: np.ndarray,
-    body_height: float,
-    boxes: np.ndarray,
-    grid_origin: np.ndarray,
-    grid_cell: float,
-    grid_shape: np.ndarray,
-    cell_start: np.ndarray,
-    cell_items: np.ndarray,
-) -> np.ndarray:
+def _points_clear(points: np.ndarray, body_height: float, world: WorldArrays) -> np.ndarray:
+    boxes = world.boxes
+    grid_origin = world.grid_origin
+    grid_cell = world.grid_cell
+    grid_shape = world.grid_shape
+    cell_start = world.cell_start
+    cell_items = world.cell_items
     out = np.ones(points.shape[0], dtype=np.bool_)
     inv = 1.0 / grid_cell
     for i in range(points.shape[0]):
@@ -833,7 +740,7 @@ def sample_free_poses(
     world: CollisionWorld,
     n: int,
     rng: np.random.Generator,
-    body_height_m: float = COLLISION_DEFAULTS.bench_body_height_m,
+    body_height_m: float = COLLISION_DEFAULTS.sample_body_height_m,
 ) -> np.ndarray:
     """``(n, 3)`` float64 poses uniform over the bounds whose root is in no box reaching below
     ``body_height_m``, with uniform headings: the kind of pose a planner expands from.
@@ -845,96 +752,9 @@ def sample_free_poses(
     out = np.empty((0, 2))
     for _ in range(100):
         pts = rng.uniform(lo, hi, size=(2 * n + 16, 2))
-        keep = _points_clear(
-            pts,
-            body_height_m,
-            world.boxes,
-            world.grid_origin,
-            world.grid_cell,
-            world.grid_shape,
-            world.cell_start,
-            world.cell_items,
-        )
+        keep = _points_clear(pts, body_height_m, world.kernel_args())
         out = np.concatenate((out, pts[keep]))
         if out.shape[0] >= n:
             heading = rng.uniform(-math.pi, math.pi, size=n)
             return np.column_stack((out[:n], heading))
     raise ValueError("could not find free poses: the floor is covered by boxes")
-
-
-def benchmark_kernel(
-    clipset: ClipSet,
-    world: CollisionWorld,
-    n: int,
-    rng: np.random.Generator,
-    defaults: CollisionDefaults = COLLISION_DEFAULTS,
-) -> dict[str, float]:
-    """Time the kernel (one core) and the numpy oracle on ``n`` random free-pose candidates.
-
-    Returns ``kernel_per_s`` and ``numpy_per_s`` (median candidates per second over
-    ``defaults.bench_repeats`` runs; the oracle runs on a ``bench_numpy_fraction`` share),
-    ``feasible_fraction``, ``broad_free_fraction`` (candidates whose whole-clip box meets no
-    box) and ``agree`` (1.0 when kernel and oracle answered alike on the oracle's share).
-    """
-    poses = sample_free_poses(world, n, rng)
-    clips = rng.integers(0, clipset.n_clips, size=n)
-    out = feasible_batch(world, clipset, clips[:1], poses[:1])  # compile / load the cache
-    cargs = clipset_kernel_args(clipset)
-    wargs = world.kernel_args()
-    scratch = world.new_scratch()
-    out = np.empty(n, dtype=np.bool_)
-    times = []
-    for _ in range(defaults.bench_repeats):
-        t0 = time.perf_counter()
-        feasible_batch_kernel(clips, poses, out, *cargs, *wargs, scratch)
-        times.append(time.perf_counter() - t0)
-    kernel_per_s = n / float(np.median(times))
-
-    m = max(1, int(n * defaults.bench_numpy_fraction))
-    np_times = []
-    ref = np.empty(0, dtype=np.bool_)
-    for _ in range(max(1, defaults.bench_repeats // 2)):
-        t0 = time.perf_counter()
-        ref = feasible_batch_numpy(world.boxes, world.bounds, clipset, clips[:m], poses[:m])
-        np_times.append(time.perf_counter() - t0)
-    numpy_per_s = m / float(np.median(np_times))
-
-    empty = CollisionWorld(np.zeros((0, 6)), world.bounds)
-    no_box = feasible_batch(empty, clipset, clips, poses)
-    broad = _broad_free_fraction(world, clipset, clips, poses)
-    return {
-        "n": float(n),
-        "kernel_per_s": kernel_per_s,
-        "numpy_per_s": numpy_per_s,
-        "feasible_fraction": float(out.mean()),
-        "in_bounds_fraction": float(no_box.mean()),
-        "broad_free_fraction": broad,
-        "agree": float(np.array_equal(ref, out[:m])),
-    }
-
-
-def _broad_free_fraction(
-    world: CollisionWorld, clipset: ClipSet, clips: np.ndarray, poses: np.ndarray
-) -> float:
-    """Share of candidates whose padded whole-clip box overlaps no obstacle (numpy, chunked)."""
-    cs, sn = _cos_sin(poses[:, 2])
-    poly = clip_octagons(clipset.clip_hull)
-    hx = poly[clips, :, 0]
-    hz = poly[clips, :, 1]
-    wx = poses[:, 0, None] + hx * cs[:, None] + hz * sn[:, None]
-    wz = poses[:, 1, None] - hx * sn[:, None] + hz * cs[:, None]
-    m = clipset.margin_xz
-    cb = np.column_stack(
-        (
-            wx.min(axis=1) - m,
-            clipset.clip_y[clips, 0],
-            wz.min(axis=1) - m,
-            wx.max(axis=1) + m,
-            clipset.clip_y[clips, 1],
-            wz.max(axis=1) + m,
-        )
-    )
-    if world.n_boxes == 0:
-        return 1.0
-    sub = cb[: min(len(cb), 2000)]
-    return float(1.0 - boxes_overlap(sub, world.boxes).any(axis=1).mean())
