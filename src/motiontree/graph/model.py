@@ -59,6 +59,9 @@ class MotionGraph:
     # The blend of every edge is already in the target clip's frames (a segmented graph's baked
     # transitions): playback starts an edge's target without blending on top.
     baked: bool = False
+    # How noticeable taking each edge is, metres of pose difference (a segmented graph's exits;
+    # None: every edge alike). A planner may weigh it against staying on the motion playing.
+    edge_cost: np.ndarray | None = None  # (E,) float64
     pred_offset: np.ndarray = field(init=False, repr=False)  # (C + 1,) int64
     pred: np.ndarray = field(init=False, repr=False)  # (E,) int64, sorted per clip
 
@@ -75,6 +78,11 @@ class MotionGraph:
             if blend.shape != succ.shape:
                 raise ValueError(f"blend_frames must have shape {succ.shape}, got {blend.shape}")
             object.__setattr__(self, "blend_frames", blend)
+        if self.edge_cost is not None:
+            cost = np.asarray(self.edge_cost, dtype=np.float64)
+            if cost.shape != succ.shape or not np.all(np.isfinite(cost)) or np.any(cost < 0):
+                raise ValueError(f"edge_cost must be {succ.shape} finite and >= 0")
+            object.__setattr__(self, "edge_cost", cost)
         object.__setattr__(self, "succ_offset", off)
         object.__setattr__(self, "succ", succ)
         src = np.repeat(np.arange(n, dtype=np.int64), np.diff(off))
@@ -93,10 +101,12 @@ class MotionGraph:
         name: str = "",
         source: str = "",
         baked: bool = False,
+        edge_cost: Sequence[float] | np.ndarray | None = None,
     ) -> MotionGraph:
         """A graph from ``(source, target)`` clip index pairs ``(E, 2)``.
 
-        Repeated edges collapse to one; where their ``blend_frames`` differ the longest wins.
+        Repeated edges collapse to one; where their ``blend_frames`` or ``edge_cost`` differ
+        the largest wins.
         """
         arr = np.asarray(list(edges) if not isinstance(edges, np.ndarray) else edges, np.int64)
         arr = arr.reshape(-1, 2)
@@ -112,6 +122,13 @@ class MotionGraph:
             merged = np.zeros(len(uniq), dtype=np.int64)
             np.maximum.at(merged, inverse, blend)
             blend = merged
+        cost = None if edge_cost is None else np.asarray(edge_cost, np.float64).reshape(-1)
+        if cost is not None:
+            if len(cost) != len(arr):
+                raise ValueError(f"{len(arr)} edges but {len(cost)} edge costs")
+            merged_cost = np.zeros(len(uniq), dtype=np.float64)
+            np.maximum.at(merged_cost, inverse, cost)
+            cost = merged_cost
         src, dst = uniq // n, uniq % n
         counts = np.bincount(src, minlength=n)
         return MotionGraph(
@@ -122,6 +139,7 @@ class MotionGraph:
             name=name,
             source=source,
             baked=baked,
+            edge_cost=cost,
         )
 
     @property
@@ -208,9 +226,10 @@ class MotionGraph:
             [self.clipset.clips[i] for i in keep], BodyMargins(side_m=self.clipset.margin_xz)
         )
         blend = None if self.blend_frames is None else self.blend_frames[mask]
+        cost = None if self.edge_cost is None else self.edge_cost[mask]
         return MotionGraph.from_edges(
             clipset, new_index[e[mask]], blend, name=self.name, source=self.source,
-            baked=self.baked,
+            baked=self.baked, edge_cost=cost,
         )
 
     def to_dot(self) -> str:

@@ -47,6 +47,10 @@ class SegmentConfig:
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
     max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
+    # switch shows, however well the poses match, and a planner should not flip between near
+    # equal motions at every decision point.
+    exit_cost_m: float = 0.02
 
 
 SEGMENT_DEFAULTS = SegmentConfig()
@@ -255,12 +259,15 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     clipset = ClipSet.from_clips(clips, margins)
     order = np.lexsort((np.array([j for _, j in edges]), np.array([i for i, _ in edges])))
     arr = np.array(edges, dtype=np.int64)[order]
+    kind_arr = np.array(kinds)[order]
+    cost_arr = np.array(costs, dtype=np.float64)[order]
     seg_graph = MotionGraph.from_edges(
         clipset,
         arr,
         name=f"{graph.name or 'graph'} in segments",
         source=f"{graph.source or graph.name}",
         baked=True,
+        edge_cost=np.where(kind_arr == "exit", cost_arr + config.exit_cost_m, 0.0),
     )
     edge_info = {
         (int(i), int(j)): (kinds[int(o)], costs[int(o)])

@@ -49,18 +49,9 @@ from motiontree.matching.database import (
 )
 from motiontree.matching.search import make_search
 from motiontree.motion.clip import clip_origin_pose, pose_compose
-from motiontree.motion.spring import desired_trajectory
+from motiontree.motion.spring import desired_trajectory, full_speed
 from motiontree.planner import Budget, GrowReport, GrowStop, Selection, SelectStatus
 from motiontree.scene.collision import CollisionWorld, clip_range_is_free, clipset_kernel_args
-
-
-def full_speed(clipset: Any) -> float:
-    """The ground speed (m/s) of the fastest clip, over its whole duration; 0.5 if nothing
-    moves faster. A held key asks for full speed, as in a game."""
-    speed = (np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1]) * clipset.fps
-             / clipset.n_frames)
-    top = float(speed.max()) if len(speed) else 0.0
-    return top if top > 0.5 else 0.5
 
 
 class MatchingPlanner:

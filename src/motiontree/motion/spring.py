@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motiontree.motion.clip import ClipSet
+
 _LN2 = math.log(2.0)
 _EPS = 1e-5  # keeps the damping finite for a half-life of zero (an instant spring)
 
@@ -100,6 +102,15 @@ def velocity_spring_exact(
     return x1, e * (j0 + j1 * dt_s) + v_goal, e * (a - j1 * y * dt_s)
 
 
+def full_speed(clipset: ClipSet) -> float:
+    """The ground speed (m/s) of the fastest clip over its whole duration, 0.5 if nothing moves
+    faster: the goal speed of a held key, as in a game (every controller asks for the same)."""
+    metres = np.hypot(clipset.end_pose[:, 0], clipset.end_pose[:, 1])
+    speed = metres * clipset.fps / clipset.n_frames
+    top = float(speed.max()) if len(speed) else 0.0
+    return top if top > 0.5 else 0.5
+
+
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
     """Angles (radians) wrapped to ``[-pi, pi)``."""
     return (np.asarray(a, dtype=np.float64) + math.pi) % (2.0 * math.pi) - math.pi
@@ -115,7 +126,7 @@ def desired_trajectory(
         TRAJECTORY_DEFAULTS.velocity_halflife_s,
         TRAJECTORY_DEFAULTS.facing_halflife_s,
     ),
-    times: tuple[float, ...] = TRAJECTORY_DEFAULTS.times_s,
+    times: tuple[float, ...] | np.ndarray = TRAJECTORY_DEFAULTS.times_s,
     *,
     acc: np.ndarray | None = None,
     facing_rate: float = 0.0,
@@ -143,9 +154,19 @@ def desired_trajectory(
     else:
         v_goal = u * (speed / n)
         h_goal = float(facing) + float(wrap_angle(math.atan2(u[0], u[1]) - facing))
-    positions = np.empty((len(times), 2), dtype=np.float64)
-    facings = np.empty(len(times), dtype=np.float64)
-    for k, t in enumerate(times):
-        positions[k] = velocity_spring_exact(p0, v0, a0, v_goal, halflives[0], t)[0]
-        facings[k] = spring_damper_exact(facing, facing_rate, h_goal, halflives[1], t)[0]
+    # Every sample is one exact step from now (velocity_spring_exact and spring_damper_exact
+    # written out for all times at once).
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    y = halflife_to_damping(halflives[0]) / 2.0
+    j0 = v0 - v_goal
+    j1 = a0 + j0 * y
+    e = np.exp(-y * t)[:, None]
+    tt = t[:, None]
+    positions = (
+        e * (-j1 / (y * y) - (j0 + j1 * tt) / y) + j1 / (y * y) + j0 / y + v_goal * tt + p0
+    )
+    yf = halflife_to_damping(halflives[1]) / 2.0
+    f0 = float(facing) - h_goal
+    f1 = facing_rate + f0 * yf
+    facings = np.exp(-yf * t) * (f0 + f1 * t) + h_goal
     return positions, facings

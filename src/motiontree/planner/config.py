@@ -19,6 +19,22 @@ Glossary:
   (the default) it is the best of them. A plain sum rewards a branch for having many
   middling futures (slow crouched steps, whose paths all point alike, outscored walking);
   the best path per depth rewards having a good future that lasts.
+- Trajectory matching (strategy 5): the command asks for a desired root trajectory
+  (``motion.spring.desired_trajectory``: a critically damped spring on velocity toward the
+  command at ``speed_mps``, and on facing), anchored where the root clip ends. A node whose clip
+  ends ``T`` seconds after that, at ground position ``p`` facing ``h``, has the error
+  ``e = (2 (sqrt(1 + |p - d(T)|^2 / trajectory_sigma_m^2) - 1) + trajectory_heading_weight
+  (1 - cos(h - f(T)))) * duration / trajectory_nominal_s`` against the desired position
+  ``d(T)`` and facing ``f(T)`` (quadratic in the distance within sigma, linear beyond), and the
+  base priority ``exp(time_reward_per_s * duration - e - switch_cost_per_m * cost)``, where
+  ``cost`` is the graph's edge cost of switching into the node's clip (a segmented graph's
+  exits: pose distance plus a fixed cost; 0 for staying on a motion): the log path
+  priority is the time the path reaches minus its summed error, so growth dives along good
+  paths (a path that keeps within the error rate is worth growing deeper) and spreads where
+  the good ones stop. The tree is cut off ``horizon_s`` seconds below the root's end.
+  Selection: among the root's children whose subtree holds an open leaf at least ``safe_s``
+  seconds ahead (or as far as any child's reaches, if none does), the one holding the open
+  leaf of highest log priority.
 """
 
 from __future__ import annotations
@@ -42,3 +58,18 @@ class PlannerConfig:
     hybrid_weight: float = 0.5  # type 4: w * command matching + (1 - w) * statistics
     chunk_s: float = 5e-5  # wall-clock budgets are checked at least this often
     min_command: float = 1e-6  # a command shorter than this means "stay"
+    # Trajectory matching (strategy 5; see the module docstring).
+    horizon_s: float = 5.0  # timed strategies grow no node ending later than this
+    safe_s: float = 1.5  # a choice must be proven free this far ahead, where any choice is
+    time_reward_per_s: float = 4.0
+    trajectory_sigma_m: float = 0.5
+    trajectory_heading_weight: float = 1.0
+    trajectory_nominal_s: float = 0.2  # the error counts per this long a stretch of path
+    trajectory_decay_s: float = 2.0  # the error T seconds ahead weighs exp(-T / this)
+    trajectory_step_s: float = 1.0 / 30.0  # spacing of the desired trajectory's samples
+    speed_mps: float | None = None  # goal speed of a held key; None: the fastest clip's
+    switch_cost_per_m: float = 50.0  # log priority per metre of a graph's edge cost
+    # Timed strategies grow a graph's fine edges (a segmented graph's exits) only from nodes
+    # ending this close to the root's end; further out a node grows its continuations, and
+    # its exits once the avatar has come that close. 0: everywhere.
+    fine_s: float = 1.5

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.motion.spring import desired_trajectory, full_speed
 from motiontree.planner import kernels as K
 from motiontree.planner.budget import Budget, Deadline, TestBudget
 from motiontree.planner.config import PlannerConfig
@@ -46,11 +47,11 @@ _NODE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "flags": ((), np.uint8),
     "pose": ((3,), np.float32),
     "end": ((2,), np.float32),
-    "base": ((), np.float32),
     "logp": ((), np.float32),
     "hkey": ((), np.float32),
     "hnode": ((), np.int32),
     "defer": ((), np.int32),
+    "tend": ((), np.float32),
 }
 BYTES_PER_NODE = sum(
     int(np.prod(shape, dtype=np.int64)) * np.dtype(dt).itemsize
@@ -174,6 +175,38 @@ class Planner:
         self.fpar[K.P_SELECT_BEST] = 1.0 if c.selection == "best" else 0.0
         self.meta[K.M_STRATEGY] = self.strategy.base
         self.meta[K.M_MAXDEPTH] = c.max_depth
+        if self.strategy.timed:
+            if not (np.isfinite(c.horizon_s) and c.horizon_s > 0.0):
+                raise ValueError(f"a timed strategy needs a horizon above 0 s, got {c.horizon_s}")
+            self.fpar[K.P_HORIZON_S] = c.horizon_s
+        self.fpar[K.P_TRAJ_DT] = c.trajectory_step_s
+        self.fpar[K.P_TRAJ_INV_VAR] = 1.0 / c.trajectory_sigma_m**2
+        self.fpar[K.P_TRAJ_HEAD_W] = c.trajectory_heading_weight
+        self.fpar[K.P_TRAJ_NOMINAL_S] = c.trajectory_nominal_s
+        self.fpar[K.P_TIME_REWARD] = c.time_reward_per_s
+        self.fpar[K.P_TRAJ_DECAY_S] = c.trajectory_decay_s
+        if self.strategy.timed:
+            self.fpar[K.P_FINE_S] = c.fine_s
+        # Fine edges: the graph's costed edges (a segmented graph's exits).
+        self._succ_fine = (
+            np.zeros(len(self._succ), dtype=np.uint8)
+            if graph.edge_cost is None
+            else (graph.edge_cost > 0.0).astype(np.uint8)
+        )
+        self._speed = c.speed_mps if c.speed_mps is not None else full_speed(cs)
+        # Where a clip's root is heading as it ends (clip frame, m/s): the velocity the desired
+        # trajectory starts from when that clip is the root.
+        last = np.array([clip.root_track[-1] for clip in cs.clips])
+        self._end_vel = (cs.end_pose[:, :2] - last[:, :2]) * cs.fps
+        n_traj = int(np.ceil(c.horizon_s / c.trajectory_step_s)) + 2 if self.strategy.timed else 1
+        self._traj = np.zeros((n_traj, 3), dtype=np.float64)
+        self._traj_times = np.arange(n_traj) * c.trajectory_step_s
+        self._clip_turn = np.ascontiguousarray(cs.end_pose[:, 2], dtype=np.float64)
+        # The cost of switching into a clip: the largest edge cost into it (exact for segmented
+        # graphs, where every edge into a transition segment is the same exit).
+        self._clip_cost = np.zeros(cs.n_clips, dtype=np.float64)
+        if graph.edge_cost is not None:
+            np.maximum.at(self._clip_cost, self._succ, graph.edge_cost * c.switch_cost_per_m)
         if stats is not None:
             st = stats.for_clips(cs.names)
             cell_p, trans_p = st.tables()
@@ -191,9 +224,12 @@ class Planner:
         # The kernels' argument bundles (see the kernels module glossary).
         self._tree = K.TreeArrays(meta=self.meta, **self._a)
         self._prio = K.PrioArrays(
-            self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur
+            self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
+            self._traj, self._clip_turn, self._clip_cost,
         )
-        self._graph = K.GraphArrays(self._succ_offset, self._succ, self._end_pose)
+        self._graph = K.GraphArrays(
+            self._succ_offset, self._succ, self._end_pose, self._succ_fine
+        )
         self._coll = K.CollisionArrays(self._clip_args, self._world_args, self._scratch)
         # Where the refresh of all priorities (types 1, 4) stands: [cursor, nodes visited].
         self._walk = np.array([K.WALK_DONE, 0], dtype=np.int64)
@@ -261,10 +297,13 @@ class Planner:
         a["flags"][k] = K.ALIVE
         a["pose"][k] = pose
         a["end"][k] = self._compose(pose, self._end_pose[clip])[:2]
-        a["base"][k] = 1.0
         a["logp"][k] = 0.0
+        a["tend"][k] = self._clip_dur[clip]
         self._root_moved()
-        K._queue(k, self.meta, a["flags"], a["depth"], a["logp"], a["hkey"], a["hnode"], a["defer"])
+        K._queue(
+            k, self.meta, a["flags"], a["depth"], a["logp"], a["hkey"], a["hnode"], a["defer"],
+            a["tend"], self.fpar,
+        )
         self._started = True
 
     def set_command(self, u_world: np.ndarray) -> None:
@@ -276,6 +315,8 @@ class Planner:
         old = (self.fpar[K.P_UX], self.fpar[K.P_UZ], self.fpar[K.P_STAY])
         if new != old:
             self.fpar[K.P_UX], self.fpar[K.P_UZ], self.fpar[K.P_STAY] = new
+            if self._started:
+                self._set_desired()
             self._restart_refresh()
 
     def grow(self, budget: Budget) -> GrowReport:
@@ -329,7 +370,7 @@ class Planner:
         tests = 0
         a = self._a
         r = self.root
-        if not a["flags"][r] & K.EXPANDED:
+        if not a["flags"][r] & K.EXPANDED or a["flags"][r] & K.PARTIAL:
             tests += self._expand_root()
         best = -1
         if force_clip is not None:
@@ -346,13 +387,11 @@ class Planner:
                     self.reset(force_clip, pose)
                     return Selection(force_clip, pose, SelectStatus.OK, tests)
         else:
-            nodes, scores = self.branch_scores()
-            if len(nodes):
-                best = int(nodes[int(np.argmax(scores))])
+            best = self.best_child()
         if best >= 0:
             clip = int(a["clip"][best])
             pose = a["pose"][best].astype(np.float64)
-            K.reroot(best, self._tree)
+            K.reroot(best, self._tree, self.fpar)
             self._root_moved()
             return Selection(clip, pose, SelectStatus.OK, tests)
         pose = self.root_end_pose
@@ -366,12 +405,38 @@ class Planner:
     # -- reading the tree ----------------------------------------------------------------
 
     def branch_scores(self) -> tuple[np.ndarray, np.ndarray]:
-        """Children of the root ``(m,)`` int and their selection scores ``(m,)`` float64."""
+        """Children of the root ``(m,)`` int and their selection scores ``(m,)`` float64.
+
+        Timed strategies score a child by the best open leaf below it, and a child whose open
+        leaves do not reach ``safe_s`` ahead (or as far as any child's do) scores ``-inf``."""
         cap = self.config.max_nodes
-        out_child = np.empty(min(cap, max(1, self.clipset.n_clips * 4)), dtype=np.int64)
-        out_score = np.empty(out_child.shape[0], dtype=np.float64)
-        m = K.branch_scores(self._tree, self._prio, self.config.max_depth, out_child, out_score)
-        return out_child[:m], out_score[:m]
+        n_out = min(cap, max(1, int(np.diff(self._succ_offset).max(initial=1))))
+        out_child = np.empty(n_out, dtype=np.int64)
+        out_score = np.empty(n_out, dtype=np.float64)
+        if not self.strategy.timed:
+            m = K.branch_scores(
+                self._tree, self._prio, self.config.max_depth, out_child, out_score
+            )
+            return out_child[:m], out_score[:m]
+        out_reach = np.empty(n_out, dtype=np.float64)
+        m = K.branch_reach(self._tree, out_child, out_score, out_reach)
+        score, reach = out_score[:m], out_reach[:m]
+        if m and np.isfinite(reach).any():
+            # Proven free far enough ahead first: a choice whose open futures all lie near must
+            # not win on a good-looking start.
+            need = min(self.config.safe_s, float(reach.max()))
+            score = np.where(reach >= need - 1e-6, score, -np.inf)
+        return out_child[:m], score
+
+    def best_child(self) -> int:
+        """The child of the root ``select_next`` would choose now; -1 when there is none."""
+        nodes, scores = self.branch_scores()
+        if not len(nodes):
+            return -1
+        if not np.isfinite(scores).any():
+            # Every branch is a proven dead end: the first (the successor listed first).
+            return int(nodes[0])
+        return int(nodes[int(np.argmax(scores))])
 
     def snapshot(self) -> TreeSnapshot:
         """Copies of the alive nodes' data in pre-order (allocates; not for the hot path)."""
@@ -388,9 +453,9 @@ class Planner:
         parent_idx = np.where(parent_slots >= 0, pos[np.maximum(parent_slots, 0)], -1)
         depth = a["depth"][order] - a["depth"][self.root]
         best_branch = np.zeros(m, dtype=bool)
-        nodes, scores = self.branch_scores()
-        if len(nodes):
-            best = pos[int(nodes[int(np.argmax(scores))])]
+        chosen = self.best_child()
+        if chosen >= 0:
+            best = pos[chosen]
             # Pre-order: a subtree is the run of nodes after it until depth returns to its own.
             end_i = best + 1
             while end_i < m and depth[end_i] > depth[best]:
@@ -439,7 +504,31 @@ class Planner:
         r = self.root
         self.fpar[K.P_ROOT_SX], self.fpar[K.P_ROOT_SZ] = a["pose"][r, :2]
         self.fpar[K.P_ROOT_EX], self.fpar[K.P_ROOT_EZ] = a["end"][r]
+        self._set_desired()
         self._restart_refresh()
+
+    def _set_desired(self) -> None:
+        """The desired trajectory of timed strategies, from where the root clip ends, moving as
+        it ends, toward the command (``motion.spring.desired_trajectory``)."""
+        if not self.strategy.timed:
+            return
+        a = self._a
+        r = self.root
+        c = int(a["clip"][r])
+        start = a["pose"][r].astype(np.float64)
+        end = self._compose(start, self._end_pose[c])
+        h = float(start[2])
+        vx, vz = self._end_vel[c]
+        vel = np.array([vx * np.cos(h) + vz * np.sin(h), -vx * np.sin(h) + vz * np.cos(h)])
+        u = np.array([self.fpar[K.P_UX], self.fpar[K.P_UZ]])
+        if self.fpar[K.P_STAY] > 0.5:
+            u = np.zeros(2)
+        pos, facing = desired_trajectory(
+            end[:2], vel, float(end[2]), u, self._speed, times=self._traj_times
+        )
+        self._traj[:, :2] = pos
+        self._traj[:, 2] = facing
+        self.fpar[K.P_TRAJ_T0] = float(a["tend"][r])
 
     def _restart_refresh(self) -> None:
         if self.strategy.refresh:

@@ -6,17 +6,23 @@ Glossary of the arrays the kernels share (``N`` = capacity):
 - ``clip (N,) int32``; ``parent (N,) int32`` (-1 at the root); ``child (N,) int32`` first child;
   ``sib (N,) int32`` next sibling (also the link of the free list while a slot is free);
   ``depth (N,) int32`` absolute generation (relative depth = ``depth[k] - depth[root]``);
-  ``flags (N,) uint8`` ALIVE | EXPANDED | DEFERRED;
+  ``flags (N,) uint8`` ALIVE | EXPANDED | DEFERRED | PARTIAL (expanded without its fine
+  edges: a node ending beyond ``P_FINE_S`` gets its continuations only, and the rest once
+  re-rooting brings it within that horizon);
   ``pose (N, 3) float32`` world start pose (x, z, heading) of the node's clip;
   ``end (N, 2) float32`` world (x, z) where the clip ends, so the paper's accumulated
   displacement from the root is ``v_k = end[k] - pose[root, :2]``;
-  ``base (N,) float32`` base priority in (0, 1]; ``logp (N,) float32`` log of the path
-  priority (sum of ``log base`` from the root: a log never underflows on long runs, and the
-  order of products along shared prefixes is the order of these sums).
+  ``logp (N,) float32`` log of the path priority, the sum of ``log base`` of the nodes from
+  the root, where ``base`` is a node's base priority (in (0, 1], except trajectory matching's,
+  which carries a time reward): a log never underflows on long runs, and the order of
+  products along shared prefixes is the order of these sums; ``tend (N,) float32`` seconds
+  from the tree's reset to where the node's clip ends (the root's end is when the next
+  decision falls).
 - Heap ``hkey (N,) float32``, ``hnode (N,) int32``: a binary max-heap of leaves to expand.
   Entries are deleted lazily: one is stale when its node is dead, expanded, or its key no
   longer equals the node's key.
-- ``defer (N,) int32``: leaves at the depth cut-off, re-queued when re-rooting lifts them.
+- ``defer (N,) int32``: leaves at the cut-off (a depth, or with ``P_HORIZON_S`` a time below
+  the root's end), re-queued when re-rooting lifts them.
 - ``meta (N_META,) int64``: see the ``M_*`` indices. ``fpar (N_FPAR,) float64``: see ``P_*``
   (``FPAR_LAYOUT`` lists them in order).
 
@@ -35,12 +41,18 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from motiontree.planner.strategies import BASE_DEPTH, BASE_HYBRID, BASE_STATISTICS
+from motiontree.planner.strategies import (
+    BASE_DEPTH,
+    BASE_HYBRID,
+    BASE_STATISTICS,
+    BASE_TRAJECTORY,
+)
 from motiontree.scene.collision import ClipArrays, WorldArrays, clip_is_free
 
 ALIVE = np.uint8(1)
 EXPANDED = np.uint8(2)
 DEFERRED = np.uint8(4)
+PARTIAL = np.uint8(8)
 
 # meta indices
 M_ROOT = 0
@@ -74,6 +86,15 @@ P_STAT_CELL = 15
 P_PROGRESS_W = 16  # weight of a clip's own progress along the command
 P_PROGRESS_REF = 17  # speed along the command that counts as full progress, m/s
 P_SELECT_BEST = 18  # 1.0: score a branch by its best node per depth, 0.0: by all nodes
+P_HORIZON_S = 19  # > 0: cut off nodes ending this many seconds below the root's end
+P_TRAJ_T0 = 20  # tend of the root when the desired trajectory was set (its time 0)
+P_TRAJ_DT = 21  # seconds between rows of the desired trajectory
+P_TRAJ_INV_VAR = 22  # 1 / sigma^2, 1 / m^2
+P_TRAJ_HEAD_W = 23
+P_TRAJ_NOMINAL_S = 24
+P_TIME_REWARD = 25  # log priority a path gains per second it reaches
+P_TRAJ_DECAY_S = 26  # the trajectory error T seconds ahead weighs exp(-T / this)
+P_FINE_S = 27  # > 0: fine edges (exits) only from nodes ending this close to the root's end
 FPAR_LAYOUT = (
     P_UX,
     P_UZ,
@@ -94,6 +115,15 @@ FPAR_LAYOUT = (
     P_PROGRESS_W,
     P_PROGRESS_REF,
     P_SELECT_BEST,
+    P_HORIZON_S,
+    P_TRAJ_T0,
+    P_TRAJ_DT,
+    P_TRAJ_INV_VAR,
+    P_TRAJ_HEAD_W,
+    P_TRAJ_NOMINAL_S,
+    P_TIME_REWARD,
+    P_TRAJ_DECAY_S,
+    P_FINE_S,
 )
 N_FPAR = len(FPAR_LAYOUT)
 
@@ -115,11 +145,11 @@ class TreeArrays(NamedTuple):
     flags: np.ndarray  # (N,) uint8
     pose: np.ndarray  # (N, 3) float32, metres and radians
     end: np.ndarray  # (N, 2) float32, metres
-    base: np.ndarray  # (N,) float32
     logp: np.ndarray  # (N,) float32
     hkey: np.ndarray  # (N,) float32
     hnode: np.ndarray  # (N,) int32
     defer: np.ndarray  # (N,) int32
+    tend: np.ndarray  # (N,) float32, seconds
 
 
 class PrioArrays(NamedTuple):
@@ -130,6 +160,9 @@ class PrioArrays(NamedTuple):
     cell_p: np.ndarray  # (nx nz, C) float32 P(clip | cell)
     trans_p: np.ndarray  # (C, C) float32 P(clip | previous clip)
     clip_dur: np.ndarray  # (C,) float64 seconds
+    traj: np.ndarray  # (T, 3) float64 desired (x, z, heading) every P_TRAJ_DT from P_TRAJ_T0
+    clip_turn: np.ndarray  # (C,) float64 heading change over each clip, radians
+    clip_cost: np.ndarray  # (C,) float64 log priority it costs to switch into each clip
 
 
 class GraphArrays(NamedTuple):
@@ -138,6 +171,7 @@ class GraphArrays(NamedTuple):
     succ_offset: np.ndarray  # (C + 1,) int64
     succ: np.ndarray  # (E,) int64 successor clips, clip c's at succ_offset[c]:succ_offset[c + 1]
     end_pose: np.ndarray  # (C, 3) float64 (dx, dz, dheading) in the clip frame
+    succ_fine: np.ndarray  # (E,) uint8 1 for a fine edge (an exit), grown near the root only
 
 
 class CollisionArrays(NamedTuple):
@@ -197,9 +231,47 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
     return lo + (hi - lo) * prob
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _traj_base(k, clip, pose, end, tend, fpar, traj, clip_turn, clip_dur, clip_cost) -> float:
+    """``exp(time reward - error - switch cost)`` of node ``k`` against the desired trajectory
+    (see ``PlannerConfig``), the table's rows interpolated at the node's end time."""
+    c = clip[k]
+    t_ahead = tend[k] - fpar[P_TRAJ_T0]
+    u = t_ahead / fpar[P_TRAJ_DT]
+    last = traj.shape[0] - 1
+    if u <= 0.0:
+        i = 0
+        a = 0.0
+    elif u >= last:
+        i = last - 1 if last > 0 else 0
+        a = 1.0 if last > 0 else 0.0
+    else:
+        i = int(u)
+        a = u - i
+    j = i + 1 if last > 0 else 0
+    dx = traj[i, 0] + (traj[j, 0] - traj[i, 0]) * a
+    dz = traj[i, 1] + (traj[j, 1] - traj[i, 1]) * a
+    dh = traj[i, 2] + (traj[j, 2] - traj[i, 2]) * a
+    ex = end[k, 0] - dx
+    ez = end[k, 1] - dz
+    h = pose[k, 2] + clip_turn[c]
+    # Pseudo-Huber in the distance: quadratic within sigma, linear beyond, so that paths far
+    # behind (an avatar held up by obstacles) are still told apart by how far behind.
+    err = 2.0 * (math.sqrt(1.0 + (ex * ex + ez * ez) * fpar[P_TRAJ_INV_VAR]) - 1.0)
+    err += fpar[P_TRAJ_HEAD_W] * (1.0 - math.cos(h - dh))
+    # The near future is what the player sees answer the key; further out the path only has to
+    # exist (be free) and roughly agree, so the error fades and the time reward takes over.
+    err *= math.exp(-max(t_ahead, 0.0) / fpar[P_TRAJ_DECAY_S])
+    dur = clip_dur[c]
+    x = fpar[P_TIME_REWARD] * dur - err * dur / fpar[P_TRAJ_NOMINAL_S] - clip_cost[c]
+    # Bounded so that log(base) stays finite in float32 far off the desired path.
+    return math.exp(min(max(x, -60.0), 60.0))
+
+
 @njit(cache=True, nogil=True)
 def node_base(
-    k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+    k, meta, clip, parent, pose, end, tend, fpar, stat_shape, cell_p, trans_p, clip_dur, traj,
+    clip_turn, clip_cost,
 ) -> float:
     """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes).
 
@@ -207,6 +279,8 @@ def node_base(
     hot path take arrays, not bundles, since every field read from a bundle is a reference
     count taken and dropped (about a sixth of the growth rate when done per node)."""
     s = meta[M_STRATEGY]
+    if s == BASE_TRAJECTORY:
+        return _traj_base(k, clip, pose, end, tend, fpar, traj, clip_turn, clip_dur, clip_cost)
     if s == BASE_STATISTICS:
         return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
     cm = _cmd_base(k, clip, pose, end, clip_dur, fpar)
@@ -278,32 +352,59 @@ def heap_pop(meta, hkey, hnode) -> tuple[int, float]:
     return top, top_key
 
 
+@njit(cache=True, nogil=True, inline="always")
+def at_cutoff(k, meta, depth, tend, fpar) -> bool:
+    """Whether node ``k`` lies at the cut-off: its clip ends ``P_HORIZON_S`` seconds or more
+    after the root's (timed strategies), else it is ``M_MAXDEPTH`` levels below the root."""
+    r = meta[M_ROOT]
+    horizon = fpar[P_HORIZON_S]
+    if horizon > 0.0:
+        return tend[k] - tend[r] >= horizon
+    return depth[k] - depth[r] >= meta[M_MAXDEPTH]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def within_fine(k, meta, tend, fpar) -> bool:
+    """Whether node ``k`` ends close enough to the root's end to grow its fine edges."""
+    fine = fpar[P_FINE_S]
+    return fine <= 0.0 or tend[k] - tend[meta[M_ROOT]] < fine
+
+
+@njit(cache=True, nogil=True, inline="always")
+def growable(k, meta, flags, tend, fpar) -> bool:
+    """An alive node with successors still to test: unexpanded, or partial and near enough."""
+    f = flags[k]
+    if f & ALIVE == 0:
+        return False
+    if f & EXPANDED == 0:
+        return True
+    return f & PARTIAL != 0 and within_fine(k, meta, tend, fpar)
+
+
 @njit(cache=True, nogil=True)
-def _queue(k, meta, flags, depth, logp, hkey, hnode, defer) -> None:
-    """Put leaf ``k`` in the heap, or in ``defer`` when it sits at the depth cut-off."""
-    rel = depth[k] - depth[meta[M_ROOT]]
-    if rel >= meta[M_MAXDEPTH]:
+def _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar) -> None:
+    """Put leaf ``k`` in the heap, or in ``defer`` when it sits at the cut-off."""
+    if at_cutoff(k, meta, depth, tend, fpar):
         if flags[k] & DEFERRED == 0:
             flags[k] |= DEFERRED
             defer[meta[M_DEFER]] = k
             meta[M_DEFER] += 1
         return
     if not heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k):
-        _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer)
+        _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
         heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
 
 
 @njit(cache=True, nogil=True)
-def _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer) -> None:
+def _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer, tend, fpar) -> None:
     """Drop stale heap and defer entries: re-queue every alive unexpanded leaf (O(used slots))."""
     meta[M_HEAP] = 0
     meta[M_DEFER] = 0
     for k in range(meta[M_HWM]):
         flags[k] &= ~DEFERRED
     for k in range(meta[M_HWM]):
-        if flags[k] & ALIVE and not flags[k] & EXPANDED:
-            rel = depth[k] - depth[meta[M_ROOT]]
-            if rel >= meta[M_MAXDEPTH]:
+        if growable(k, meta, flags, tend, fpar):
+            if at_cutoff(k, meta, depth, tend, fpar):
                 flags[k] |= DEFERRED
                 defer[meta[M_DEFER]] = k
                 meta[M_DEFER] += 1
@@ -382,19 +483,23 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     flags = tree.flags
     pose = tree.pose
     end = tree.end
-    base = tree.base
     logp = tree.logp
     hkey = tree.hkey
     hnode = tree.hnode
     defer = tree.defer
+    tend = tree.tend
     fpar = prio.fpar
     stat_shape = prio.stat_shape
     cell_p = prio.cell_p
     trans_p = prio.trans_p
     clip_dur = prio.clip_dur
+    traj = prio.traj
+    clip_turn = prio.clip_turn
+    clip_cost = prio.clip_cost
     succ_offset = graph.succ_offset
     succ = graph.succ
     end_pose = graph.end_pose
+    succ_fine = graph.succ_fine
     clip_arrays = coll.clips
     world_arrays = coll.world
     scratch = coll.scratch
@@ -413,7 +518,16 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     sn2 = math.sin(ph)
     tests = 0
     added = 0
+    refine = flags[leaf] & PARTIAL != 0  # its other edges were grown before
+    fine_ok = within_fine(leaf, meta, tend, fpar)
+    skipped = False
     for e in range(succ_offset[c + 1] - 1, succ_offset[c] - 1, -1):
+        if succ_fine[e]:
+            if not fine_ok:
+                skipped = True
+                continue
+        elif refine:
+            continue
         s = succ[e]
         tests += 1
         if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
@@ -433,14 +547,19 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
         ez = end_pose[s, 1]
         end[k, 0] = px + ex * cs2 + ez * sn2
         end[k, 1] = pz - ex * sn2 + ez * cs2
+        tend[k] = tend[leaf] + clip_dur[s]
         b = node_base(
-            k, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+            k, meta, clip, parent, pose, end, tend, fpar, stat_shape, cell_p, trans_p, clip_dur,
+            traj, clip_turn, clip_cost,
         )
-        base[k] = b
         logp[k] = logp[leaf] + math.log(b)
-        _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
+        _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
         added += 1
     flags[leaf] |= EXPANDED
+    if skipped:
+        flags[leaf] |= PARTIAL
+    else:
+        flags[leaf] &= ~PARTIAL
     return tests, added
 
 
@@ -461,6 +580,8 @@ def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
     hkey = tree.hkey
     hnode = tree.hnode
     defer = tree.defer
+    tend = tree.tend
+    fpar = prio.fpar
     succ_offset = graph.succ_offset
     cap = clip.shape[0]
     tests = 0
@@ -471,14 +592,12 @@ def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
         if k < 0:
             counts[0] += tests
             return R_EMPTY
-        f = flags[k]
-        if f & ALIVE == 0 or f & EXPANDED or f & DEFERRED:
+        if flags[k] & DEFERRED or not growable(k, meta, flags, tend, fpar):
             continue
         if key != np.float32(node_key(k, meta, depth, logp)):
             continue  # stale entry left by an earlier occupant of this slot
-        rel = depth[k] - depth[meta[M_ROOT]]
-        if rel >= meta[M_MAXDEPTH]:
-            _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
+        if at_cutoff(k, meta, depth, tend, fpar):
+            _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
             continue
         c = clip[k]
         if meta[M_ALIVE] + succ_offset[c + 1] - succ_offset[c] > cap:
@@ -523,22 +642,24 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
     flags = tree.flags
     pose = tree.pose
     end = tree.end
-    base = tree.base
     logp = tree.logp
     hkey = tree.hkey
     hnode = tree.hnode
     defer = tree.defer
+    tend = tree.tend
     fpar = prio.fpar
     stat_shape = prio.stat_shape
     cell_p = prio.cell_p
     trans_p = prio.trans_p
     clip_dur = prio.clip_dur
+    traj = prio.traj
+    clip_turn = prio.clip_turn
+    clip_cost = prio.clip_cost
     r = meta[M_ROOT]
     n = walk[0]
     if n == WALK_DONE:
         return True
     if n == WALK_START:
-        base[r] = 1.0
         logp[r] = 0.0
         meta[M_HEAP] = 0
         meta[M_DEFER] = 0
@@ -547,13 +668,13 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
     while n >= 0 and visits < max_visits:
         if n != r:
             b = node_base(
-                n, meta, clip, parent, pose, end, fpar, stat_shape, cell_p, trans_p, clip_dur
+                n, meta, clip, parent, pose, end, tend, fpar, stat_shape, cell_p, trans_p,
+                clip_dur, traj, clip_turn, clip_cost,
             )
-            base[n] = b
             logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED
-        if not flags[n] & EXPANDED:
-            if depth[n] - depth[r] >= meta[M_MAXDEPTH]:
+        if growable(n, meta, flags, tend, fpar):
+            if at_cutoff(n, meta, depth, tend, fpar):
                 flags[n] |= DEFERRED
                 defer[meta[M_DEFER]] = n
                 meta[M_DEFER] += 1
@@ -656,7 +777,7 @@ def branch_scores(tree, prio, max_depth, out_child, out_score) -> int:
 
 
 @njit(cache=True, nogil=True)
-def reroot(new_root, tree) -> int:
+def reroot(new_root, tree, fpar) -> int:
     """Make child ``new_root`` of the root the root; free the old root and the other branches in
     time proportional to what is freed; re-queue deferred leaves the move lifts above the cut-off.
     Returns the number of nodes freed."""
@@ -670,6 +791,7 @@ def reroot(new_root, tree) -> int:
     hkey = tree.hkey
     hnode = tree.hnode
     defer = tree.defer
+    tend = tree.tend
     old = meta[M_ROOT]
     freed = 0
     c = child[old]
@@ -688,7 +810,44 @@ def reroot(new_root, tree) -> int:
     meta[M_DEFER] = 0
     for i in range(n_def):
         k = defer[i]
-        if flags[k] & ALIVE and flags[k] & DEFERRED and not flags[k] & EXPANDED:
+        if flags[k] & DEFERRED and growable(k, meta, flags, tend, fpar):
             flags[k] &= ~DEFERRED
-            _queue(k, meta, flags, depth, logp, hkey, hnode, defer)
+            _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
     return freed
+
+
+@njit(cache=True, nogil=True)
+def branch_reach(tree, out_child, out_score, out_reach) -> int:
+    """For each child of the root: the best log path priority of an open leaf (an unexpanded
+    node: a future not proven to end in a collision) in its subtree, and how far ahead of the
+    root's end the furthest such leaf's clip ends, seconds (``-inf`` for both when the branch
+    has none: every future of it collides within the horizon). Returns the child count."""
+    meta = tree.meta
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    flags = tree.flags
+    logp = tree.logp
+    tend = tree.tend
+    r = meta[M_ROOT]
+    t0 = tend[r]
+    m = 0
+    c = child[r]
+    while c >= 0:
+        score = -math.inf
+        reach = -math.inf
+        n = c
+        while n >= 0:
+            # Open: not proven to end in a collision (unexpanded, or partial with no free
+            # continuation but exits still untried).
+            f = flags[n]
+            if f & EXPANDED == 0 or (f & PARTIAL != 0 and child[n] < 0):
+                score = max(score, float(logp[n]))
+                reach = max(reach, float(tend[n] - t0))
+            n = next_preorder(n, c, parent, child, sib)
+        out_child[m] = c
+        out_score[m] = score
+        out_reach[m] = reach
+        m += 1
+        c = sib[c]
+    return m

@@ -13,6 +13,12 @@ path to the root.
 | 2      | command-fixed | command matching, with the command at creation  | no      |
 | 3      | statistics    | how often recorded runs chose that clip there   | no      |
 | 4      | hybrid        | ``w * command + (1 - w) * statistics``          | yes     |
+| 5      | trajectory    | ``exp(time reward - trajectory error)``         | yes     |
+
+Strategy 5 is not the paper's: it rates a node by how far its path's root strays from the
+desired trajectory the command asks for (``motion.spring.desired_trajectory``) and grows the
+tree to a horizon in seconds, not in clips (see ``PlannerConfig``); it is the default of the
+steering the player gets, while the paper's experiments run types 0-4.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ BASE_DEPTH = 0
 BASE_COMMAND = 1
 BASE_STATISTICS = 2
 BASE_HYBRID = 3
+BASE_TRAJECTORY = 4
 
 
 @dataclass(frozen=True)
@@ -38,6 +45,7 @@ class Strategy:
     refresh: bool  # recompute all priorities with the current command every frame
     needs_stats: bool
     summary: str
+    timed: bool = False  # cut off at a horizon in seconds (PlannerConfig.horizon_s), not depth
 
 
 STRATEGIES: tuple[Strategy, ...] = (
@@ -46,6 +54,10 @@ STRATEGIES: tuple[Strategy, ...] = (
     Strategy(2, "command-fixed", BASE_COMMAND, False, False, "command matching fixed at creation"),
     Strategy(3, "statistics", BASE_STATISTICS, False, True, "choices seen in recorded runs"),
     Strategy(4, "hybrid", BASE_HYBRID, True, True, "command matching mixed with statistics"),
+    Strategy(
+        5, "trajectory", BASE_TRAJECTORY, True, False,
+        "trajectory matching to a horizon in seconds", timed=True,
+    ),
 )
 
 
