@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from motiontree.errors import InputError
@@ -94,8 +94,7 @@ def test_tree_invariants_under_random_use(graph, boxes, ops, strategy, cap) -> N
     world = open_world(boxes)
     stats = ChoiceStats.from_choices([], graph.clipset.names, BOUNDS)
     planner = Planner(graph, world, PlannerConfig(max_nodes=cap, max_depth=4), strategy, stats)
-    if not planner.is_free(0, np.zeros(3)):
-        return  # the start itself collides: reset refuses it (tested separately)
+    assume(planner.is_free(0, np.zeros(3)))  # else reset refuses it (tested separately)
     planner.reset(0, np.zeros(3))
     for op, n, angle in ops:
         if op == "grow":
@@ -353,3 +352,59 @@ def test_refresh_spread_over_deadlines_equals_a_full_refresh() -> None:
     np.testing.assert_array_equal(snaps[0].node, snaps[1].node)
     np.testing.assert_array_equal(snaps[0].clip, snaps[1].clip)
     np.testing.assert_array_equal(snaps[0].growth_priority, snaps[1].growth_priority)
+
+
+def _expected_scores(snap, planner: Planner, best_only: bool) -> list[float]:
+    """Branch scores from the snapshot's command priorities, by the documented formula."""
+    w = planner.config.depth_weight
+    out = []
+    for c in np.flatnonzero(snap.parent == 0):
+        inside = np.zeros(snap.size, dtype=bool)
+        inside[c] = True
+        for i in range(c + 1, snap.size):  # pre-order: the subtree is the run below c
+            if snap.depth[i] <= snap.depth[c]:
+                break
+            inside[i] = True
+        total = 0.0
+        for d in range(1, int(snap.depth[inside].max()) + 1):
+            p = snap.priority[inside & (snap.depth == d)]
+            total += w ** (d - 1) * (p.max() if best_only else p.sum())
+        out.append(total)
+    return out
+
+
+def test_selection_mode_scores_all_nodes_or_the_best_per_depth() -> None:
+    """``selection="sum"`` scores a branch by all its nodes' path priorities per depth,
+    "best" by the best node's; on a full three-level tree the two differ."""
+    scores = {}
+    for mode in ("sum", "best"):
+        planner = Planner(toy_graph(), open_world(), PlannerConfig(selection=mode), strategy=0)
+        planner.reset(1, np.zeros(3))
+        planner.set_command(np.array([1.0, 0.0]))
+        planner.grow(TestBudget(84))  # depths 1-3 complete
+        nodes, got = planner.branch_scores()
+        snap = planner.snapshot()
+        np.testing.assert_array_equal(nodes, snap.node[snap.parent == 0])
+        want = _expected_scores(snap, planner, best_only=mode == "best")
+        np.testing.assert_allclose(got, want, rtol=1e-9)
+        scores[mode] = got
+    assert np.all(scores["sum"] > scores["best"]), "several nodes per depth add up"
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.25, 0.5])
+def test_progress_weight_lowers_a_clip_that_stops(weight) -> None:
+    """After a walk along the command, stopping (idle) and walking on point the same way from
+    the root, so the paper's rule ranks them alike; the progress weight ``w`` scales the
+    stopping clip's base priority by ``1 - w`` and leaves the walking one's whole."""
+    planner = Planner(toy_graph(), open_world(), PlannerConfig(progress_weight=weight))
+    planner.reset(1, np.zeros(3))  # walking 1 m along +Z
+    planner.set_command(np.array([0.0, 1.0]))
+    planner.grow(TestBudget(4))
+    snap = planner.snapshot()
+    base = planner.arrays["base"][snap.node]
+    kids = snap.parent == 0
+    idle = base[kids & (snap.clip == 0)][0]
+    walk = base[kids & (snap.clip == 1)][0]
+    g_hi = planner.config.g_hi  # straight along the command
+    assert walk == pytest.approx(g_hi, rel=1e-6)
+    assert idle == pytest.approx(g_hi * (1.0 - weight), rel=1e-6)
