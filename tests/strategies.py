@@ -239,7 +239,11 @@ def arc_clip(
 
 
 class ToyGraph:
-    """The two things the planner reads of a motion graph: a clip set and successor lists."""
+    """What the planner reads of a motion graph: a clip set and successor lists (no edge
+    costs, no baked blends)."""
+
+    edge_cost = None
+    baked = False
 
     def __init__(self, clips: list[Clip], successors: list[list[int]]) -> None:
         self.clipset = ClipSet.from_clips(clips)

@@ -401,7 +401,8 @@ def test_progress_weight_lowers_a_clip_that_stops(weight) -> None:
     planner.set_command(np.array([0.0, 1.0]))
     planner.grow(TestBudget(4))
     snap = planner.snapshot()
-    base = planner.arrays["base"][snap.node]
+    # A child of the root has the root's log priority of 0 plus the log of its own base.
+    base = np.exp(planner.arrays["logp"][snap.node].astype(np.float64))
     kids = snap.parent == 0
     idle = base[kids & (snap.clip == 0)][0]
     walk = base[kids & (snap.clip == 1)][0]

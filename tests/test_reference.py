@@ -44,7 +44,6 @@ def assert_same_tree(planner: Planner, ref: ReferenceTree) -> None:
     np.testing.assert_array_equal(snap.expanded, [n["expanded"] for n in nodes])
     a = planner.arrays
     np.testing.assert_array_equal(a["logp"][snap.node], [n["logp"] for n in nodes])
-    np.testing.assert_array_equal(a["base"][snap.node], [n["base"] for n in nodes])
     np.testing.assert_array_equal(snap.priority, [ref.command_priority(k) for k in order])
     kids, scores = planner.branch_scores()
     want = ref.branch_scores()
