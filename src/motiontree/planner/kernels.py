@@ -514,6 +514,11 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     ph = h0 + end_pose[c, 2]
     # Keep headings small so float32 storage stays precise on long runs.
     ph -= 2.0 * math.pi * math.floor((ph + math.pi) / (2.0 * math.pi))
+    # The children's pose is stored in float32 and played from there: test exactly that pose,
+    # or a clip found free against a touching wall could overlap it by the rounding.
+    px = np.float64(np.float32(px))
+    pz = np.float64(np.float32(pz))
+    ph = np.float64(np.float32(ph))
     cs2 = math.cos(ph)
     sn2 = math.sin(ph)
     tests = 0

@@ -364,6 +364,8 @@ class ReferenceTree:
         pz = float(node["pose"][1]) - dx * sn + dz * cs
         ph = float(node["pose"][2]) + dh
         ph -= 2.0 * math.pi * math.floor((ph + math.pi) / (2.0 * math.pi))
+        # Tested at the float32 pose the node is stored with, as the kernel does.
+        px, pz, ph = float(F32(px)), float(F32(pz)), float(F32(ph))
         succ = self.succ[c]
         feasible = self._free(succ, np.array([px, pz, ph])) if succ else np.zeros(0, bool)
         added = 0
