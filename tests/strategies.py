@@ -9,6 +9,8 @@ import numpy as np
 from hypothesis import strategies as st
 
 from motiontree.motion.clip import DEFAULT_MARGINS, Clip, ClipSet
+from motiontree.scene.moving import MODES, MovingBoxes
+from motiontree.scene.timed import TimedBoxes
 
 
 def make_clip_from_positions(
@@ -530,3 +532,55 @@ def frame_budget_args(draw: st.DrawFn) -> tuple[float, float, float]:
     rate = draw(st.floats(0.01, 5000.0, allow_nan=False))
     return interval, render, rate
 
+
+
+# moving obstacles
+@st.composite
+def moving_paths(
+    draw: st.DrawFn, half_extent_m: float = 4.0, max_boxes: int = 6, max_keys: int = 4,
+    lattice: bool | None = None, max_step_s: float = 2.0,
+):
+    """``MovingBoxes`` near the origin: one to ``max_keys`` keys per box (one key is a still
+    box), loop or ping-pong, sizes and corners on a 1/8 m lattice and key times on a 1/30 s
+    lattice (exact touching in space and time, when ``lattice`` is True), free (False) or
+    either (None). Key times start within 3 s of time 0 and are 0.1 to ``max_step_s`` apart."""
+    if lattice is None:
+        lattice = draw(st.booleans())
+    if lattice:
+        coord = st.integers(-8 * int(half_extent_m), 8 * int(half_extent_m)).map(lambda v: v / 8)
+        side = st.integers(1, 16).map(lambda v: v / 8)
+        first = st.integers(-90, 90).map(lambda v: v / 30)
+        step = st.integers(3, max(3, int(30 * max_step_s))).map(lambda v: v / 30)
+        lift = st.sampled_from([0.0, 0.5, 1.25, 2.5])
+    else:
+        coord = st.floats(-half_extent_m, half_extent_m, allow_nan=False)
+        side = st.floats(0.05, 2.0, allow_nan=False)
+        first = st.floats(-3.0, 3.0, allow_nan=False)
+        step = st.floats(0.1, max(0.1, max_step_s), allow_nan=False)
+        lift = st.floats(0.0, 2.5, allow_nan=False)
+    paths = []
+    for _ in range(draw(st.integers(0, max_boxes))):
+        n_keys = draw(st.integers(1, max_keys))
+        times = np.cumsum([draw(first)] + [draw(step) for _ in range(n_keys - 1)])
+        y = draw(lift)
+        mins = [(draw(coord), y, draw(coord)) for _ in range(n_keys)]
+        size = (draw(side), draw(st.sampled_from([0.5, 1.0, 2.0])), draw(side))
+        paths.append((size, times, mins, draw(st.sampled_from(MODES))))
+    return MovingBoxes.from_paths(paths)
+
+
+@st.composite
+def timed_box_sets(draw: st.DrawFn, half_extent_m: float = 4.0, max_boxes: int = 8):
+    """``TimedBoxes`` near the origin: ground boxes valid over intervals starting within
+    -2 to 5 s and lasting up to 3 s, on a 1/8 m and 1/30 s lattice (exact touching in space
+    and time)."""
+    coord = st.integers(-8 * int(half_extent_m), 8 * int(half_extent_m)).map(lambda v: v / 8)
+    side = st.integers(1, 16).map(lambda v: v / 8)
+    rows, t0, t1 = [], [], []
+    for _ in range(draw(st.integers(0, max_boxes))):
+        x, z = draw(coord), draw(coord)
+        rows.append((x, 0.0, z, x + draw(side), draw(st.sampled_from([1.0, 2.0])), z + draw(side)))
+        a = draw(st.integers(-60, 150)) / 30
+        t0.append(a)
+        t1.append(a + draw(st.integers(0, 90)) / 30)
+    return TimedBoxes(np.array(rows).reshape(-1, 6), np.array(t0), np.array(t1))

@@ -15,6 +15,9 @@ Glossary:
 - Goal: ``(x, z, radius)``; reached when the root's ground point is within ``radius``.
 - Camera region: the ground rectangle ``(minx, minz, maxx, maxz)`` a designer camera covers;
   neighbouring regions share their borders (a point on a border is covered by both).
+- Moving box: a box of fixed size following a scripted periodic path (``scene.moving``);
+  ``Scene.moving`` holds them as a struct of arrays (``MovingBoxes``), empty for static
+  scenes. Validation places them at time 0 for the start check.
 - Standing person: the validation stand-in for the avatar, a vertical cylinder of radius
   ``person_radius_m`` (0.3 m) from the ground to ``person_height_m`` (1.8 m). It collides with
   a box when the box's y range overlaps ``(0, height)`` and the footprint comes closer than the
@@ -31,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.scene.moving import NO_MOVING, MovingBoxes, moving_boxes_at, moving_problems
 
 
 @dataclass(frozen=True)
@@ -143,6 +147,7 @@ class SourceLines:
     goal: int | None = None
     cameras: tuple[int | None, ...] = ()
     bounds: int | None = None
+    moving: tuple[int | None, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,6 +167,7 @@ class Scene:
     source: str = ""  # the file path or ``builtin:NAME`` it came from
     cell_m: float | None = None  # grid cell of ASCII and Moving AI scenes
     lines: SourceLines = SourceLines()
+    moving: MovingBoxes = NO_MOVING
     duck_under: np.ndarray = field(init=False)  # (B,) bool
 
     def __post_init__(self) -> None:
@@ -242,6 +248,7 @@ class Scene:
             "goal": {"x": float(self.goal[0]), "z": float(self.goal[1]),
                      "radius": float(self.goal[2])},
             "cameras": [c.to_json_dict() for c in self.cameras],
+            "moving": self.moving.to_json_dict(),
         }
 
 
@@ -317,6 +324,11 @@ def scene_problems(scene: Scene, defaults: SceneDefaults = DEFAULTS) -> list[Pro
                                f"(max y {_fmt(boxes[i, 4])} <= 0)", line))
     good = boxes[valid]
     good_idx = np.flatnonzero(valid)
+    mv = scene.moving
+    bad_moving = set()
+    for m, message in moving_problems(mv):
+        bad_moving.add(m)
+        out.append(Problem(message, lines.moving[m] if m < len(lines.moving) else None))
 
     sx, sz, sh = (float(v) for v in scene.start)
     if not (math.isfinite(sx) and math.isfinite(sz) and math.isfinite(sh)):
@@ -332,6 +344,17 @@ def scene_problems(scene: Scene, defaults: SceneDefaults = DEFAULTS) -> list[Pro
                 f"start ({_fmt(sx)}, {_fmt(sz)}) collides with {_box_name(scene, int(hits[0]))}"
                 f"{more} for a standing person (radius {defaults.person_radius_m} m, height "
                 f"{defaults.person_height_m} m)", lines.start))
+        ok_moving = [m for m in range(mv.n_boxes) if m not in bad_moving]
+        if ok_moving:
+            at0 = moving_boxes_at(mv, 0.0)[ok_moving]
+            hits_m = person_hits(at0, sx, sz, defaults)
+            if len(hits_m):
+                m = ok_moving[int(hits_m[0])]
+                line = lines.moving[m] if m < len(lines.moving) else None
+                at = f", line {line}" if line is not None else ""
+                out.append(Problem(
+                    f"start ({_fmt(sx)}, {_fmt(sz)}) collides at time 0 with moving box {m} "
+                    f"({mv.kinds[m]}{at}) for a standing person", lines.start))
 
     gx, gz, gr = (float(v) for v in scene.goal)
     if not (math.isfinite(gx) and math.isfinite(gz) and math.isfinite(gr)):
@@ -472,11 +495,20 @@ def top_view(scene: Scene, cell_m: float | None = None,
     Columns run along +X to the right, so this is a true (unmirrored) view from above with
     +Y toward the reader. ``#`` wall, ``T`` tree, ``W`` water, ``p`` pillar, ``l`` low block,
     ``b`` beam, ``t`` table, ``^`` another box one can duck under, ``%`` another blocking box,
-    ``.`` floor, ``S`` start, ``G`` goal. The cell defaults to the scene's grid cell (0.5 m for
-    other scenes), widened until the view is at most ``max_cols`` wide.
+    ``.`` floor, ``S`` start, ``G`` goal, ``M`` a moving box where it is at time 0. The cell
+    defaults to the scene's grid cell (0.5 m for other scenes), widened until the view is at
+    most ``max_cols`` wide.
     """
     w, _ = scene.size_m
     cell = cell_m if cell_m is not None else (scene.cell_m or 0.5)
     if cell_m is None and w / cell > max_cols:
         cell = w / max_cols
-    return "\n".join("".join(row) for row in scene_chars(scene, cell))
+    chars = scene_chars(scene, cell)
+    if scene.moving.n_boxes:
+        at0 = moving_boxes_at(scene.moving, 0.0)
+        ok = np.all(np.isfinite(at0), axis=1)
+        still = replace(scene, boxes=at0[ok], kinds=("moving",) * int(ok.sum()),
+                        moving=NO_MOVING)
+        owner = raster_boxes(still, cell, shape=chars.shape)
+        chars[(owner >= 0) & (chars != "S") & (chars != "G")] = "M"
+    return "\n".join("".join(row) for row in chars)

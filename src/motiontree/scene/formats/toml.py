@@ -3,6 +3,8 @@
 Glossary:
 - Axes: +Y up, ground y = 0, metres; heading 0 faces +Z, positive toward +X.
 - Degrees appear only in the file (``heading_deg``, ``fov_deg``); scenes hold radians.
+- ``[[moving_box]]``: a box of fixed ``size`` whose minimum corner is ``min[k]`` at time
+  ``times[k]`` (seconds), linear between keys, repeated by ``mode`` (see ``scene.moving``).
 """
 
 from __future__ import annotations
@@ -24,12 +26,14 @@ from motiontree.scene.model import (
     SceneDefaults,
     SourceLines,
 )
+from motiontree.scene.moving import MODES, MovingBoxes
 from motiontree.toml_writer import toml_float, toml_floats, toml_str
 
 _TOML_TABLES = {"scene": ("name", "bounds"), "box": ("min", "max", "kind"),
                 "start": ("x", "z", "heading_deg"), "goal": ("x", "z", "radius"),
                 "camera": ("name", "region", "position", "target", "fov_deg",
-                           "view_heading_deg")}
+                           "view_heading_deg"),
+                "moving_box": ("kind", "size", "mode", "times", "min")}
 
 
 def _header_lines(text: str, table: str, array: bool) -> list[int]:
@@ -74,6 +78,28 @@ class _Toml:
                 or any(isinstance(e, bool) or not isinstance(e, int | float) for e in v)):
             self.fail(f"[{self.what}]: {key} must be a list of {n} numbers, got {v!r}")
         return np.array(v, dtype=np.float64)
+
+    def times(self, key: str) -> np.ndarray:
+        v = self.data.get(key)
+        if v is None:
+            self.fail(f"[{self.what}]: missing {key!r}")
+        if (not isinstance(v, list) or not v
+                or any(isinstance(e, bool) or not isinstance(e, int | float) for e in v)):
+            self.fail(f"[{self.what}]: {key} must be a non-empty list of numbers, got {v!r}")
+        return np.array(v, dtype=np.float64)
+
+    def points(self, key: str, n: int) -> np.ndarray:
+        v = self.data.get(key)
+        if v is None:
+            self.fail(f"[{self.what}]: missing {key!r}")
+        ok = isinstance(v, list) and len(v) == n and all(
+            isinstance(p, list) and len(p) == 3
+            and not any(isinstance(e, bool) or not isinstance(e, int | float) for e in p)
+            for p in v)
+        if not ok:
+            self.fail(f"[{self.what}]: {key} must be a list of {n} [x, y, z] points (one per "
+                      f"time), got {v!r}")
+        return np.array(v, dtype=np.float64).reshape(n, 3)
 
     def string(self, key: str, default: str) -> str:
         v = self.data.get(key, default)
@@ -120,6 +146,22 @@ def parse_toml_scene(text: str, source: str = "<scene.toml>",
         assert lo is not None and hi is not None
         boxes.append([lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]])
         kinds.append(t.string("kind", "wall"))
+
+    moving_entries = entries("moving_box")
+    moving_lines = lines_for("moving_box", True, len(moving_entries))
+    paths = []
+    moving_kinds = []
+    for entry, line in zip(moving_entries, moving_lines, strict=True):
+        t = _Toml(entry, "moving_box", source, line)
+        size = t.vector("size", 3)
+        times = t.times("times")
+        mins = t.points("min", len(times))
+        mode = t.string("mode", MODES[0])
+        if mode not in MODES:
+            t.fail(f"[moving_box]: mode must be one of {', '.join(MODES)}, got {mode!r}")
+        paths.append((size, times, mins, mode))
+        moving_kinds.append(t.string("kind", "moving"))
+    moving = MovingBoxes.from_paths(paths, tuple(moving_kinds))
 
     def single(table: str, required: bool) -> _Toml | None:
         if table not in doc:
@@ -175,7 +217,9 @@ def parse_toml_scene(text: str, source: str = "<scene.toml>",
         goal=np.array(goal),
         cameras=tuple(cameras), bounds=bounds, source=source,
         lines=SourceLines(boxes=tuple(box_lines), start=st.line, goal=gt.line,
-                          cameras=tuple(cam_lines), bounds=scene_line),
+                          cameras=tuple(cam_lines), bounds=scene_line,
+                          moving=tuple(moving_lines)),
+        moving=moving,
     )
 
 
@@ -208,4 +252,11 @@ def scene_to_toml(scene: Scene) -> str:
     for box, kind in zip(scene.boxes, scene.kinds, strict=True):
         out += ["[[box]]", f"min = {toml_floats(box[:3])}", f"max = {toml_floats(box[3:])}",
                 f"kind = {toml_str(kind)}", ""]
+    mv = scene.moving
+    for m in range(mv.n_boxes):
+        times, mins = mv.keys(m)
+        out += ["[[moving_box]]", f"kind = {toml_str(mv.kinds[m])}",
+                f"size = {toml_floats(mv.size[m])}", f"mode = {toml_str(MODES[int(mv.mode[m])])}",
+                f"times = {toml_floats(times)}",
+                "min = [" + ", ".join(toml_floats(p) for p in mins) + "]", ""]
     return "\n".join(out)
