@@ -20,6 +20,7 @@ from motiontree.scene import (
     top_view,
     validate_scene,
 )
+from motiontree.scene.moving import moving_boxes_at, period_text, travel_m
 
 scene_app = typer.Typer(help="Check, show and export scenes.", no_args_is_help=True)
 app.add_typer(scene_app, name="scene")
@@ -28,12 +29,13 @@ _SCENE_HELP = (f"builtin:NAME ({', '.join(BUILTIN_NAMES)}), a .toml scene, a .tx
                "maze or a Moving AI .map")
 _CELL_HELP = "Grid cell size in metres for mazes and .map files (default: file header or 1.5)."
 _WALL_HELP = "Wall height in metres for mazes and .map files (default 2.5)."
-_MAX_CAMERA_ROWS = 12
+_MAX_CAMERA_ROWS = 12  # also the most moving boxes listed
 
 
 def _summary(scene: Scene) -> str:
     w, d = scene.size_m
-    return (f"{scene.name}: {w:g} m x {d:g} m, {scene.n_boxes} boxes, "
+    moving = f", {scene.moving.n_boxes} moving boxes" if scene.moving.n_boxes else ""
+    return (f"{scene.name}: {w:g} m x {d:g} m, {scene.n_boxes} boxes{moving}, "
             f"{len(scene.cameras)} cameras")
 
 
@@ -89,6 +91,8 @@ def show(
         kinds.add_row(kind, str(len(rows)), str(int(s.duck_under[rows].sum())),
                       f"{ys[:, 0].min():.2f}", f"{ys[:, 1].max():.2f}")
     console.print(kinds)
+    if s.moving.n_boxes:
+        console.print(_moving_table(s))
 
     cams = Table(title=f"Cameras ({len(s.cameras)})")
     for col in ("name", "position (m)", "target (m)", "fov (deg)", "view heading (deg)",
@@ -104,8 +108,25 @@ def show(
         cams.caption = f"... and {len(s.cameras) - _MAX_CAMERA_ROWS} more"
     console.print(cams)
     typer.echo("Top view (+X to the right, +Z down; # wall, b beam, t table, l low, p pillar, "
-               "T tree, S start, G goal):")
+               "T tree, M moving box at time 0, S start, G goal):")
     typer.echo(top_view(s, cell_m=view_cell))
+
+
+def _moving_table(s: Scene) -> Table:
+    mv = s.moving
+    table = Table(title=f"Moving boxes ({mv.n_boxes})")
+    for col in ("#", "kind", "size x, y, z (m)", "path", "at time 0 (min corner, m)",
+                "travel (m)"):
+        table.add_column(col, justify="right" if col in ("#", "travel (m)") else "left")
+    at0 = moving_boxes_at(mv, 0.0)
+    for m in range(min(mv.n_boxes, _MAX_CAMERA_ROWS)):
+        sz, p = mv.size[m], at0[m]
+        table.add_row(str(m), mv.kinds[m], f"{sz[0]:g}, {sz[1]:g}, {sz[2]:g}",
+                      period_text(mv, m), f"{p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}",
+                      f"{travel_m(mv, m):.2f}")
+    if mv.n_boxes > _MAX_CAMERA_ROWS:
+        table.caption = f"... and {mv.n_boxes - _MAX_CAMERA_ROWS} more"
+    return table
 
 
 @scene_app.command("export")
@@ -128,6 +149,10 @@ def export(
     elif as_toml:
         text = scene_to_toml(s)
     else:
+        if s.moving.n_boxes:
+            typer.echo(f"error: {s.source}: an ASCII maze cannot hold the scene's "
+                       f"{s.moving.n_boxes} moving boxes (use --toml or --json)", err=True)
+            raise typer.Exit(2)
         text = scene_to_ascii(s)
     if out is None:
         typer.echo(text, nl=False)

@@ -1,4 +1,5 @@
-"""The built-in scenes: ``maze``, ``obstacles`` and ``open``, as ASCII mazes plus designer cameras.
+"""The built-in scenes: ``maze``, ``obstacles``, ``open`` and ``doors``, as ASCII mazes plus
+designer cameras and moving boxes.
 
 Glossary:
 - Each scene is an ASCII maze (see ``formats.parse_ascii_maze``) with a 1 m cell: rows run
@@ -8,12 +9,14 @@ Glossary:
 - Designer cameras are given in cells as a region ``(col0, row0, col1, row1)`` and a view
   heading in degrees; they scale with the cell size, are placed by
   ``cameras.camera_for_region`` and tile the floor (neighbours share borders).
+- Moving boxes are given in cells on x and z (sizes and key corners) and in metres on y, key
+  times in seconds; they scale with the cell size like the maze (see ``scene.moving``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +24,7 @@ from motiontree.errors import InputError
 from motiontree.scene.cameras import camera_for_region
 from motiontree.scene.formats import parse_ascii_maze
 from motiontree.scene.model import DEFAULTS, Scene, SceneDefaults
+from motiontree.scene.moving import MovingBoxes
 
 # A 6 x 6 grid of 2 m rooms joined as a perfect maze (one route between any two places, with
 # dead ends), 19 m x 19 m. S and G are in opposite corners; the route between them is about
@@ -82,6 +86,51 @@ OPEN = "# name: open\n# cell: 1.0\n# heading: 0\n" + "".join(
     for r in range(20)
 )
 
+# Three halls joined by 2 m openings, 20 m x 15 m. The first opening has a sliding door that
+# stays open 4 s, closes in 1.5 s, stays shut 4 s and opens again (ping-pong, period 15 s); the
+# corridor below it crosses a hall along which a cart shuttles wall to wall (ping-pong, 2 m/s),
+# so the avatar has to wait for the door and time its crossing. The door slides into the wall.
+DOORS = """\
+# name: doors
+# cell: 1.0
+####################
+#SS................#
+#SS................#
+#########..#########
+#..................#
+#..................#
+#######..###########
+#######..###########
+#..................#
+#..................#
+#######..###########
+#######..###########
+#......GG..........#
+#......GG..........#
+####################
+"""
+
+
+@dataclass(frozen=True)
+class MovingSpec:
+    """A moving box in cells (x, z) and metres (y): ``size``, key ``times`` (s), key ``mins``."""
+
+    kind: str
+    size: tuple[float, float, float]
+    times: tuple[float, ...]
+    mins: tuple[tuple[float, float, float], ...]
+    mode: str
+
+
+_DOOR_OPEN = (11.0, 0.0, 3.35)
+_DOOR_SHUT = (9.0, 0.0, 3.35)
+_DOORS_MOVING = (
+    MovingSpec("door", (2.0, 2.2, 0.3), (0.0, 4.0, 5.5, 7.5),
+               (_DOOR_OPEN, _DOOR_OPEN, _DOOR_SHUT, _DOOR_SHUT), "ping-pong"),
+    MovingSpec("cart", (1.2, 1.0, 1.0), (0.0, 7.2), ((1.2, 0.0, 8.5), (15.6, 0.0, 8.5)),
+               "ping-pong"),
+)
+
 
 @dataclass(frozen=True)
 class CameraSpec:
@@ -113,7 +162,10 @@ _BUILTINS: dict[str, tuple[str, tuple[CameraSpec, ...]]] = {
     "maze": (MAZE, _MAZE_CAMERAS),
     "obstacles": (OBSTACLES, _OBSTACLE_CAMERAS),
     "open": (OPEN, ()),
+    "doors": (DOORS, ()),
 }
+
+_MOVING: dict[str, tuple[MovingSpec, ...]] = {"doors": _DOORS_MOVING}
 
 BUILTIN_NAMES: tuple[str, ...] = tuple(_BUILTINS)
 
@@ -134,6 +186,12 @@ def builtin_scene(name: str, cell_m: float | None = None, wall_height_m: float |
     """
     text = builtin_text(name)
     scene = parse_ascii_maze(text, f"builtin:{name}", cell_m, wall_height_m, defaults)
+    moving = _MOVING.get(name, ())
+    if moving:
+        scale = np.array([scene.cell_m or 1.0, 1.0, scene.cell_m or 1.0])
+        scene = replace(scene, moving=MovingBoxes.from_paths(
+            [(np.array(m.size) * scale, m.times, np.array(m.mins) * scale, m.mode)
+             for m in moving], tuple(m.kind for m in moving)))
     specs = _BUILTINS[name][1]
     if not specs:
         return scene

@@ -1,4 +1,4 @@
-"""The static level as Panda3D nodes: floor, obstacle boxes by kind, goal marker, lights.
+"""The level as Panda3D nodes: floor, obstacle boxes by kind, moving boxes, goal marker, lights.
 
 Glossary:
 - Input is a core ``Scene`` (+Y up, metres; boxes ``(B, 6)`` ``[minx, miny, minz, maxx, maxy,
@@ -7,6 +7,9 @@ Glossary:
   ``floor_tile_m`` squares; the ground beyond the bounds is a plain darker surround.
 - Boxes are drawn in the colour of their kind (``ViewerConfig.kind_colours``), all boxes of
   the level in one mesh.
+- Moving boxes (``Scene.moving``) are one node each under ``moving``: a mesh of the box's size
+  with its minimum corner at the node's origin, placed each frame where its path puts it at
+  the simulation time (``SceneNodes.update``), in the colour of its kind.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from panda3d.core import (
     Texture,
 )
 
+from motiontree.scene.moving import moving_boxes_at
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
 from motiontree.viewer.geometry import (
@@ -127,6 +131,7 @@ class SceneNodes:
         self.root = parent.attachNewNode("level")
         self.floor = self._make_floor()
         self.boxes = self._make_boxes()
+        self.moving = self._make_moving()
         self.goal = self._make_goal()
         self._goal_gem: NodePath | None = self.goal.find("gem")
 
@@ -210,6 +215,32 @@ class SceneNodes:
         self._draw_boxes(self.boxes)
         return True
 
+    def _make_moving(self) -> NodePath:
+        """One node per moving box, placed at time 0."""
+        node = self.root.attachNewNode("moving")
+        mv = self.scene.moving
+        self._moving_parts: list[NodePath] = []
+        colours = box_colours(mv.kinds, self.config)
+        for m in range(mv.n_boxes):
+            a = to_panda(np.zeros(3))
+            b = to_panda(mv.size[m])
+            v, n, t = box_arrays(np.minimum(a, b), np.maximum(a, b))
+            cols = np.repeat(colours[m : m + 1], 24, axis=0)
+            cols[n[:, 2] > 0.5, :3] *= self.config.box_top_shade
+            part = node.attachNewNode(make_mesh(f"moving_{m}", v, t, n,
+                                                lit(cols, self.lit_gamma)))
+            self._moving_parts.append(part)
+        self.place_moving(0.0)
+        return node
+
+    def place_moving(self, t_s: float) -> None:
+        """Put every moving box where its path has it at simulation time ``t_s`` (seconds)."""
+        if not self._moving_parts:
+            return
+        corners = to_panda(moving_boxes_at(self.scene.moving, t_s)[:, :3])
+        for part, p in zip(self._moving_parts, corners, strict=True):
+            part.setPos(float(p[0]), float(p[1]), float(p[2]))
+
     def _make_goal(self) -> NodePath:
         cfg = self.config
         gx, gz, radius = (float(v) for v in self.scene.goal)
@@ -267,7 +298,9 @@ class SceneNodes:
         return make_mesh("gem", v, t, n, cols)
 
     def update(self, t_s: float) -> None:
-        """Animate the goal marker at simulation time ``t_s`` (seconds)."""
+        """Animate the goal marker and move the moving boxes to simulation time ``t_s``
+        (seconds)."""
+        self.place_moving(t_s)
         if self._goal_gem is not None and not self._goal_gem.isEmpty():
             self._goal_gem.setH(math.degrees(t_s * 1.6))
             self._goal_gem.setZ(2.0 + 0.12 * math.sin(t_s * 2.4))
