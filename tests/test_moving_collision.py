@@ -9,11 +9,17 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from motiontree.motion.clip import ClipSet
-from motiontree.scene.collision import CollisionWorld, feasible_batch, frame_aabbs_world
+from motiontree.scene.collision import (
+    CollisionWorld,
+    clipset_kernel_args,
+    feasible_batch,
+    frame_aabbs_world,
+)
 from motiontree.scene.moving import NO_MOVING, MovingBoxes
 from motiontree.scene.timed import (
     TimedBoxes,
     TimedWorld,
+    clip_is_free_at,
     feasible_at,
     feasible_at_numpy,
 )
@@ -46,6 +52,21 @@ def test_kernel_matches_numpy_oracle(clipset, boxes, moving, timed, data):
     world = TimedWorld(CollisionWorld(boxes, BOUNDS), moving, timed)
     got = feasible_at(world, clipset, clips, poses, t0)
     want = feasible_at_numpy(boxes, BOUNDS, moving, timed, clipset, clips, poses, t0)
+    np.testing.assert_array_equal(got, want)
+
+
+@given(clip_sets(), obstacle_boxes(max_boxes=4), moving_paths(), timed_box_sets(), st.data())
+def test_single_candidate_kernel_matches_the_batch(clipset, boxes, moving, timed, data):
+    """``clip_is_free_at`` (the bundles, one candidate, what a compiled planner calls) answers
+    like the batch, reusing one scratch buffer across calls."""
+    clips, poses, t0 = data.draw(timed_candidates(clipset))
+    world = TimedWorld(CollisionWorld(boxes, BOUNDS), moving, timed)
+    want = feasible_at(world, clipset, clips, poses, t0)
+    cargs = clipset_kernel_args(clipset)
+    wargs, margs, targs = world.kernel_args()
+    scratch = world.new_scratch()
+    got = [clip_is_free_at(int(c), *p, float(t), clipset.fps, cargs, wargs, margs, targs, scratch)
+           for c, p, t in zip(clips, poses, t0, strict=True)]
     np.testing.assert_array_equal(got, want)
 
 

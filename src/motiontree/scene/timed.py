@@ -42,8 +42,8 @@ from motiontree.scene.collision import (
     WorldArrays,
     _check_candidates,
     _frame_boxes,
+    _rows_free,
     boxes_overlap,
-    clip_range_is_free,
     clipset_kernel_args,
     feasible_batch_numpy,
 )
@@ -189,98 +189,259 @@ class TimedWorld:
                         dtype=np.int64)
 
 
+# Internals take plain arrays: reading an array out of a NamedTuple inside a loop costs a
+# reference count update each time, which would dominate the per-frame work.
 @njit(cache=True, nogil=True, inline="always")
-def _phase(moving: MovingArrays, m: int, t: float) -> float:
+def _phase(key_start: np.ndarray, key_time: np.ndarray, mode: np.ndarray, m: int,
+           t: float) -> float:
     """Phase ``u`` of box ``m`` at time ``t`` (glossary of ``scene.moving``) before the
     ping-pong reflection; 0 for a box with one key."""
-    k0 = moving.key_start[m]
-    k1 = moving.key_start[m + 1]
+    k0 = key_start[m]
+    k1 = key_start[m + 1]
     if k1 - k0 == 1:
         return 0.0
-    first = moving.key_time[k0]
-    span = moving.key_time[k1 - 1] - first
-    period = 2.0 * span if moving.mode[m] == PING_PONG else span
+    first = key_time[k0]
+    span = key_time[k1 - 1] - first
+    period = 2.0 * span if mode[m] == PING_PONG else span
     s = t - first
     u = s - math.floor(s / period) * period
     return min(max(u, 0.0), period)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _position(moving: MovingArrays, m: int, t: float, axis: int) -> float:
-    """Coordinate ``axis`` of moving box ``m``'s minimum corner at time ``t`` (seconds)."""
-    k0 = moving.key_start[m]
-    k1 = moving.key_start[m + 1]
+def _position(key_start: np.ndarray, key_time: np.ndarray, key_min: np.ndarray,
+              mode: np.ndarray, m: int, t: float) -> tuple[float, float, float]:
+    """Moving box ``m``'s minimum corner ``(x, y, z)`` at time ``t`` (seconds), metres."""
+    k0 = key_start[m]
+    k1 = key_start[m + 1]
     if k1 - k0 == 1:
-        return moving.key_min[k0, axis]
-    first = moving.key_time[k0]
-    span = moving.key_time[k1 - 1] - first
-    period = 2.0 * span if moving.mode[m] == PING_PONG else span
-    u = _phase(moving, m, t)
-    if moving.mode[m] == PING_PONG and u > span:
+        return key_min[k0, 0], key_min[k0, 1], key_min[k0, 2]
+    first = key_time[k0]
+    span = key_time[k1 - 1] - first
+    period = 2.0 * span if mode[m] == PING_PONG else span
+    u = _phase(key_start, key_time, mode, m, t)
+    if mode[m] == PING_PONG and u > span:
         u = period - u
     tt = first + u
     j = k0
-    while j < k1 - 2 and moving.key_time[j + 1] <= tt:
+    while j < k1 - 2 and key_time[j + 1] <= tt:
         j += 1
-    alpha = (tt - moving.key_time[j]) / (moving.key_time[j + 1] - moving.key_time[j])
+    alpha = (tt - key_time[j]) / (key_time[j + 1] - key_time[j])
     alpha = min(max(alpha, 0.0), 1.0)
-    a = moving.key_min[j, axis]
-    return a + alpha * (moving.key_min[j + 1, axis] - a)
+    return (key_min[j, 0] + alpha * (key_min[j + 1, 0] - key_min[j, 0]),
+            key_min[j, 1] + alpha * (key_min[j + 1, 1] - key_min[j, 1]),
+            key_min[j, 2] + alpha * (key_min[j + 1, 2] - key_min[j, 2]))
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _swept_overlaps(moving: MovingArrays, m: int, ta: float, tb: float, cminx: float,
-                    cminz: float, cmaxx: float, cmaxz: float, cy0: float, cy1: float) -> bool:
+def _swept_overlaps(size: np.ndarray, key_start: np.ndarray, key_time: np.ndarray,
+                    key_min: np.ndarray, mode: np.ndarray, path_box: np.ndarray, m: int,
+                    ta: float, tb: float, cminx: float, cminz: float, cmaxx: float, cmaxz: float,
+                    cy0: float, cy1: float) -> bool:
     """Whether box ``m``'s swept box over ``[ta, tb]`` overlaps the whole-clip box."""
-    pb = moving.path_box
+    pb = path_box
     if not (pb[m, 0] < cmaxx and cminx < pb[m, 3] and pb[m, 2] < cmaxz and cminz < pb[m, 5]
             and pb[m, 1] < cy1 and cy0 < pb[m, 4]):
         return False
-    k0 = moving.key_start[m]
-    k1 = moving.key_start[m + 1]
+    k0 = key_start[m]
+    k1 = key_start[m + 1]
     if k1 - k0 == 1:
         return True
-    first = moving.key_time[k0]
-    span = moving.key_time[k1 - 1] - first
-    period = 2.0 * span if moving.mode[m] == PING_PONG else span
+    first = key_time[k0]
+    span = key_time[k1 - 1] - first
+    period = 2.0 * span if mode[m] == PING_PONG else span
     if tb - ta >= period:
         return True  # the window sees the whole path: the path box is the swept box
-    lo0 = _position(moving, m, ta, 0)
-    lo1 = _position(moving, m, ta, 1)
-    lo2 = _position(moving, m, ta, 2)
+    lo0, lo1, lo2 = _position(key_start, key_time, key_min, mode, m, ta)
     hi0 = lo0
     hi1 = lo1
     hi2 = lo2
-    v0 = _position(moving, m, tb, 0)
-    v1 = _position(moving, m, tb, 1)
-    v2 = _position(moving, m, tb, 2)
+    v0, v1, v2 = _position(key_start, key_time, key_min, mode, m, tb)
     lo0 = min(lo0, v0)
     lo1 = min(lo1, v1)
     lo2 = min(lo2, v2)
     hi0 = max(hi0, v0)
     hi1 = max(hi1, v1)
     hi2 = max(hi2, v2)
-    ua = _phase(moving, m, ta) - _PHASE_SLACK_S
+    ua = _phase(key_start, key_time, mode, m, ta) - _PHASE_SLACK_S
     ub = ua + (tb - ta) + 2.0 * _PHASE_SLACK_S
     for k in range(k0, k1):
         # A key's phases: r, and (ping-pong) 2 span - r on the way back; the window may wrap
         # past the period once.
-        r = moving.key_time[k] - first
+        r = key_time[k] - first
         passed = (ua <= r <= ub) or (ua <= r + period <= ub)
-        if moving.mode[m] == PING_PONG:
+        if mode[m] == PING_PONG:
             back = period - r
             passed = passed or (ua <= back <= ub) or (ua <= back + period <= ub)
         if passed:
-            lo0 = min(lo0, moving.key_min[k, 0])
-            lo1 = min(lo1, moving.key_min[k, 1])
-            lo2 = min(lo2, moving.key_min[k, 2])
-            hi0 = max(hi0, moving.key_min[k, 0])
-            hi1 = max(hi1, moving.key_min[k, 1])
-            hi2 = max(hi2, moving.key_min[k, 2])
-    s = moving.size
-    return (lo0 - PATH_PAD_M < cmaxx and cminx < hi0 + s[m, 0] + PATH_PAD_M
-            and lo2 - PATH_PAD_M < cmaxz and cminz < hi2 + s[m, 2] + PATH_PAD_M
-            and lo1 - PATH_PAD_M < cy1 and cy0 < hi1 + s[m, 1] + PATH_PAD_M)
+            lo0 = min(lo0, key_min[k, 0])
+            lo1 = min(lo1, key_min[k, 1])
+            lo2 = min(lo2, key_min[k, 2])
+            hi0 = max(hi0, key_min[k, 0])
+            hi1 = max(hi1, key_min[k, 1])
+            hi2 = max(hi2, key_min[k, 2])
+    return (lo0 - PATH_PAD_M < cmaxx and cminx < hi0 + size[m, 0] + PATH_PAD_M
+            and lo2 - PATH_PAD_M < cmaxz and cminz < hi2 + size[m, 2] + PATH_PAD_M
+            and lo1 - PATH_PAD_M < cy1 and cy0 < hi1 + size[m, 1] + PATH_PAD_M)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _free_at(
+    c: int,
+    x: float,
+    z: float,
+    heading: float,
+    t0: float,
+    fps: float,
+    frame_offset: np.ndarray,
+    hull: np.ndarray,
+    y_range: np.ndarray,
+    clip_poly: np.ndarray,
+    clip_y: np.ndarray,
+    margin: float,
+    boxes: np.ndarray,
+    bounds: np.ndarray,
+    grid_origin: np.ndarray,
+    grid_cell: float,
+    grid_shape: np.ndarray,
+    cell_start: np.ndarray,
+    cell_items: np.ndarray,
+    size: np.ndarray,
+    key_start: np.ndarray,
+    key_time: np.ndarray,
+    key_min: np.ndarray,
+    mode: np.ndarray,
+    path_box: np.ndarray,
+    tboxes: np.ndarray,
+    t_start: np.ndarray,
+    t_end: np.ndarray,
+    scratch: np.ndarray,
+) -> bool:
+    """``clip_is_free_at`` on the bundles' arrays, in the bundles' field order."""
+    r0 = frame_offset[c]
+    r1 = frame_offset[c + 1]
+    if not _rows_free(c, r0, r1, x, z, heading, frame_offset, hull, y_range, clip_poly, clip_y,
+                      margin, boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start,
+                      cell_items, scratch):
+        return False
+    if size.shape[0] == 0 and tboxes.shape[0] == 0:
+        return True
+    return _moving_free(c, r0, r1, x, z, heading, t0, fps, hull, y_range, clip_poly, clip_y,
+                        margin, boxes.shape[0], size, key_start, key_time, key_min, mode,
+                        path_box, tboxes, t_start, t_end, scratch)
+
+
+# Not inlined: the static query's code stays as it is alone.
+@njit(cache=True, nogil=True)
+def _moving_free(
+    c: int,
+    r0: int,
+    r1: int,
+    x: float,
+    z: float,
+    heading: float,
+    t0: float,
+    fps: float,
+    hull: np.ndarray,
+    y_range: np.ndarray,
+    clip_poly: np.ndarray,
+    clip_y: np.ndarray,
+    margin: float,
+    n_static: int,
+    size: np.ndarray,
+    key_start: np.ndarray,
+    key_time: np.ndarray,
+    key_min: np.ndarray,
+    mode: np.ndarray,
+    path_box: np.ndarray,
+    tboxes: np.ndarray,
+    t_start: np.ndarray,
+    t_end: np.ndarray,
+    scratch: np.ndarray,
+) -> bool:
+    """The moving and timed part of ``clip_is_free_at`` for frame rows ``[r0, r1)`` of clip
+    ``c``; candidate lists go to ``scratch`` after the static query's ``1 + 2 n_static``."""
+    nm = size.shape[0]
+    nt = tboxes.shape[0]
+    cs = math.cos(heading)
+    sn = math.sin(heading)
+    inf = math.inf
+    cminx = inf
+    cminz = inf
+    cmaxx = -inf
+    cmaxz = -inf
+    for k in range(clip_poly.shape[1]):
+        hx = clip_poly[c, k, 0]
+        hz = clip_poly[c, k, 1]
+        wx = x + hx * cs + hz * sn
+        wz = z - hx * sn + hz * cs
+        cminx = min(cminx, wx)
+        cmaxx = max(cmaxx, wx)
+        cminz = min(cminz, wz)
+        cmaxz = max(cmaxz, wz)
+    pad = margin + BROAD_PAD_M
+    cminx -= pad
+    cminz -= pad
+    cmaxx += pad
+    cmaxz += pad
+    cy0 = clip_y[c, 0]
+    cy1 = clip_y[c, 1]
+    ta = t0
+    tb = t0 + (r1 - r0 - 1) / fps
+
+    base = 1 + 2 * n_static
+    n_m = 0
+    for m in range(nm):
+        if _swept_overlaps(size, key_start, key_time, key_min, mode, path_box, m, ta, tb,
+                           cminx, cminz, cmaxx, cmaxz, cy0, cy1):
+            scratch[base + n_m] = m
+            n_m += 1
+    tbase = base + nm
+    n_t = 0
+    for j in range(nt):
+        if (t_start[j] <= tb and ta < t_end[j]
+                and tboxes[j, 0] < cmaxx and cminx < tboxes[j, 3] and tboxes[j, 2] < cmaxz
+                and cminz < tboxes[j, 5] and tboxes[j, 1] < cy1 and cy0 < tboxes[j, 4]):
+            scratch[tbase + n_t] = j
+            n_t += 1
+    if n_m == 0 and n_t == 0:
+        return True
+
+    for f in range(r1 - 1, r0 - 1, -1):
+        t = t0 + (f - r0) / fps
+        y0 = y_range[f, 0]
+        y1 = y_range[f, 1]
+        fminx = inf
+        fminz = inf
+        fmaxx = -inf
+        fmaxz = -inf
+        for k in range(hull.shape[1]):
+            hx = hull[f, k, 0]
+            hz = hull[f, k, 1]
+            wx = x + hx * cs + hz * sn
+            wz = z - hx * sn + hz * cs
+            fminx = min(fminx, wx)
+            fmaxx = max(fmaxx, wx)
+            fminz = min(fminz, wz)
+            fmaxz = max(fmaxz, wz)
+        fminx -= margin
+        fminz -= margin
+        fmaxx += margin
+        fmaxz += margin
+        for i in range(n_m):
+            m = scratch[base + i]
+            px, py, pz = _position(key_start, key_time, key_min, mode, m, t)
+            if (px < fmaxx and fminx < px + size[m, 0] and pz < fmaxz and fminz < pz + size[m, 2]
+                    and py < y1 and y0 < py + size[m, 1]):
+                return False
+        for i in range(n_t):
+            j = scratch[tbase + i]
+            if (t_start[j] <= t and t < t_end[j]
+                    and tboxes[j, 1] < y1 and y0 < tboxes[j, 4]
+                    and tboxes[j, 0] < fmaxx and fminx < tboxes[j, 3]
+                    and tboxes[j, 2] < fmaxz and fminz < tboxes[j, 5]):
+                return False
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -304,104 +465,15 @@ def clip_is_free_at(
     ``world`` from ``CollisionWorld.kernel_args``, ``moving`` from ``moving_kernel_args``,
     ``timed`` from ``TimedBoxes.kernel_args``; ``scratch`` from ``TimedWorld.new_scratch``
     (``(1 + 2 B + M + N,)`` int64, modified in place, one per thread). With no moving and no
-    timed boxes this is ``clip_is_free``. Allocates nothing.
+    timed boxes this is ``clip_is_free``. Allocates nothing. A compiled loop over many
+    candidates should unpack the bundles once, as ``feasible_at_kernel`` does.
     """
-    r0 = clips.frame_offset[c]
-    r1 = clips.frame_offset[c + 1]
-    if not clip_range_is_free(c, 0, r1 - r0, x, z, heading, clips, world, scratch):
-        return False
-    nm = moving.size.shape[0]
-    nt = timed.boxes.shape[0]
-    if nm == 0 and nt == 0:
-        return True
-    cs = math.cos(heading)
-    sn = math.sin(heading)
-    inf = math.inf
-    cminx = inf
-    cminz = inf
-    cmaxx = -inf
-    cmaxz = -inf
-    poly = clips.clip_poly
-    for k in range(poly.shape[1]):
-        hx = poly[c, k, 0]
-        hz = poly[c, k, 1]
-        wx = x + hx * cs + hz * sn
-        wz = z - hx * sn + hz * cs
-        cminx = min(cminx, wx)
-        cmaxx = max(cmaxx, wx)
-        cminz = min(cminz, wz)
-        cmaxz = max(cmaxz, wz)
-    pad = clips.margin + BROAD_PAD_M
-    cminx -= pad
-    cminz -= pad
-    cmaxx += pad
-    cmaxz += pad
-    cy0 = clips.clip_y[c, 0]
-    cy1 = clips.clip_y[c, 1]
-    ta = t0
-    tb = t0 + (r1 - r0 - 1) / fps
-
-    base = 1 + 2 * world.boxes.shape[0]
-    n_m = 0
-    for m in range(nm):
-        if _swept_overlaps(moving, m, ta, tb, cminx, cminz, cmaxx, cmaxz, cy0, cy1):
-            scratch[base + n_m] = m
-            n_m += 1
-    tbase = base + nm
-    n_t = 0
-    tbx = timed.boxes
-    for j in range(nt):
-        if (timed.t_start[j] <= tb and ta < timed.t_end[j]
-                and tbx[j, 0] < cmaxx and cminx < tbx[j, 3] and tbx[j, 2] < cmaxz
-                and cminz < tbx[j, 5] and tbx[j, 1] < cy1 and cy0 < tbx[j, 4]):
-            scratch[tbase + n_t] = j
-            n_t += 1
-    if n_m == 0 and n_t == 0:
-        return True
-
-    hull = clips.hull
-    margin = clips.margin
-    size = moving.size
-    for f in range(r1 - 1, r0 - 1, -1):
-        t = t0 + (f - r0) / fps
-        y0 = clips.y_range[f, 0]
-        y1 = clips.y_range[f, 1]
-        fminx = inf
-        fminz = inf
-        fmaxx = -inf
-        fmaxz = -inf
-        for k in range(hull.shape[1]):
-            hx = hull[f, k, 0]
-            hz = hull[f, k, 1]
-            wx = x + hx * cs + hz * sn
-            wz = z - hx * sn + hz * cs
-            fminx = min(fminx, wx)
-            fmaxx = max(fmaxx, wx)
-            fminz = min(fminz, wz)
-            fmaxz = max(fmaxz, wz)
-        fminx -= margin
-        fminz -= margin
-        fmaxx += margin
-        fmaxz += margin
-        for i in range(n_m):
-            m = scratch[base + i]
-            px = _position(moving, m, t, 0)
-            if not (px < fmaxx and fminx < px + size[m, 0]):
-                continue
-            pz = _position(moving, m, t, 2)
-            if not (pz < fmaxz and fminz < pz + size[m, 2]):
-                continue
-            py = _position(moving, m, t, 1)
-            if py < y1 and y0 < py + size[m, 1]:
-                return False
-        for i in range(n_t):
-            j = scratch[tbase + i]
-            if (timed.t_start[j] <= t and t < timed.t_end[j]
-                    and tbx[j, 1] < y1 and y0 < tbx[j, 4]
-                    and tbx[j, 0] < fmaxx and fminx < tbx[j, 3]
-                    and tbx[j, 2] < fmaxz and fminz < tbx[j, 5]):
-                return False
-    return True
+    return _free_at(c, x, z, heading, t0, fps, clips.frame_offset, clips.hull, clips.y_range,
+                    clips.clip_poly, clips.clip_y, clips.margin, world.boxes, world.bounds,
+                    world.grid_origin, world.grid_cell, world.grid_shape, world.cell_start,
+                    world.cell_items, moving.size, moving.key_start, moving.key_time,
+                    moving.key_min, moving.mode, moving.path_box, timed.boxes, timed.t_start,
+                    timed.t_end, scratch)
 
 
 @njit(cache=True, nogil=True)
@@ -419,9 +491,23 @@ def feasible_at_kernel(
 ) -> None:
     """``out[i] = clip_is_free_at(clips[i], *poses[i], t0[i], ...)`` for ``clips (N,)`` int64,
     ``poses (N, 3)`` float64, ``t0 (N,)`` float64 seconds and ``out (N,)`` bool."""
+    fo, hull, yr, poly, cy, margin = clip_arrays
+    boxes, bounds, go, gc, gs, cst, cit = world
+    size, ks, kt, km, mode, pb = moving
+    tbx, ts, te = timed
+    if size.shape[0] == 0 and tbx.shape[0] == 0:
+        # Nothing moves: the static query alone, without the moving part's call in the loop
+        # (its array arguments cost reference counting on every candidate even when unused).
+        for i in range(clips.shape[0]):
+            c = clips[i]
+            out[i] = _rows_free(c, fo[c], fo[c + 1], poses[i, 0], poses[i, 1], poses[i, 2], fo,
+                                hull, yr, poly, cy, margin, boxes, bounds, go, gc, gs, cst, cit,
+                                scratch)
+        return
     for i in range(clips.shape[0]):
-        out[i] = clip_is_free_at(clips[i], poses[i, 0], poses[i, 1], poses[i, 2], t0[i], fps,
-                                 clip_arrays, world, moving, timed, scratch)
+        out[i] = _free_at(clips[i], poses[i, 0], poses[i, 1], poses[i, 2], t0[i], fps, fo, hull,
+                          yr, poly, cy, margin, boxes, bounds, go, gc, gs, cst, cit, size, ks,
+                          kt, km, mode, pb, tbx, ts, te, scratch)
 
 
 def _start_times(t0: float | np.ndarray, n: int) -> np.ndarray:
