@@ -1,6 +1,8 @@
 """Scenes: obstacle boxes, start and goal, designer cameras; scene files and built-ins.
 
-The collision query lives in ``motiontree.scene.collision``.
+The collision query lives in ``motiontree.scene.collision``; moving boxes in
+``motiontree.scene.moving``; the time-aware query (moving and timed boxes) and the crowd
+trajectory check in ``motiontree.scene.timed``.
 """
 
 from motiontree.scene.builtin import BUILTIN_NAMES, builtin_scene, builtin_text
@@ -37,12 +39,15 @@ from motiontree.scene.model import (
     top_view,
     validate_scene,
 )
+from motiontree.scene.moving import NO_MOVING, MovingBoxes, moving_boxes_at
 
 __all__ = [
     "BUILTIN_NAMES",
     "DEFAULTS",
     "Camera",
     "MovingAIMap",
+    "MovingBoxes",
+    "NO_MOVING",
     "Problem",
     "ScenProblem",
     "Scene",
@@ -56,6 +61,7 @@ __all__ = [
     "fov_to_cover",
     "load_scene",
     "merge_cells",
+    "moving_boxes_at",
     "movingai_cell_to_world",
     "occupancy_grid",
     "parse_ascii_maze",
