@@ -203,3 +203,19 @@ def test_bad_start_times_raise(walker):
     world = TimedWorld(CollisionWorld(np.zeros((0, 6)), BOUNDS))
     with pytest.raises(ValueError, match="finite"):
         feasible_at(world, walker, np.zeros(1, dtype=np.int64), np.zeros((1, 3)), np.inf)
+
+
+def test_timed_world_swaps_timed_boxes_and_refuses_bad_paths(walker):
+    """``with_timed`` keeps the static and moving parts and answers with the new timed boxes;
+    a moving box whose key times do not increase is refused with ValueError."""
+    pose = np.zeros((1, 3))
+    fb = frame_aabbs_world(walker, 0, pose[0])
+    world = TimedWorld(CollisionWorld(np.zeros((0, 6)), [-30.0, -30.0, 30.0, 30.0]))
+    blocked = world.with_timed(TimedBoxes(fb[:1], np.array([0.0]), np.array([1.0])))
+    one = np.zeros(1, dtype=np.int64)
+    assert feasible_at(world, walker, one, pose, 0.0).tolist() == [True]
+    assert feasible_at(blocked, walker, one, pose, 0.0).tolist() == [False]
+    assert blocked.world is world.world and world.timed.n_boxes == 0
+    bad = MovingBoxes.from_paths([((1.0, 1.0, 1.0), [1.0, 1.0], [(0, 0, 0), (1, 0, 0)], "loop")])
+    with pytest.raises(ValueError, match="key times must increase"):
+        TimedWorld(world.world, bad)

@@ -53,6 +53,7 @@ from motiontree.scene.moving import (
     PING_PONG,
     MovingBoxes,
     moving_positions,
+    moving_problems,
     path_boxes,
 )
 
@@ -163,11 +164,15 @@ class TimedWorld:
     """A static ``CollisionWorld``, moving boxes and timed boxes: what ``feasible_at`` tests.
 
     ``moving`` and ``timed`` default to none. ``with_timed`` swaps the timed boxes (they change
-    every frame in a crowd) and keeps the rest.
+    every frame in a crowd) and keeps the rest. Raises ``ValueError`` with the first problem
+    of ``moving`` (``moving_problems``): the kernel assumes valid paths.
     """
 
     def __init__(self, world: CollisionWorld, moving: MovingBoxes = NO_MOVING,
                  timed: TimedBoxes | None = None) -> None:
+        problems = moving_problems(moving)
+        if problems:
+            raise ValueError(problems[0][1])
         self.world = world
         self.moving = moving
         self.timed = timed if timed is not None else TimedBoxes.empty()
