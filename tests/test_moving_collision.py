@@ -26,6 +26,7 @@ from motiontree.scene.timed import (
 from strategies import (
     clip_sets,
     ground_poses,
+    make_clip_from_positions,
     moving_paths,
     obstacle_boxes,
     random_walk_clip,
@@ -165,25 +166,21 @@ def test_turnaround_inside_the_window_blocks(walker):
     assert got.tolist() == [False, False]
 
 
-def test_timed_boxes_count_only_in_their_interval(walker):
-    """Another avatar's committed frames, as timed boxes, block the same frames in time and
-    space, and nothing once their interval is over; the interval's end is excluded."""
-    pose = np.array([0.0, 0.0, 0.0])
-    fb = frame_aabbs_world(walker, 0, pose)
-    # The other avatar stands where this one is at its last frame, during [1, 2) s.
-    timed = TimedBoxes(fb[-1:], np.array([1.0]), np.array([2.0]))
+def test_timed_boxes_count_only_in_their_interval():
+    """A timed box over a standing avatar blocks exactly the starts that put a frame inside
+    ``[t_start, t_end)``: a frame at exactly ``t_start`` is blocked, one at exactly ``t_end``
+    is not (8 frames at 32 fps, so every frame time is exact)."""
+    still = np.tile([[0.0, 0.9, 0.0], [0.0, 1.7, 0.1]], (8, 1, 1))
+    standing = ClipSet.from_clips([make_clip_from_positions("stand", still, np.zeros(3), 32.0)])
+    pose = np.zeros(3)
+    fb = frame_aabbs_world(standing, 0, pose)
+    timed = TimedBoxes(fb[:1], np.array([1.0]), np.array([2.0]))
     world = TimedWorld(CollisionWorld(np.zeros((0, 6)), [-30.0, -30.0, 30.0, 30.0]), NO_MOVING,
                        timed)
-    last = 29 / 30
-    starts = np.array([0.0, 1.0 - last, 1.5, 2.0 - last, 2.0, -5.0])
-    got = feasible_at(world, walker, np.zeros(6, dtype=np.int64), np.tile(pose, (6, 1)), starts)
-    # Start 2 - 29/30 puts the last frame at exactly 2.0 s: the box is gone by then, but an
-    # earlier frame (frame 28 at 2 - 1/30 s) overlaps it too when the clip barely moves.
-    want = feasible_at_numpy(np.zeros((0, 6)), world.world.bounds, NO_MOVING, timed, walker,
-                             np.zeros(6, dtype=np.int64), np.tile(pose, (6, 1)), starts)
-    np.testing.assert_array_equal(got, want)
-    assert got[0] and not got[2] and got[4] and got[5]
-    assert not got[1]  # the last frame at exactly t_start
+    starts = np.array([1.0 - 7 / 32, 1.0 - 8 / 32, 2.0, 2.0 - 1 / 32, 1.5, -5.0])
+    one = np.zeros(len(starts), dtype=np.int64)
+    got = feasible_at(world, standing, one, np.tile(pose, (len(starts), 1)), starts)
+    assert got.tolist() == [False, True, True, False, False, True]
 
 
 def test_timed_boxes_from_frames_cover_consecutive_intervals():
