@@ -322,18 +322,40 @@ def _rows_free(
     """True iff frame rows ``[r0, r1)`` (rows of ``hull`` and ``y_range``, all of clip ``c``)
     are free with the clip's frame 0 root at ``(x, z, heading)``; the broad phase is the whole
     clip's (a superset of any of its frame ranges). See ``clip_is_free``."""
-    hull = clips.hull
-    y_range = clips.y_range
-    clip_poly = clips.clip_poly
-    clip_y = clips.clip_y
-    margin = clips.margin
-    boxes = world.boxes
-    bounds = world.bounds
-    grid_origin = world.grid_origin
-    grid_cell = world.grid_cell
-    grid_shape = world.grid_shape
-    cell_start = world.cell_start
-    cell_items = world.cell_items
+    return rows_free_arrays(
+        c, r0, r1, x, z, heading, clips.frame_offset, clips.hull, clips.y_range,
+        clips.clip_poly, clips.clip_y, clips.margin, world.boxes, world.bounds,
+        world.grid_origin, world.grid_cell, world.grid_shape, world.cell_start,
+        world.cell_items, scratch,
+    )
+
+
+@njit(cache=True, nogil=True, inline="always")
+def rows_free_arrays(
+    c: int,
+    r0: int,
+    r1: int,
+    x: float,
+    z: float,
+    heading: float,
+    frame_offset: np.ndarray,
+    hull: np.ndarray,
+    y_range: np.ndarray,
+    clip_poly: np.ndarray,
+    clip_y: np.ndarray,
+    margin: float,
+    boxes: np.ndarray,
+    bounds: np.ndarray,
+    grid_origin: np.ndarray,
+    grid_cell: float,
+    grid_shape: np.ndarray,
+    cell_start: np.ndarray,
+    cell_items: np.ndarray,
+    scratch: np.ndarray,
+) -> bool:
+    """``_rows_free`` on the bundles' fields, in their order, for kernels whose inner loop
+    must not read bundles (each field read there costs a reference count per candidate).
+    ``frame_offset`` is not read; it keeps the ``ClipArrays`` order."""
     cs = math.cos(heading)
     sn = math.sin(heading)
     inf = math.inf

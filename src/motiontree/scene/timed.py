@@ -42,10 +42,10 @@ from motiontree.scene.collision import (
     WorldArrays,
     _check_candidates,
     _frame_boxes,
-    _rows_free,
     boxes_overlap,
     clipset_kernel_args,
     feasible_batch_numpy,
+    rows_free_arrays,
 )
 from motiontree.scene.moving import (
     NO_MOVING,
@@ -325,9 +325,9 @@ def _free_at(
     """``clip_is_free_at`` on the bundles' arrays, in the bundles' field order."""
     r0 = frame_offset[c]
     r1 = frame_offset[c + 1]
-    if not _rows_free(c, r0, r1, x, z, heading, frame_offset, hull, y_range, clip_poly, clip_y,
-                      margin, boxes, bounds, grid_origin, grid_cell, grid_shape, cell_start,
-                      cell_items, scratch):
+    if not rows_free_arrays(c, r0, r1, x, z, heading, frame_offset, hull, y_range, clip_poly,
+                            clip_y, margin, boxes, bounds, grid_origin, grid_cell, grid_shape,
+                            cell_start, cell_items, scratch):
         return False
     if size.shape[0] == 0 and tboxes.shape[0] == 0:
         return True
@@ -505,9 +505,9 @@ def feasible_at_kernel(
         # (its array arguments cost reference counting on every candidate even when unused).
         for i in range(clips.shape[0]):
             c = clips[i]
-            out[i] = _rows_free(c, fo[c], fo[c + 1], poses[i, 0], poses[i, 1], poses[i, 2], fo,
-                                hull, yr, poly, cy, margin, boxes, bounds, go, gc, gs, cst, cit,
-                                scratch)
+            out[i] = rows_free_arrays(c, fo[c], fo[c + 1], poses[i, 0], poses[i, 1],
+                                      poses[i, 2], fo, hull, yr, poly, cy, margin, boxes,
+                                      bounds, go, gc, gs, cst, cit, scratch)
         return
     for i in range(clips.shape[0]):
         out[i] = _free_at(clips[i], poses[i, 0], poses[i, 1], poses[i, 2], t0[i], fps, fo, hull,
