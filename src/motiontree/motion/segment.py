@@ -110,6 +110,13 @@ def _as_clip(
     )
 
 
+def _check_range(clip: Clip, f0: int, f1: int) -> None:
+    if not 0 <= f0 < f1 <= clip.n_frames:
+        raise ValueError(
+            f"segment {f0}-{f1} of clip {clip.name!r} needs 0 <= f0 < f1 <= {clip.n_frames}"
+        )
+
+
 def segment_clip(
     clip: Clip,
     f0: int,
@@ -124,10 +131,7 @@ def segment_clip(
     set's, e.g. ``BodyMargins(side_m=clipset.margin_xz)``). ``ValueError`` unless
     ``0 <= f0 < f1 <= clip.n_frames``.
     """
-    if not 0 <= f0 < f1 <= clip.n_frames:
-        raise ValueError(
-            f"segment {f0}-{f1} of clip {clip.name!r} needs 0 <= f0 < f1 <= {clip.n_frames}"
-        )
+    _check_range(clip, f0, f1)
     rot, trans = _frames_with_after(clip)
     return _as_clip(
         clip,
@@ -175,10 +179,7 @@ def baked_transition(
         raise ValueError(
             f"frame {source_frame} of clip {source.name!r} is outside 0-{source.n_frames}"
         )
-    if not 0 <= f0 < f1 <= target.n_frames:
-        raise ValueError(
-            f"segment {f0}-{f1} of clip {target.name!r} needs 0 <= f0 < f1 <= {target.n_frames}"
-        )
+    _check_range(target, f0, f1)
     if source.joint_names != target.joint_names:
         raise ValueError(f"clips {source.name!r} and {target.name!r} have different skeletons")
     dt = 1.0 / target.fps

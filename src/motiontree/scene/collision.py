@@ -308,6 +308,30 @@ def _grid_range(lo: float, hi: float, origin: float, inv_cell: float, n: int) ->
 
 
 @njit(cache=True, nogil=True, inline="always")
+def placed_extent(
+    points: np.ndarray, row: int, x: float, z: float, cs: float, sn: float, pad: float
+) -> tuple[float, float, float, float]:
+    """``(minx, minz, maxx, maxz)`` of the clip-frame points ``points[row] (K, 2)`` turned by the
+    heading whose cosine and sine are ``cs, sn``, placed at ``(x, z)`` and grown by ``pad`` (the
+    module glossary's placement). ``points`` is ``(R, K, 2)`` float64: frame hulls or clip
+    polygons."""
+    minx = math.inf
+    minz = math.inf
+    maxx = -math.inf
+    maxz = -math.inf
+    for k in range(points.shape[1]):
+        hx = points[row, k, 0]
+        hz = points[row, k, 1]
+        wx = x + hx * cs + hz * sn
+        wz = z - hx * sn + hz * cs
+        minx = min(minx, wx)
+        maxx = max(maxx, wx)
+        minz = min(minz, wz)
+        maxz = max(maxz, wz)
+    return minx - pad, minz - pad, maxx + pad, maxz + pad
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _rows_free(
     c: int,
     r0: int,
@@ -358,28 +382,11 @@ def rows_free_arrays(
     ``frame_offset`` is not read; it keeps the ``ClipArrays`` order."""
     cs = math.cos(heading)
     sn = math.sin(heading)
-    inf = math.inf
 
-    # Whole-clip box.
-    cminx = inf
-    cminz = inf
-    cmaxx = -inf
-    cmaxz = -inf
-    for k in range(clip_poly.shape[1]):
-        hx = clip_poly[c, k, 0]
-        hz = clip_poly[c, k, 1]
-        wx = x + hx * cs + hz * sn
-        wz = z - hx * sn + hz * cs
-        cminx = min(cminx, wx)
-        cmaxx = max(cmaxx, wx)
-        cminz = min(cminz, wz)
-        cmaxz = max(cmaxz, wz)
-    # The pad covers the hull's vertex rounding; the frame tests below stay exact.
-    pad = margin + BROAD_PAD_M
-    cminx -= pad
-    cminz -= pad
-    cmaxx += pad
-    cmaxz += pad
+    # Whole-clip box. The pad covers the hull's vertex rounding; the frame tests stay exact.
+    cminx, cminz, cmaxx, cmaxz = placed_extent(
+        clip_poly, c, x, z, cs, sn, margin + BROAD_PAD_M
+    )
     cy0 = clip_y[c, 0]
     cy1 = clip_y[c, 1]
     inside = cminx >= bounds[0] and cminz >= bounds[1] and cmaxx <= bounds[2] and cmaxz <= bounds[3]
@@ -432,23 +439,7 @@ def rows_free_arrays(
                     break
             if not hit_y:
                 continue
-        fminx = inf
-        fminz = inf
-        fmaxx = -inf
-        fmaxz = -inf
-        for k in range(hull.shape[1]):
-            hx = hull[f, k, 0]
-            hz = hull[f, k, 1]
-            wx = x + hx * cs + hz * sn
-            wz = z - hx * sn + hz * cs
-            fminx = min(fminx, wx)
-            fmaxx = max(fmaxx, wx)
-            fminz = min(fminz, wz)
-            fmaxz = max(fmaxz, wz)
-        fminx -= margin
-        fminz -= margin
-        fmaxx += margin
-        fmaxz += margin
+        fminx, fminz, fmaxx, fmaxz = placed_extent(hull, f, x, z, cs, sn, margin)
         if not inside and (
             fminx < bounds[0] or fminz < bounds[1] or fmaxx > bounds[2] or fmaxz > bounds[3]
         ):

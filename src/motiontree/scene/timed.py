@@ -45,6 +45,7 @@ from motiontree.scene.collision import (
     boxes_overlap,
     clipset_kernel_args,
     feasible_batch_numpy,
+    placed_extent,
     rows_free_arrays,
 )
 from motiontree.scene.moving import (
@@ -370,25 +371,9 @@ def _moving_free(
     nt = tboxes.shape[0]
     cs = math.cos(heading)
     sn = math.sin(heading)
-    inf = math.inf
-    cminx = inf
-    cminz = inf
-    cmaxx = -inf
-    cmaxz = -inf
-    for k in range(clip_poly.shape[1]):
-        hx = clip_poly[c, k, 0]
-        hz = clip_poly[c, k, 1]
-        wx = x + hx * cs + hz * sn
-        wz = z - hx * sn + hz * cs
-        cminx = min(cminx, wx)
-        cmaxx = max(cmaxx, wx)
-        cminz = min(cminz, wz)
-        cmaxz = max(cmaxz, wz)
-    pad = margin + BROAD_PAD_M
-    cminx -= pad
-    cminz -= pad
-    cmaxx += pad
-    cmaxz += pad
+    cminx, cminz, cmaxx, cmaxz = placed_extent(
+        clip_poly, c, x, z, cs, sn, margin + BROAD_PAD_M
+    )
     cy0 = clip_y[c, 0]
     cy1 = clip_y[c, 1]
     ta = t0
@@ -416,23 +401,7 @@ def _moving_free(
         t = t0 + (f - r0) / fps
         y0 = y_range[f, 0]
         y1 = y_range[f, 1]
-        fminx = inf
-        fminz = inf
-        fmaxx = -inf
-        fmaxz = -inf
-        for k in range(hull.shape[1]):
-            hx = hull[f, k, 0]
-            hz = hull[f, k, 1]
-            wx = x + hx * cs + hz * sn
-            wz = z - hx * sn + hz * cs
-            fminx = min(fminx, wx)
-            fmaxx = max(fmaxx, wx)
-            fminz = min(fminz, wz)
-            fmaxz = max(fmaxz, wz)
-        fminx -= margin
-        fminz -= margin
-        fmaxx += margin
-        fmaxz += margin
+        fminx, fminz, fmaxx, fmaxz = placed_extent(hull, f, x, z, cs, sn, margin)
         for i in range(n_m):
             m = scratch[base + i]
             px, py, pz = _position(key_start, key_time, key_min, mode, m, t)
