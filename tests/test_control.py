@@ -31,6 +31,7 @@ from motiontree.control import (
     stick_to_command,
     write_commands,
 )
+from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.control.playback import pose_positions
 from motiontree.errors import InputError
 from motiontree.motion.clip import ClipSet, clip_from_motion, pose_compose
@@ -170,10 +171,12 @@ def test_stick_dead_zone_and_direction():
 
 
 def test_frame_budget_is_the_spare_time_or_a_test_count():
-    """The budget is interval minus other work (never negative), or a fixed test count."""
+    """The budget is interval minus other work (never below the minimum spare time, so a frame
+    that overran still looks ahead), or a fixed test count."""
     b = frame_budget(0.05, 0.02)
     assert isinstance(b, Deadline) and math.isclose(b.seconds, 0.03)
-    assert frame_budget(0.05, 0.08).seconds == 0.0
+    assert frame_budget(0.05, 0.08).seconds == CONTROL_DEFAULTS.min_spare_s > 0.0
+    assert frame_budget(0.05, 0.08, min_spare_s=0.0).seconds == 0.0
     assert frame_budget(0.05, 0.0, budget_s=0.004).seconds == 0.004
     assert frame_budget(0.05, 0.02, tests=123) == TestBudget(123)
     with pytest.raises(ValueError, match="15 fps"):

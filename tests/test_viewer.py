@@ -21,6 +21,7 @@ from motiontree.control import (
     read_commands,
     run_headless,
 )
+from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.viewer.app import RendererError, ViewerApp, _pick_pipe
 from motiontree.viewer.avatar import body_part, bone_segments
 from motiontree.viewer.coords import from_panda, to_panda
@@ -349,7 +350,8 @@ def test_overlay_is_empty_for_a_tree_of_just_the_root(viewer):
 
 def test_frame_task_gives_the_planner_the_spare_time(viewer, monkeypatch):
     """On screen, the planner's budget is the frame interval minus the time since the last
-    frame's growth ended (drawing, rendering, input), measured on the clock."""
+    frame's growth ended (drawing, rendering, input), measured on the clock, and never below
+    the minimum spare time."""
     session = _session(tests_per_frame=None, min_fps=30.0)
     viewer.set_session(session)
     now = [100.0]
@@ -376,9 +378,9 @@ def test_frame_task_gives_the_planner_the_spare_time(viewer, monkeypatch):
     stats = session.last_stats
     assert not stats.deterministic
     assert math.isclose(stats.budget_s, session.interval_s - 0.012, abs_tol=1e-9)
-    viewer._last_plan_end = now[0] - 0.050  # a slow frame: nothing left for the planner
+    viewer._last_plan_end = now[0] - 0.050  # a slow frame: only the minimum is left
     viewer._frame_task(Task())
-    assert session.last_stats.budget_s == 0.0
+    assert session.last_stats.budget_s == CONTROL_DEFAULTS.min_spare_s
 
 
 def test_session_and_run_headless_drive_the_same_frame_loop(tmp_path):

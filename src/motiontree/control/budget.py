@@ -44,12 +44,14 @@ def frame_budget(
     tests: int | None = None,
     budget_s: float | None = None,
     min_fps: float = CONTROL_DEFAULTS.min_fps,
+    min_spare_s: float = CONTROL_DEFAULTS.min_spare_s,
     clock: Callable[[], float] = time.perf_counter,
 ) -> Budget:
     """The planner's budget for one frame.
 
     ``tests``: a ``TestBudget`` of that many tests. Otherwise a ``Deadline`` of ``budget_s``
-    seconds when given, else of the spare time ``interval_s - other_work_s`` (at least 0).
+    seconds when given, else of the spare time ``interval_s - other_work_s``, at least
+    ``min_spare_s`` (``ControlConfig``).
     ``clock`` is the deadline's clock. ``ValueError`` for an interval slower than ``min_fps``,
     or for both ``tests`` and ``budget_s``.
     """
@@ -58,8 +60,9 @@ def frame_budget(
         raise ValueError("give a test count or a time budget, not both")
     if tests is not None:
         return TestBudget(int(tests))
-    spare = budget_s if budget_s is not None else interval_s - other_work_s
-    return Deadline(max(0.0, float(spare)), clock=clock)
+    if budget_s is not None:
+        return Deadline(max(0.0, float(budget_s)), clock=clock)
+    return Deadline(max(min_spare_s, float(interval_s - other_work_s)), clock=clock)
 
 
 @dataclass(frozen=True)

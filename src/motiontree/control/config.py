@@ -27,6 +27,9 @@ class ControlConfig:
     # Feasibility tests per frame of a deterministic run unless told otherwise (headless runs,
     # the experiments, the evaluation, the viewer's learning run).
     tests_per_frame: int = 200
+    # A frame whose other work used up its interval (a slow software renderer) still grows the
+    # tree this long, so look-ahead degrades with the machine instead of vanishing.
+    min_spare_s: float = 0.002
     # Clip frames over which joint rotations ease from the old clip into the new one; about
     # 0.2 s hides small boundary mismatches without smearing the new clip's motion.
     blend_frames: float = 6.0
