@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 
 import numpy as np
@@ -31,6 +32,7 @@ from motiontree.experiments.evaluate import (
     select_problems,
     summarise,
 )
+from motiontree.experiments.evaluate.planners import planner_run_kwargs
 from motiontree.experiments.metrics import (
     collision_frames,
     command_adherence,
@@ -42,7 +44,8 @@ from motiontree.experiments.metrics import (
     walk_speed,
 )
 from motiontree.graph import load_graph
-from motiontree.planner import Planner, SelectStatus
+from motiontree.matching import MATCHING_DEFAULTS
+from motiontree.planner import Planner, PlannerConfig, SelectStatus
 from motiontree.scene import Scene
 from motiontree.scene.collision import CollisionWorld
 from motiontree.scene.formats import ScenProblem, read_movingai_grid, read_scen
@@ -498,3 +501,74 @@ def test_a_benchmark_maze_problem_pair(shared_data, tmp_path):
             slack_s = 0.5 * 1.25 / ev.info["walk_speed_mps"]
             assert r["time_to_goal_s"] >= r["optimal_time_s"] - slack_s - 1e-9
     assert ev.info["walk_clip"] == "walk"
+
+
+# --------------------------------------------------------------------------- motion matching
+
+
+def test_planner_registry_names_every_controller():
+    """The registry holds the tree, the baselines and both motion matching controllers; every
+    name selects a planner of that name in the frame loop."""
+    from motiontree.experiments.evaluate import PLANNERS
+
+    assert PLANNERS == ("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3", "fmt4", "mm",
+                        "mm-blind")
+    assert EvaluateConfig().planners == PLANNERS
+    assert parse_planners("mm, mm-blind") == ("mm", "mm-blind")
+    for name, want in (("mm", "mm"), ("mm-blind", "mm-blind"), ("canned", "canned")):
+        kw = planner_run_kwargs(name)
+        res = run_headless("builtin:open", GRAPH, autopilot=True, seconds=1.0, **kw)
+        assert res.summary["strategy_name"] == want
+    with pytest.raises(ValueError, match="unknown planner 'mm2'"):
+        planner_run_kwargs("mm2")
+
+
+def test_cli_evaluates_motion_matching_beside_the_tree(tmp_path, cli):
+    """'evaluate --planners mm,mm-blind,fmt1' prints a row for each and records every
+    planner's full configuration in evaluation.json; mm-blind's collision frames are the
+    independent checker's count on its trajectory, as everyone's."""
+    map_path, scen_path = _write_tiny(tmp_path)
+    out = tmp_path / "out"
+    code, stdout, err = cli("evaluate", "--map", str(map_path), "--scen", str(scen_path),
+                            "--problems", "2", "--planners", "mm,mm-blind,fmt1",
+                            "--time-limit", "40", "--out", str(out))
+    assert code == 0, err
+    lines = [ln.split() for ln in stdout.splitlines()]
+    assert [ln[0] for ln in lines if ln and ln[0] in ("mm", "mm-blind", "fmt1")] == [
+        "mm", "mm-blind", "fmt1"]
+    rows = _rows(out / "results.csv")
+    assert [r["planner"] for r in rows] == ["mm", "mm-blind", "fmt1"] * 2
+    info = json.loads((out / "evaluation.json").read_text())
+    cfgs = info["planner_configs"]
+    assert set(cfgs) == {"mm", "mm-blind", "fmt1"}
+    assert cfgs["mm"]["MatchingConfig"]["blind"] is False
+    assert cfgs["mm-blind"]["MatchingConfig"]["blind"] is True
+    assert cfgs["mm"]["MatchingConfig"]["horizon_s"] == MATCHING_DEFAULTS.horizon_s
+    assert cfgs["fmt1"]["PlannerConfig"]["max_depth"] == PlannerConfig().max_depth
+    assert cfgs["fmt1"]["strategy"] == 1
+    assert info["shared_configs"]["ControlConfig"]["tests_per_frame"] == 200
+    for r in rows:
+        assert r["error"] == ""
+        if r["planner"] != "mm-blind":
+            assert r["collision_frames"] == "0"
+
+
+def test_mm_blind_collisions_come_from_its_trajectory():
+    """Held straight into a wall, mm-blind reports no forced stop (it sees no obstacle), yet
+    its collision frames are the checker's count on the rows it played, and positive; mm
+    with its obstacle rule never collides there."""
+    scene = _wall_scene(3.0)
+    recs = [CommandRecord(k, k * DT, (0.0, 1.0), ("up",)) for k in range(180)]
+    counts = {}
+    for name in ("mm-blind", "mm"):
+        res = run_headless(scene, GRAPH, commands=recs, stop_at_goal=False,
+                           **planner_run_kwargs(name))
+        hit, _ = collision_frames(res.trajectory, scene.boxes, scene.bounds)
+        m = problem_metrics(res.trajectory, res.commands, goal=scene.goal, boxes=scene.boxes,
+                            bounds=scene.bounds, optimal_m=4.0, walk_speed_mps=1.32,
+                            crouch_clips=frozenset())
+        assert m["collision_frames"] == int(hit.sum())
+        assert m["forced_stops"] == int(res.trajectory["forced_stop"].sum())
+        counts[name] = (m["collision_frames"], m["forced_stops"])
+    assert counts["mm-blind"][0] > 0 and counts["mm-blind"][1] == 0
+    assert counts["mm"][0] == 0

@@ -61,7 +61,8 @@ def evaluate_cmd(
     bucket: int | None = typer.Option(None, "--bucket", help="Only the problems of this bucket "
                                       "(all of them unless --problems)."),
     planners: str | None = typer.Option(None, "--planners", help="Comma-separated, from "
-                                        "canned, greedy, fmt0 ... fmt4 (default all)."),
+                                        "canned, greedy, fmt0 ... fmt4, mm, mm-blind "
+                                        "(default all)."),
     budget_tests: int | None = typer.Option(None, "--budget-tests", help="Planner budget: "
                                             "feasibility tests per frame (default "
                                             f"{CONTROL_DEFAULTS.tests_per_frame}; "
@@ -80,7 +81,8 @@ def evaluate_cmd(
                              "evaluation.json and the plots."),
     force: bool = typer.Option(False, "--force", help="Replace earlier results in --out."),
 ) -> None:
-    """Compare the canned table, greedy choice and the motion tree on benchmark maps."""
+    """Compare the canned table, greedy choice, motion matching and the motion tree on
+    benchmark maps."""
     from motiontree.control import BudgetSpec
     from motiontree.experiments.evaluate import (
         EVALUATE_DEFAULTS,

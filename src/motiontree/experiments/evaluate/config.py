@@ -6,12 +6,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from motiontree.control.config import CONTROL_DEFAULTS
+from motiontree.experiments.evaluate.planners import PLANNERS
 from motiontree.experiments.metrics import (
     METRICS_DEFAULTS,
     MetricsConfig,
 )
 
-PLANNERS: tuple[str, ...] = ("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3", "fmt4")
 STATS_PLANNERS = ("fmt3", "fmt4")  # the planners that need choice statistics
 STATS_SOURCE = "fmt1"  # the planner whose runs the statistics are counted from
 

@@ -7,7 +7,9 @@ Glossary:
   graph's plain walk clip (``metrics.walk_speed``; 1.32 m/s for the built-in ``walk``).
 - Planners (``PLANNERS``): ``canned`` (a fixed table from command to clip, no look-ahead),
   ``greedy`` (the best feasible next clip), ``fmt0`` ... ``fmt4`` (the feasible motion tree
-  with exploration strategy 0-4); see ``baselines``. Every planner is driven by the same frame
+  with exploration strategy 0-4), ``mm`` and ``mm-blind`` (motion matching with and without
+  its obstacle rule); see ``planners``. ``info["planner_configs"]`` records the full
+  configuration behind each name. Every planner is driven by the same frame
   loop (``run_headless``) and the same autopilot with the same seed per problem.
 - Statistics for ``fmt3``/``fmt4``: per problem, ``ChoiceStats`` counted from the ``fmt1``
   runs on the other problems of the same evaluation (leave one out), on a grid of one map
@@ -36,6 +38,7 @@ from motiontree.experiments.evaluate.config import (
     STATS_SOURCE,
     EvaluateConfig,
 )
+from motiontree.experiments.evaluate.planners import planner_configs, shared_configs
 from motiontree.experiments.evaluate.problems import (
     check_scen_fits_map,
     first_step_headings,
@@ -96,7 +99,7 @@ def _warm_up(setup: Setup, job: Job) -> None:
     """One short run per planner kind in this process, so numba's cache is written once
     before the workers load it."""
     short = replace(setup, time_limit_s=0.5)
-    for planner in ("canned", "fmt1"):
+    for planner in ("canned", "fmt1", "mm"):
         run_job(short, replace(job, planner=planner))
 
 
@@ -240,6 +243,8 @@ def run_evaluation(plan: EvaluationPlan,
         "map": plan.map_path,
         "scen": plan.scen_path,
         "config": _config_dict(config),
+        "planner_configs": planner_configs(plan.planners),
+        "shared_configs": shared_configs(),
         "bucket": plan.bucket,
         "count": plan.count,
         "walk_speed_mps": plan.walk_speed_mps,

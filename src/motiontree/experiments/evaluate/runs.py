@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from motiontree.errors import InputError
-from motiontree.experiments.baselines import greedy_config, make_canned
+from motiontree.experiments.evaluate.planners import MATCHING_PLANNERS, planner_run_kwargs
 from motiontree.experiments.evaluate.problems import problem_scene
 from motiontree.experiments.metrics import (
     MetricsConfig,
@@ -76,6 +76,16 @@ def _context(setup: Setup) -> dict[str, Any]:
     return _CONTEXT
 
 
+def _database(ctx: dict[str, Any]) -> Any:
+    """The motion matching database of the context's graph, built once per process (it
+    depends on the graph and the features alone, not on the obstacles or ``blind``)."""
+    if "database" not in ctx:
+        from motiontree.matching import MATCHING_DEFAULTS, database_build
+
+        ctx["database"] = database_build(ctx["graph"], MATCHING_DEFAULTS)
+    return ctx["database"]
+
+
 def init_worker(setup: Setup) -> None:
     """Build a worker process's context (scene, grid, graph) once, before its first job."""
     _context(setup)
@@ -94,7 +104,6 @@ def _budget(setup: Setup) -> Any:
 def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, float, str, str]]]:
     """Run one job; returns its results row and the run's clip choices (for statistics)."""
     from motiontree.control import ControlConfig, run_headless
-    from motiontree.planner import PlannerConfig
 
     ctx = _context(setup)
     p = job.problem
@@ -105,13 +114,8 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
         "goal_col": p.goal_col, "goal_row": p.goal_row, "optimal_cells": p.optimal_length,
         "optimal_m": optimal_m, "planner": job.planner, "seed": job.seed,
     }
-    kwargs: dict[str, Any] = {}
-    if job.planner == "canned":
-        kwargs["planner_factory"] = make_canned
-    elif job.planner == "greedy":
-        kwargs.update(strategy=1, planner_config=greedy_config(PlannerConfig()))
-    else:
-        kwargs.update(strategy=int(job.planner.removeprefix("fmt")), stats=job.stats)
+    kwargs = planner_run_kwargs(job.planner, job.stats,
+                                _database(ctx) if job.planner in MATCHING_PLANNERS else None)
     try:
         scene = problem_scene(ctx["scene"], p, job.heading_rad, setup.cell_m)
         result = run_headless(
