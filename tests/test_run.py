@@ -23,7 +23,7 @@ from motiontree.control import (
 from motiontree.control.cameras import region_depth
 from motiontree.errors import InputError
 from motiontree.graph import load_graph
-from motiontree.scene import Camera, Scene
+from motiontree.scene import Camera, Scene, load_scene
 from strategies import key_sequences, room_scenes
 
 GRAPH = load_graph("builtin:default")
@@ -119,6 +119,51 @@ def test_replay_with_a_test_budget_is_bit_identical(tmp_path, monkeypatch, capsy
     assert len(set(read_trajectory(a / "trajectory.csv")["clip"])) >= 2
 
 
+_MAZE = ["run", "--scene", "builtin:maze", "--budget-tests", "200", "--seconds", "20"]
+
+
+def test_run_planner_mm_writes_a_collision_free_trajectory(tmp_path, monkeypatch, capsys):
+    """'run --planner mm' on builtin:maze drives motion matching through the same frame loop:
+    it names the planner, changes clips, and no frame of its trajectory overlaps a wall
+    (the independent row check)."""
+    code, out, err = _run_cli(monkeypatch, capsys, *_MAZE, "--planner", "mm", "--autopilot",
+                              "--out", str(tmp_path))
+    assert code == 0, err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["strategy_name"] == "mm" and s["planner"] == "mm" and s["strategy"] is None
+    assert "planner" in out and "mm" in out
+    traj = read_trajectory(tmp_path / "trajectory.csv")
+    scene = load_scene("builtin:maze")
+    assert len(traj["frame"]) > 100
+    assert _rows_colliding(traj, scene.boxes, scene.bounds) == []
+    assert s["collisions"] == 0 and s["clip_changes"] >= 2
+
+
+def test_replay_of_an_mm_run_is_bit_identical(tmp_path, monkeypatch, capsys):
+    """Under a test budget, replaying the log of an mm autopilot run gives the recorded
+    trajectory byte for byte, twice."""
+    rec, a, b = tmp_path / "rec", tmp_path / "a", tmp_path / "b"
+    args = [*_RUN, "--planner", "mm"]
+    assert _run_cli(monkeypatch, capsys, *args, "--autopilot", "--out", str(rec))[0] == 0
+    log = str(rec / "commands.jsonl")
+    for out in (a, b):
+        code, _, err = _run_cli(monkeypatch, capsys, *args, "--commands", log, "--out", str(out))
+        assert code == 0, err
+    ta = (a / "trajectory.csv").read_bytes()
+    assert ta == (b / "trajectory.csv").read_bytes() == (rec / "trajectory.csv").read_bytes()
+    assert len(set(read_trajectory(a / "trajectory.csv")["clip"])) >= 2
+
+
+def test_strategy_keeps_working_and_planner_fmt_is_the_same_run(tmp_path, monkeypatch, capsys):
+    """'--strategy 2' and '--planner fmt2' make the same trajectory."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert _run_cli(monkeypatch, capsys, *_RUN, "--strategy", "2", "--autopilot",
+                    "--out", str(a))[0] == 0
+    assert _run_cli(monkeypatch, capsys, *_RUN, "--planner", "fmt2", "--autopilot",
+                    "--out", str(b))[0] == 0
+    assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
+
+
 def test_replay_at_another_interval_follows_the_log_by_time():
     """A log recorded at 30 fps drives a 20 fps run with the command in force at each time."""
     recs = _records([(30, ("up",)), (30, ("left",)), (30, ())])
@@ -165,6 +210,8 @@ def test_replaying_a_log_into_its_own_folder_is_refused(tmp_path, monkeypatch, c
         (["--autopilot", "--render-ms", "40"], "leaves no time"),
         (["--autopilot", "--strategy", "7"], "unknown strategy"),
         (["--autopilot", "--strategy", "3"], "needs a statistics file"),
+        (["--autopilot", "--planner", "mm3"], "unknown planner 'mm3'"),
+        (["--autopilot", "--planner", "mm", "--strategy", "2"], "choose one: --planner"),
         (["--commands", "missing.jsonl"], "no such command log"),
     ],
 )

@@ -65,7 +65,7 @@ def _summary_table(s: dict[str, Any], out: Path) -> Table:
         budget = f"spare time ({b['interval_ms']:.1f} ms frame - {b['render_ms']:.1f} ms render)"
     goal = f"yes, after {s['time_to_goal_s']:.2f} s" if s["reached_goal"] else "no"
     rows = [
-        ("strategy", f"{s['strategy']} ({s['strategy_name']})"),
+        ("planner", s["planner"]),
         ("budget", budget),
         ("driver", s["mode"]),
         ("reached goal", goal),
@@ -82,12 +82,32 @@ def _summary_table(s: dict[str, Any], out: Path) -> Table:
     return t
 
 
+def _planner_kwargs(planner: str | None, strategy: str | None,
+                    stats: ChoiceStats | None) -> dict[str, Any]:
+    """``run_headless``'s keyword arguments for ``--planner`` or ``--strategy`` (one of them)."""
+    if planner is not None and strategy is not None:
+        raise InputError("choose one: --planner NAME or --strategy N (fmtN is strategy N)")
+    if planner is None:
+        text = strategy if strategy is not None else "1"
+        return {"strategy": int(text) if text.strip().isdigit() else text, "stats": stats}
+    from motiontree.experiments.evaluate.planners import planner_run_kwargs
+
+    try:
+        return planner_run_kwargs(planner, stats)
+    except ValueError as exc:
+        raise InputError(f"--planner: {exc}") from None
+
+
 @app.command("run")
 def run(
     scene: str = typer.Option(..., "--scene", help="Scene: builtin:maze, builtin:obstacles, "
                               "a .toml, an ASCII maze or a Moving AI .map."),
     graph: str = typer.Option("builtin:default", "--graph", help="Motion graph spec."),
-    strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4 or its name."),
+    planner: str | None = typer.Option(None, "--planner", help="Controller: mm, mm-blind, "
+                                       "canned, greedy or fmt0 ... fmt4 (the tree with that "
+                                       "strategy; default fmt1)."),
+    strategy: str | None = typer.Option(None, "--strategy", help="The tree's exploration "
+                                        "strategy 0-4 or its name (default 1)."),
     interval_ms: float = typer.Option(1000.0 / 30.0, "--interval-ms",
                                       help="Frame interval at the minimal frame rate "
                                       "(at most 66.7 ms = 15 fps)."),
@@ -132,20 +152,22 @@ def run(
     the_scene = load_scene(scene)
     the_graph = load_graph(graph)
     the_stats = ChoiceStats.load(stats) if stats is not None else None
-    strat: int | str = int(strategy) if strategy.strip().isdigit() else strategy
+    kwargs = _planner_kwargs(planner, strategy, the_stats)
 
     console = Console(stderr=True)
     progress = _LazyProgress(console)
     try:
         result = run_headless(
-            the_scene, the_graph, strat, spec,
+            the_scene, the_graph, budget=spec,
             commands=records, autopilot=autopilot, seconds=seconds, seed=seed,
-            stats=the_stats, progress=progress,
+            progress=progress, **kwargs,
         )
     finally:
         progress.close()
     result.summary["scene"] = scene
     result.summary["graph"] = graph
+    result.summary["planner"] = planner if planner is not None else (
+        f"strategy {result.summary['strategy']} ({result.summary['strategy_name']})")
     write_run(result, out, force=force, protect=protect)
     Console().print(_summary_table(result.summary, out))
     if not spec.deterministic:
