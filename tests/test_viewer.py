@@ -21,6 +21,7 @@ from motiontree.control import (
     read_commands,
     run_headless,
 )
+from motiontree.errors import InputError
 from motiontree.viewer.app import RendererError, ViewerApp, _pick_pipe
 from motiontree.viewer.avatar import body_part, bone_segments
 from motiontree.viewer.coords import from_panda, to_panda
@@ -464,6 +465,8 @@ def test_play_without_a_display_says_so_in_one_line(tmp_path):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and "demo --headless" in lines[0]
+    res = _cli(["play", "--controller", "mx"], tmp_path, env)
+    assert res.returncode == 2 and res.stderr.startswith("error: unknown controller 'mx'")
 
 
 def test_demo_headless_writes_a_video_that_changes(tmp_path):
@@ -502,3 +505,40 @@ def test_demo_without_out_keeps_an_earlier_demo(tmp_path):
     assert _free_name(first) == tmp_path / "demo-1.mp4"
     (tmp_path / "demo-1.mp4").write_bytes(b"")
     assert _free_name(first) == tmp_path / "demo-2.mp4"
+
+
+# -- controllers -----------------------------------------------------------------------
+
+
+def test_play_with_motion_matching_and_the_controller_key(viewer):
+    """A session started with controller mm plays under the offscreen viewer with the HUD
+    naming it and no tree drawn; M cycles mm -> mm-blind -> fmt (the tree, with the strategy
+    kept) without a jump, and a strategy key hands control back to the tree too."""
+    viewer.set_session(_session(controller="mm", autopilot=True))
+    s = viewer.session
+    state = _run(viewer, 20)
+    assert s.controller_name == "mm" and s.tree is None
+    assert state.tree_size == 1 and viewer.overlay.n_points == 0
+    assert "controller mm (motion matching)" in viewer.hud.text
+    assert "M controller" in viewer.hud.text
+    assert s.planner.searches > 0
+    before = s.controller.ground_pose.copy()
+    viewer.messenger.send("m")
+    assert s.controller_name == "mm-blind" and s.planner.name == "mm-blind"
+    viewer.messenger.send("m")
+    assert s.controller_name == "fmt" and s.tree is not None
+    assert np.allclose(s.controller.ground_pose, before)
+    state = _run(viewer, 5)
+    assert state.tree_size > 1 and "controller fmt" in viewer.hud.text
+    assert "strategy 1 command" in viewer.hud.text
+    viewer.messenger.send("m")
+    assert s.controller_name == "mm"
+    viewer.messenger.send("2")
+    assert s.controller_name == "fmt" and s.strategy.number == 2
+    assert s.summary()["controller"] == "fmt"
+
+
+def test_unknown_controller_is_refused():
+    """A controller outside fmt, mm, mm-blind is an input error naming the choices."""
+    with pytest.raises(InputError, match="unknown controller 'mx'.*fmt, mm, mm-blind"):
+        Session("builtin:open", controller="mx")

@@ -14,7 +14,7 @@ from motiontree.cli._app import app
 from motiontree.errors import InputError
 from motiontree.planner import ChoiceStats
 from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
-from motiontree.viewer.session import Session
+from motiontree.viewer.session import CONTROLLERS, Session, check_controller
 
 
 def _strategy(text: str) -> int | str:
@@ -28,7 +28,8 @@ def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) 
     goal = f"yes, after {s['time_to_goal_s']:.1f} s" if s["reached_goal"] else "no"
     rows = [
         ("scene", str(s["scene"])),
-        ("strategy", f"{s['strategy']} ({s['strategy_name']})"),
+        ("controller", s["controller"] if s["controller"] != "fmt" else
+         f"fmt, strategy {s['strategy']} ({s['strategy_name']})"),
         ("planner budget", str(s["budget"])),
         ("reached goal", goal),
         ("time", f"{s['sim_seconds']:.1f} s ({s['frames']} frames)"),
@@ -72,17 +73,23 @@ def play(
                                    "player steering (any arrow key takes over)."),
     record_dir: Path = typer.Option(Path("."), "--record-dir", help="Folder for command logs "
                                     "recorded with R."),
+    controller: str = typer.Option("fmt", "--controller", help="Who steers first: "
+                                   f"{', '.join(CONTROLLERS)} (the tree, motion matching, "
+                                   "motion matching blind to obstacles; M switches while "
+                                   "playing)."),
 ) -> None:
     """Steer the avatar in a window: arrows/WASD relative to the camera, the tree drawn live."""
     # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import display_available
 
+    check_controller(controller)
     if not display_available():
         raise InputError("no display to open a window on (DISPLAY is not set); "
                          "'motiontree demo --headless' renders a video instead")
     the_stats = ChoiceStats.load(stats) if stats is not None else None
     session = Session(scene, graph, _strategy(strategy), min_fps=fps, stats=the_stats,
-                      autopilot=autopilot, record_dir=record_dir, intro=CFG.play_intro)
+                      autopilot=autopilot, record_dir=record_dir, intro=CFG.play_intro,
+                      controller=controller)
     _play_window(session, "motiontree play")
 
 
@@ -96,6 +103,8 @@ def demo(
                                     "demo.mp4), or .png for one still of the last frame. "
                                     "Implies rendering offscreen."),
     strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4."),
+    controller: str = typer.Option("fmt", "--controller", help="Who steers: "
+                                   f"{', '.join(CONTROLLERS)} (the HUD names it)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --out file."),
 ) -> None:
     """The autopilot through the obstacle course: in a window, or rendered to demo.mp4.
@@ -108,11 +117,12 @@ def demo(
 
     if seconds is not None and not seconds > 0:
         raise InputError(f"--seconds must be positive, got {seconds}")
+    check_controller(controller)
     console = Console(stderr=True)
     if not headless and out is None and display_available():
         session = Session(CFG.demo_scene, "builtin:default", _strategy(strategy),
                           min_fps=CFG.min_fps, autopilot=True, seed=CFG.seed,
-                          intro=CFG.demo_intro)
+                          intro=CFG.demo_intro, controller=controller)
         try:
             _play_window(session, "motiontree demo", seconds)
             return
@@ -122,7 +132,7 @@ def demo(
         out = _free_name(Path("demo.mp4"))
     elif out.exists() and not force:
         raise InputError("exists; pass --force to replace it", path=str(out))
-    _render_demo(out, seconds, _strategy(strategy), console)
+    _render_demo(out, seconds, _strategy(strategy), controller, console)
 
 
 def _free_name(path: Path) -> Path:
@@ -135,12 +145,12 @@ def _free_name(path: Path) -> Path:
     return candidate
 
 
-def _render_demo(out: Path, seconds: float | None, strategy: int | str,
+def _render_demo(out: Path, seconds: float | None, strategy: int | str, controller: str,
                  console: Console) -> None:
     # The renderer (Panda3D, the video encoder) loads only when a video is made.
     from motiontree.viewer.offscreen import demo_session, render_run
 
-    session = demo_session(strategy=strategy)
+    session = demo_session(strategy=strategy, controller=controller)
     total_s = seconds if seconds is not None else CFG.demo_seconds
     with Progress(TextColumn("rendering"), BarColumn(),
                   TextColumn("{task.completed}/{task.total} frames"), TimeRemainingColumn(),

@@ -234,6 +234,7 @@ class ViewerApp(ShowBase):
         self.accept("n", lambda: self.session.step_once())
         self.accept("c", self._cycle_camera)
         self.accept("g", lambda: self.session.toggle_autopilot())
+        self.accept("m", self._cycle_controller)
         self.accept("r", self._toggle_recording)
         self.accept("escape", self.request_quit)
         self.accept("q", self.request_quit)
@@ -247,10 +248,19 @@ class ViewerApp(ShowBase):
     def _strategy(self, n: int) -> None:
         self.session.set_strategy(n)
 
+    def _cycle_controller(self) -> None:
+        self.session.cycle_controller()
+        self._update_overlay()
+
+    def _update_overlay(self) -> None:
+        """Draw the tree of the planner steering now; motion matching keeps none."""
+        tree = self.session.tree
+        self.overlay.update(tree.snapshot() if tree is not None else None)
+
     def _toggle_overlay(self) -> None:
         self.overlay.set_visible(not self.overlay.visible)
         if self.overlay.visible:
-            self.overlay.update(self.session.planner.snapshot())
+            self._update_overlay()
 
     def _cycle_camera(self) -> None:
         self.session.cycle_camera()
@@ -351,7 +361,7 @@ class ViewerApp(ShowBase):
             self.level.update(state.t)
             every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
             if self.overlay.visible and state.frame % max(1, every) == 0:
-                self.overlay.update(s.planner.snapshot())
+                self._update_overlay()
         names = s.controller.rig.names
         self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
 

@@ -1,5 +1,6 @@
-"""The heads-up display: frame rate, planner budget and use, tree size, strategy, clip, camera,
-forced stops; a status badge, a transient message line and the help line with the keys.
+"""The heads-up display: frame rate, planner budget and use, the controller (tree size and
+strategy, or motion matching's searches and jumps), clip, camera, forced stops; a status
+badge, a transient message line and the help line with the keys.
 
 Glossary:
 - Text sits in Panda3D's aspect-corrected 2D layer, anchored to the window's corners, so it
@@ -36,9 +37,16 @@ def status_lines(session: Any, fps: float, camera_name: str) -> list[str]:
     clip = st.clip_name if st is not None else "-"
     how = "by hand" if session.manual_camera is not None else "auto"
     forced = session.controller.forced_stops
+    name = getattr(session, "controller_name", "fmt")
+    if name == "fmt":
+        who = f"controller fmt    tree {tree} nodes    strategy {strat.number} {strat.name}"
+    else:
+        planner = session.controller.planner
+        who = (f"controller {name} (motion matching)    searches "
+               f"{getattr(planner, 'searches', 0)}    jumps {getattr(planner, 'jumps', 0)}")
     return [
         f"{fps:4.0f} fps    {budget}",
-        f"tree {tree} nodes    strategy {strat.number} {strat.name}",
+        who,
         f"clip {clip}    camera {camera_name} ({how})",
         f"forced stops {forced}    t {session.t:5.1f} s",
     ]

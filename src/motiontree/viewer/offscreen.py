@@ -108,13 +108,16 @@ def demo_session(
     strategy: int | str = 1,
     config: ViewerConfig = VIEWER_DEFAULTS,
     tests_per_frame: int | None = None,
+    controller: str = "fmt",
 ) -> Session:
-    """The demo's run: the autopilot on the demo scene, a fixed test budget per frame."""
+    """The demo's run: the autopilot on the demo scene, a fixed test budget per frame;
+    ``controller`` as ``Session``'s."""
     return Session(
         scene if scene is not None else config.demo_scene, graph, strategy,
         min_fps=float(config.video_fps),
         tests_per_frame=tests_per_frame if tests_per_frame is not None else config.headless_tests,
         autopilot=True, seed=config.seed, config=config, intro=config.demo_intro,
+        controller=controller,
     )
 
 

@@ -2,7 +2,7 @@
 
 The frame loop itself is ``motiontree.control.FrameDriver``; a ``Session`` adds what only the
 interactive program has: live keys and stick, pause and single steps, the hand-picked camera,
-switching strategies, the HUD's messages and numbered recording files.
+switching strategies and controllers, the HUD's messages and numbered recording files.
 
 Glossary:
 - Camera space: ``x`` right on the screen, ``y`` up the screen; the keys are the arrow keys and
@@ -15,6 +15,10 @@ Glossary:
   direction key (then the player has the controls).
 - Manual camera: ``C`` walks through the scene's cameras one after the other and then back to
   automatic switching; while a camera is chosen by hand, commands are read in its frame.
+- Controller (``CONTROLLERS``): ``fmt``, the feasible motion tree with the session's strategy;
+  ``mm``, motion matching with its obstacle rule; ``mm-blind``, motion matching without it
+  (it walks through walls; for comparison only). Switching hands control over at the clip
+  playing, without a jump (``Controller.set_planner``); the strategy is kept for the tree.
 - Recording: commands go to a new numbered JSON-lines file (never an existing one), with
   frames and times counted from the moment recording started.
 """
@@ -47,12 +51,31 @@ from motiontree.control import (
 )
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
-from motiontree.planner import Budget, ChoiceStats, Planner, PlannerConfig, Strategy, get_strategy
+from motiontree.matching import MATCHING_DEFAULTS, MatchingDatabase, MatchingPlanner
+from motiontree.planner import (
+    Budget,
+    ChoiceStats,
+    MotionPlanner,
+    Planner,
+    PlannerConfig,
+    Strategy,
+    get_strategy,
+)
 from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 
 DIRECTION_KEY_NAMES: tuple[str, ...] = ("up", "down", "left", "right", "w", "a", "s", "d")
+CONTROLLERS: tuple[str, ...] = ("fmt", "mm", "mm-blind")
+CONTROLLER_TITLES: dict[str, str] = {"fmt": "motion tree", "mm": "motion matching",
+                                     "mm-blind": "motion matching, blind to obstacles"}
+
+
+def check_controller(name: str) -> str:
+    """``name`` if it is one of ``CONTROLLERS``; ``InputError`` naming them otherwise."""
+    if name not in CONTROLLERS:
+        raise InputError(f"unknown controller {name!r} (choose from {', '.join(CONTROLLERS)})")
+    return name
 
 
 def next_free_path(folder: str | Path, pattern: str) -> Path:
@@ -89,7 +112,8 @@ class Session:
     steering. ``stats``: a ``ChoiceStats`` for strategies 3 and 4 (learnt from an autopilot run
     when needed and not given). ``record_dir``: where command logs go. ``intro``: a line
     the HUD shows for the first seconds. ``keep_trajectory``: keep the trajectory rows
-    (``driver.trajectory()``), as a headless run does.
+    (``driver.trajectory()``), as a headless run does. ``controller``: which of
+    ``CONTROLLERS`` steers first (see the glossary).
     """
 
     def __init__(
@@ -109,6 +133,7 @@ class Session:
         control_config: ControlConfig = CONTROL_DEFAULTS,
         config: ViewerConfig = VIEWER_DEFAULTS,
         keep_trajectory: bool = False,
+        controller: str = "fmt",
     ) -> None:
         if not (math.isfinite(min_fps) and min_fps >= control_config.min_fps):
             raise InputError(f"the frame rate must be at least {control_config.min_fps:g} fps, "
@@ -125,15 +150,22 @@ class Session:
         self.stats = stats
         self.record_dir = Path(record_dir)
         self.world = CollisionWorld(self.scene.boxes, self.scene.bounds)
-        strat = get_strategy(strategy)
-        if strat.needs_stats and self.stats is None:
-            self.stats = self.learn_stats()
-        planner = Planner(self.graph, self.world, planner_config, strategy=strat,
-                          stats=self.stats)
-        controller = Controller(self.graph, self.scene, planner, control_config)
+        check_controller(controller)
+        self.controller_name = controller
+        self._strategy = get_strategy(strategy)
+        self._database: MatchingDatabase | None = None
+        planner: MotionPlanner
+        if controller == "fmt":
+            if self._strategy.needs_stats and self.stats is None:
+                self.stats = self.learn_stats()
+            planner = Planner(self.graph, self.world, planner_config, strategy=self._strategy,
+                              stats=self.stats)
+        else:
+            planner = self._matching(controller)
+        ctrl = Controller(self.graph, self.scene, planner, control_config)
         # The caller measures the frame's other work (drawing, input) and passes it to tick.
         self.driver = FrameDriver(
-            controller, self._budget, step_s=self.interval_s if self.deterministic else None,
+            ctrl, self._budget, step_s=self.interval_s if self.deterministic else None,
             max_dt_s=config.max_dt_s, keep_rows=keep_trajectory, clock=None,
         )
         if autopilot:
@@ -163,14 +195,20 @@ class Session:
         return self.driver.controller
 
     @property
-    def planner(self) -> Planner:
+    def planner(self) -> MotionPlanner:
+        """The planner steering now (a ``Planner`` while the controller is ``fmt``)."""
+        return self.controller.planner
+
+    @property
+    def tree(self) -> Planner | None:
+        """The feasible motion tree while it steers, else None."""
         planner = self.controller.planner
-        assert isinstance(planner, Planner)
-        return planner
+        return planner if isinstance(planner, Planner) else None
 
     @property
     def strategy(self) -> Strategy:
-        return self.planner.strategy
+        """The tree's strategy (kept while motion matching steers)."""
+        return self._strategy
 
     @property
     def autopilot(self) -> Autopilot | None:
@@ -310,22 +348,58 @@ class Session:
 
     def set_strategy(self, key: int | str) -> None:
         """Grow the tree with another strategy from now on (the tree starts over at the clip
-        playing now)."""
+        playing now); while motion matching steers, the tree takes over with it."""
         strat = get_strategy(key)
-        if strat.number == self.strategy.number:
+        if strat.number == self.strategy.number and self.controller_name == "fmt":
             return
         if strat.needs_stats and self.stats is None:
             self.stats = self.learn_stats()
-        old = self.planner
         new = Planner(self.graph, self.world, self.planner_config, strategy=strat,
                       stats=self.stats)
+        old = self.tree
         try:
-            new.reset(old.root_clip, old.root_pose)
+            if old is not None:
+                new.reset(old.root_clip, old.root_pose)
+                self.controller.planner = new
+            else:
+                self.controller.set_planner(new)
         except ValueError:
             self.say(f"cannot switch to strategy {strat.number} here")
             return
-        self.controller.planner = new
+        self._strategy = strat
+        self.controller_name = "fmt"
         self.say(f"strategy {strat.number}: {strat.name}")
+
+    def _matching(self, name: str) -> MatchingPlanner:
+        """A motion matching planner (``mm`` or ``mm-blind``) over this session's graph; the
+        database is built once per session."""
+        from dataclasses import replace
+
+        cfg = replace(MATCHING_DEFAULTS, blind=(name == "mm-blind"))
+        planner = MatchingPlanner(self.graph, self.world, cfg, self._database)
+        self._database = planner.db
+        return planner
+
+    def set_controller(self, name: str) -> None:
+        """Hand control to another of ``CONTROLLERS`` at the clip playing (see the glossary)."""
+        check_controller(name)
+        if name == self.controller_name:
+            return
+        if name == "fmt":
+            self.set_strategy(self.strategy.number)
+            return
+        try:
+            self.controller.set_planner(self._matching(name))
+        except ValueError:
+            self.say(f"cannot switch to {name} here")
+            return
+        self.controller_name = name
+        self.say(f"controller {name}: {CONTROLLER_TITLES[name]}")
+
+    def cycle_controller(self) -> None:
+        """The next of ``CONTROLLERS`` (fmt, mm, mm-blind, fmt, ...)."""
+        k = CONTROLLERS.index(self.controller_name)
+        self.set_controller(CONTROLLERS[(k + 1) % len(CONTROLLERS)])
 
     # -- recording -----------------------------------------------------------------------
 
@@ -383,6 +457,7 @@ class Session:
         """What the run did: goal, time, forced stops, mean tree size, frames."""
         return {
             "scene": getattr(self.scene, "source", "") or getattr(self.scene, "name", ""),
+            "controller": self.controller_name,
             "strategy": self.strategy.number,
             "strategy_name": self.strategy.name,
             "frames": self.frames,
