@@ -100,3 +100,30 @@ def test_core_never_imports_the_bench_package():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert json.loads(res.stdout) == []
+
+
+def test_cli_bench_json_has_the_motion_matching_section(monkeypatch, capsys):
+    """``bench --json --graph builtin:full`` times the search on the built-in database and
+    on that graph's, with both backends, and gives each database's size."""
+    import motiontree.bench.run as bench_run
+
+    monkeypatch.setattr(bench_run, "QUICK", replace(TINY, matching_queries=20))
+    monkeypatch.setattr(sys, "argv", ["motiontree", "bench", "--quick", "--json",
+                                      "--graph", "builtin:full"])
+    with pytest.raises(SystemExit) as info:
+        main()
+    assert info.value.code in (0, None)
+    out = json.loads(capsys.readouterr().out)
+    mm = out["matching"]
+    assert [m["graph"] for m in mm] == ["builtin:default", "builtin:full"]
+    for m in mm:
+        assert m["brute_us"] > 0 and m["kdtree_us"] > 0 and m["default_us"] > 0
+        assert m["features"] == 27 and m["build_s"] >= 0
+        assert m["default_backend"] in ("brute", "kdtree")
+    assert mm[1]["frames"] > mm[0]["frames"] > 0
+
+
+def test_run_bench_times_only_the_builtin_database_for_the_builtin_graph():
+    """Benchmarking the built-in graph gives one matching entry, its own."""
+    out = run_bench(replace(TINY, matching_queries=10))
+    assert [m["graph"] for m in out["matching"]] == ["builtin:default"]

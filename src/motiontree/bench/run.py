@@ -16,6 +16,9 @@ Figures per scene:
   ``idle_loop_overrun_p99_ms``, the same for a loop that only reads the clock (on a shared
   virtual machine stolen time alone can stall a process for milliseconds);
 - ``bytes_per_node``: memory per node of capacity.
+
+``matching`` lists the motion matching search figures (``bench.matching``) of the built-in
+database and, when the graph benchmarked is another, of that graph's.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import numpy as np
 
 from motiontree.bench.collision import benchmark_kernel
 from motiontree.bench.growth import growth_rates, spin_overruns
+from motiontree.bench.matching import matching_section
 from motiontree.errors import InputError
 from motiontree.planner.fmt import BYTES_PER_NODE
 from motiontree.scene.collision import CollisionWorld
@@ -50,6 +54,7 @@ class BenchConfig:
     growth_max_depth: int = 12  # deep enough that growth is not cut short on open floors
     deadline_ms: float = 5.0  # wall-clock budget per frame in the overrun measurement
     deadline_frames: int = 300
+    matching_queries: int = 500  # queries timed per motion matching search backend
     large_map_cell_m: float = 1.5
     generated_map_cells: int = 512
     generated_room_cells: int = 32
@@ -57,7 +62,8 @@ class BenchConfig:
 
 
 QUICK = BenchConfig(
-    kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60
+    kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60,
+    matching_queries=100,
 )
 
 
@@ -171,4 +177,5 @@ def run_bench(
         "overrun_p99_ms",
     ):
         out[key] = large[key]
+    out["matching"] = matching_section(graph_spec, cfg.matching_queries, progress, cfg.seed)
     return out

@@ -1,4 +1,5 @@
-"""``motiontree bench``: collision kernel and tree growth speed on this machine.
+"""``motiontree bench``: collision kernel, tree growth and motion matching search speed on
+this machine.
 
 The benchmarks are imported when the command runs, not at start.
 """
@@ -17,7 +18,9 @@ from motiontree.cli._app import app
 
 @app.command("bench")
 def bench(
-    graph: str = typer.Option("builtin:default", help="Motion graph spec to benchmark with."),
+    graph: str = typer.Option("builtin:default", help="Motion graph spec to benchmark with "
+                              "(motion matching is timed on the built-in database and on "
+                              "this graph's)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead."),
     quick: bool = typer.Option(False, help="A tenth of the work (a smoke run, noisier)."),
     large_map: Path | None = typer.Option(
@@ -27,7 +30,8 @@ def bench(
         "../shared/data/movingai/8room_000.map; without it a generated room map is used.",
     ),
 ) -> None:
-    """Measure the collision kernel, the numpy oracle, tree growth and deadline overruns."""
+    """Measure the collision kernel, the numpy oracle, tree growth, deadline overruns and the
+    motion matching search."""
     from motiontree.bench.run import QUICK, BenchConfig, run_bench
 
     cfg = QUICK if quick else BenchConfig()
@@ -62,3 +66,10 @@ def bench(
     else:
         console.print(f"large map: {result['large_map']}")
     console.print(f"bytes per node: {result['bytes_per_node']}")
+    mm = Table(title="motion matching search (median per query, one core)")
+    for col in ("database", "frames", "features", "brute us", "k-d tree us", "default"):
+        mm.add_column(col, justify="left" if col == "database" else "right")
+    for m in result["matching"]:
+        mm.add_row(m["graph"], f"{m['frames']:,}", str(m["features"]), f"{m['brute_us']:.1f}",
+                   f"{m['kdtree_us']:.1f}", f"{m['default_backend']} {m['default_us']:.1f}")
+    console.print(mm)
