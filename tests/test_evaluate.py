@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -572,3 +573,32 @@ def test_mm_blind_collisions_come_from_its_trajectory():
         counts[name] = (m["collision_frames"], m["forced_stops"])
     assert counts["mm-blind"][0] > 0 and counts["mm-blind"][1] == 0
     assert counts["mm"][0] == 0
+
+
+def test_evaluate_paths_repeats_the_evaluations_runs(tmp_path, cli):
+    """'evaluate-paths' runs a problem again with the evaluation's seed and heading: its runs
+    give the evaluation's rows (same time to goal, same collision frames), and it draws them;
+    a line the evaluation did not choose, or fmt3, is a one-line error."""
+    from motiontree.experiments.evaluate.paths import problem_paths
+
+    map_path, scen_path = _write_tiny(tmp_path)
+    cfg = EvaluateConfig(planners=("mm", "fmt1"), time_limit_s=40.0)
+    ev = evaluate(map_path, scen_path, cfg, count=2)
+    pp = problem_paths(map_path, scen_path, 3, replace(cfg, problems=2))
+    for r in (r for r in ev.rows if r["problem"] == 3):
+        s = pp.summaries[r["planner"]]
+        assert s["reached_goal"] == r["reached"]
+        assert s["time_to_goal_s"] == pytest.approx(r["time_to_goal_s"])
+        hit, _ = collision_frames(pp.trajectories[r["planner"]], pp.scene.boxes,
+                                  pp.scene.bounds)
+        assert int(hit.sum()) == r["collision_frames"]
+    out = tmp_path / "paths.png"
+    base = ["evaluate-paths", "--map", str(map_path), "--scen", str(scen_path),
+            "--problems", "2"]
+    code, _, err = cli(*base, "--problem", "3", "--planners", "mm,fmt1", "--out", str(out))
+    assert code == 0, err
+    assert out.stat().st_size > 0 and "mm: " in err and "fmt1: " in err
+    for extra, words in ((["--problem", "7"], "line 7 is not one of"),
+                         (["--problem", "3", "--planners", "fmt3"], "statistics")):
+        code, _, err = cli(*base, *extra, "--out", str(tmp_path / "x.png"))
+        assert code == 2 and err.startswith("error:") and words in err, err

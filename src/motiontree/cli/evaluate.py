@@ -165,3 +165,47 @@ def evaluate_plots_cmd(
         raise InputError("the folder does not exist", str(prefix.parent))
     for p in plot_report([str(r) for r in results], prefix):
         Console(stderr=True).print(f"written: {p}")
+
+
+@app.command("evaluate-paths")
+def evaluate_paths_cmd(
+    map_path: Path = typer.Option(..., "--map", help="Moving AI .map file."),
+    scen_path: Path = typer.Option(..., "--scen", help="Its .scen scenario file."),
+    problem: int = typer.Option(..., "--problem", help="The problem's .scen line (the "
+                                "'problem' column of results.csv)."),
+    planners: str = typer.Option("mm,fmt1", "--planners", help="Comma-separated planners "
+                                 "(not fmt3/fmt4)."),
+    cell: float | None = typer.Option(None, "--cell", help="Metres per map cell, as the "
+                                      "evaluation used (default 2.5)."),
+    problems: int | None = typer.Option(None, "--problems", help="As the evaluation's "
+                                        "--problems (default 20)."),
+    seed: int = typer.Option(0, "--seed", help="As the evaluation's --seed."),
+    out: Path = typer.Option(..., "--out", help="The PNG to write."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --out file."),
+) -> None:
+    """Run one problem of an evaluation again (same seed and heading) and draw each planner's
+    path over the map."""
+    require_extra("evaluate-paths", "plots")
+    from motiontree.experiments.evaluate import EVALUATE_DEFAULTS, parse_planners
+    from motiontree.experiments.evaluate.paths import problem_paths
+    from motiontree.experiments.evaluate_plots import plot_paths
+
+    if out.exists() and not force:
+        raise InputError("exists; pass --force to replace it", str(out))
+    if not out.parent.is_dir():
+        raise InputError("the folder does not exist", str(out.parent))
+    if cell is not None and not (math.isfinite(cell) and cell > 0):
+        raise InputError(f"--cell must be a positive number of metres, got {cell}")
+    d = EVALUATE_DEFAULTS
+    config = replace(d, cell_m=cell if cell is not None else d.cell_m,
+                     planners=parse_planners(planners), seed=seed,
+                     problems=problems if problems is not None else d.problems)
+    paths = problem_paths(map_path, scen_path, problem, config)
+    plot_paths(paths, out)
+    console = Console(stderr=True)
+    for name, s in paths.summaries.items():
+        goal = f"goal in {s['time_to_goal_s']:.1f} s" if s["reached_goal"] else "no goal"
+        console.print(f"{name}: {goal}, {s['collisions']} collision frames, "
+                      f"{s['forced_stops']} forced stops, {s['clip_changes']} clip changes, "
+                      f"path {s['path_length_m']:.1f} m")
+    console.print(f"written: {out}")

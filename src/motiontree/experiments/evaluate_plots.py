@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -139,3 +140,55 @@ def plot_report(results: Sequence[str | Path], prefix: str | Path) -> list[Path]
     p = str(prefix)
     return [plot_success(results, p + "_success.png"),
             plot_time_ratio(results, p + "_time_ratio.png")]
+
+
+PATH_COLORS = {"canned": "#7f7f7f", "greedy": "#2ca02c", "fmt0": "#8c564b", "fmt1": "#1f77b4",
+               "fmt2": "#17becf", "mm": "#ff7f0e", "mm-blind": "#d62728"}
+
+
+def plot_paths(paths: Any, out: str | Path, margin_m: float = 4.0) -> Path:
+    """Top view of one problem's runs (a ``ProblemPaths``): the walls near the paths, each
+    planner's root path (a dot every second), its collision frames (crosses) and forced stops
+    (squares), the start (triangle) and the goal circle. A 256-colour PNG."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    from motiontree.experiments.figures import _save, _top_axes, draw_walls
+    from motiontree.experiments.metrics import collision_frames
+
+    scene = paths.scene
+    xs = np.concatenate([t["root_x"] for t in paths.trajectories.values()])
+    zs = np.concatenate([t["root_z"] for t in paths.trajectories.values()])
+    gx, gz, gr = (float(v) for v in scene.goal)
+    lo_x, hi_x = min(xs.min(), gx) - margin_m, max(xs.max(), gx) + margin_m
+    lo_z, hi_z = min(zs.min(), gz) - margin_m, max(zs.max(), gz) + margin_m
+    window = (lo_x, lo_z, hi_x, hi_z)
+    n = len(paths.trajectories)
+    fig = Figure(figsize=(3.6 * n, 3.9), dpi=_DPI)
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for ax, (name, t) in zip(axes, paths.trajectories.items(), strict=True):
+        draw_walls(ax, scene, window)
+        colour = PATH_COLORS.get(name, "#9467bd")
+        ax.plot(t["root_x"], t["root_z"], color=colour, lw=1.2)
+        dt = float(t["t"][1] - t["t"][0]) if len(t["t"]) > 1 else 1.0 / 30.0
+        every = max(1, int(round(1.0 / dt)))
+        ax.plot(t["root_x"][::every], t["root_z"][::every], "o", color=colour, ms=2.0)
+        hit, out_of = collision_frames(t, scene.boxes, scene.bounds)
+        bad = hit | out_of
+        ax.plot(t["root_x"][bad], t["root_z"][bad], "x", color="#d62728", ms=3.0, mew=0.8)
+        stops = np.asarray(t["forced_stop"], dtype=bool)
+        ax.plot(t["root_x"][stops], t["root_z"][stops], "s", color="black", ms=3.0)
+        ax.add_patch(Circle((gx, gz), gr, fill=False, color="#2ca02c", lw=1.2))
+        ax.plot([scene.start[0]], [scene.start[1]], "^", color="black", ms=5)
+        s = paths.summaries[name]
+        reached = (f"goal in {s['time_to_goal_s']:.1f} s" if s["reached_goal"]
+                   else f"no goal in {s['sim_seconds']:.0f} s")
+        ax.set_title(f"{name}: {reached}\n{int(bad.sum())} collision frames, "
+                     f"{int(stops.sum())} forced stops, {s['clip_changes']} clip changes",
+                     fontsize=8)
+        _top_axes(ax, window)
+    p = paths.problem
+    fig.suptitle(f"problem {p.line} ({p.start_col},{p.start_row}) -> ({p.goal_col},"
+                 f"{p.goal_row}), optimal {p.optimal_length:.1f} cells", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, out)

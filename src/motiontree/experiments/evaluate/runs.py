@@ -101,10 +101,25 @@ def _budget(setup: Setup) -> Any:
     )
 
 
-def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, float, str, str]]]:
-    """Run one job; returns its results row and the run's clip choices (for statistics)."""
+def run_problem(setup: Setup, job: Job) -> tuple[Any, Any]:
+    """Run one job headless; returns the problem's scene and the ``RunResult`` (trajectory,
+    commands, summary). ``InputError`` when the start is blocked for this planner."""
     from motiontree.control import ControlConfig, run_headless
 
+    ctx = _context(setup)
+    kwargs = planner_run_kwargs(job.planner, job.stats,
+                                _database(ctx) if job.planner in MATCHING_PLANNERS else None)
+    scene = problem_scene(ctx["scene"], job.problem, job.heading_rad, setup.cell_m)
+    result = run_headless(
+        scene, ctx["graph"], budget=_budget(setup), autopilot=True,
+        seconds=setup.time_limit_s, seed=job.seed,
+        control_config=ControlConfig(draw_joints=False), **kwargs,
+    )
+    return scene, result
+
+
+def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, float, str, str]]]:
+    """Run one job; returns its results row and the run's clip choices (for statistics)."""
     ctx = _context(setup)
     p = job.problem
     optimal_m = p.optimal_length * setup.cell_m
@@ -114,15 +129,8 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
         "goal_col": p.goal_col, "goal_row": p.goal_row, "optimal_cells": p.optimal_length,
         "optimal_m": optimal_m, "planner": job.planner, "seed": job.seed,
     }
-    kwargs = planner_run_kwargs(job.planner, job.stats,
-                                _database(ctx) if job.planner in MATCHING_PLANNERS else None)
     try:
-        scene = problem_scene(ctx["scene"], p, job.heading_rad, setup.cell_m)
-        result = run_headless(
-            scene, ctx["graph"], budget=_budget(setup), autopilot=True,
-            seconds=setup.time_limit_s, seed=job.seed,
-            control_config=ControlConfig(draw_joints=False), **kwargs,
-        )
+        scene, result = run_problem(setup, job)
     except InputError as exc:
         row.update(reached=False, error=str(exc))
         return row, []
