@@ -443,8 +443,11 @@ def test_cli_evaluates_two_problems_end_to_end(tmp_path, cli):
     code, _, err = cli("evaluate-plots", str(out / "results.csv"),
                        str(out / "results.csv"), "--prefix", str(tmp_path / "both"))
     assert code == 0, err
+    from PIL import Image
+
     for name in ("both_success.png", "both_time_ratio.png"):
-        assert (tmp_path / name).stat().st_size > 0
+        with Image.open(tmp_path / name) as img:
+            assert img.mode == "P"  # 256 colours, as every figure of the docs
 
 
 def test_evaluation_is_deterministic_whatever_the_worker_count(tmp_path):

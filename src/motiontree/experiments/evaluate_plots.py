@@ -136,10 +136,13 @@ def plot_evaluation(results_csv: str | Path, out_dir: str | Path) -> list[Path]:
 
 def plot_report(results: Sequence[str | Path], prefix: str | Path) -> list[Path]:
     """The report's figures over several maps: ``PREFIX_success.png`` and
-    ``PREFIX_time_ratio.png``."""
+    ``PREFIX_time_ratio.png``, as 256-colour PNGs like every figure in the docs."""
+    from motiontree.experiments.figures import shrink_png
+
     p = str(prefix)
-    return [plot_success(results, p + "_success.png"),
-            plot_time_ratio(results, p + "_time_ratio.png")]
+    paths = [plot_success(results, p + "_success.png"),
+             plot_time_ratio(results, p + "_time_ratio.png")]
+    return [shrink_png(q, q) for q in paths]
 
 
 PATH_COLORS = {"canned": "#7f7f7f", "greedy": "#2ca02c", "fmt0": "#8c564b", "fmt1": "#1f77b4",
