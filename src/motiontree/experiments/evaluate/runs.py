@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from motiontree.errors import InputError
-from motiontree.experiments.baselines import greedy_config, make_canned
+from motiontree.experiments.evaluate.planners import MATCHING_PLANNERS, planner_run_kwargs
 from motiontree.experiments.evaluate.problems import problem_scene
 from motiontree.experiments.metrics import (
     MetricsConfig,
@@ -76,6 +76,16 @@ def _context(setup: Setup) -> dict[str, Any]:
     return _CONTEXT
 
 
+def _database(ctx: dict[str, Any]) -> Any:
+    """The motion matching database of the context's graph, built once per process (it
+    depends on the graph and the features alone, not on the obstacles or ``blind``)."""
+    if "database" not in ctx:
+        from motiontree.matching import MATCHING_DEFAULTS, database_build
+
+        ctx["database"] = database_build(ctx["graph"], MATCHING_DEFAULTS)
+    return ctx["database"]
+
+
 def init_worker(setup: Setup) -> None:
     """Build a worker process's context (scene, grid, graph) once, before its first job."""
     _context(setup)
@@ -91,11 +101,25 @@ def _budget(setup: Setup) -> Any:
     )
 
 
+def run_problem(setup: Setup, job: Job) -> tuple[Any, Any]:
+    """Run one job headless; returns the problem's scene and the ``RunResult`` (trajectory,
+    commands, summary). ``InputError`` when the start is blocked for this planner."""
+    from motiontree.control import ControlConfig, run_headless
+
+    ctx = _context(setup)
+    kwargs = planner_run_kwargs(job.planner, job.stats,
+                                _database(ctx) if job.planner in MATCHING_PLANNERS else None)
+    scene = problem_scene(ctx["scene"], job.problem, job.heading_rad, setup.cell_m)
+    result = run_headless(
+        scene, ctx["graph"], budget=_budget(setup), autopilot=True,
+        seconds=setup.time_limit_s, seed=job.seed,
+        control_config=ControlConfig(draw_joints=False), **kwargs,
+    )
+    return scene, result
+
+
 def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, float, str, str]]]:
     """Run one job; returns its results row and the run's clip choices (for statistics)."""
-    from motiontree.control import ControlConfig, run_headless
-    from motiontree.planner import PlannerConfig
-
     ctx = _context(setup)
     p = job.problem
     optimal_m = p.optimal_length * setup.cell_m
@@ -105,20 +129,8 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
         "goal_col": p.goal_col, "goal_row": p.goal_row, "optimal_cells": p.optimal_length,
         "optimal_m": optimal_m, "planner": job.planner, "seed": job.seed,
     }
-    kwargs: dict[str, Any] = {}
-    if job.planner == "canned":
-        kwargs["planner_factory"] = make_canned
-    elif job.planner == "greedy":
-        kwargs.update(strategy=1, planner_config=greedy_config(PlannerConfig()))
-    else:
-        kwargs.update(strategy=int(job.planner.removeprefix("fmt")), stats=job.stats)
     try:
-        scene = problem_scene(ctx["scene"], p, job.heading_rad, setup.cell_m)
-        result = run_headless(
-            scene, ctx["graph"], budget=_budget(setup), autopilot=True,
-            seconds=setup.time_limit_s, seed=job.seed,
-            control_config=ControlConfig(draw_joints=False), **kwargs,
-        )
+        scene, result = run_problem(setup, job)
     except InputError as exc:
         row.update(reached=False, error=str(exc))
         return row, []
