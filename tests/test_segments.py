@@ -229,3 +229,13 @@ def test_the_avatar_shows_the_frames_the_collision_test_checks(segmented):
         want = to_world(cs.clips[st.clip].positions[st.clip_frame].astype(np.float64), pb.pose)
         np.testing.assert_allclose(st.joints, want, atol=1e-5)
     assert changes >= 20  # it went through many segments, exits and clip ends included
+
+
+def test_segmented_built_in_graphs_load_by_name(segmented):
+    """``builtin:default-segments`` is the default graph in segments, under its own name."""
+    from motiontree.graph import load_graph
+
+    g = load_graph("builtin:default-segments")
+    assert g.source == "builtin:default-segments" and g.baked
+    assert g.names == segmented.graph.names
+    np.testing.assert_array_equal(g.succ, segmented.graph.succ)

@@ -9,20 +9,24 @@ Glossary:
   distance (metres, mean over joints).
 - ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 17
   first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
+- ``builtin:default-segments`` and ``builtin:full-segments``: those graphs cut into decision
+  points at most 0.25 s apart (``graph.segments``; built on first use, 4 and 11 s here).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
 
 from motiontree.errors import InputError
 from motiontree.graph.model import Boundary, MotionGraph, boundary_distances, boundary_from_motion
+from motiontree.graph.segments import segment_graph
 from motiontree.graph.spec import DEFAULTS
 from motiontree.motion.clip import ClipSet
 
-BUILTIN_GRAPHS = ("default", "full")
+BUILTIN_GRAPHS = ("default", "full", "default-segments", "full-segments")
 
 
 @cache
@@ -46,6 +50,10 @@ def builtin_graph(name: str = "default") -> MotionGraph:
             f"unknown built-in graph {name!r}; built-in graphs are: "
             + ", ".join(f"builtin:{g}" for g in BUILTIN_GRAPHS)
         )
+    if name.endswith("-segments"):
+        base = name.removesuffix("-segments")
+        seg = segment_graph(builtin_graph(base)).graph
+        return replace(seg, name=f"built-in {base} graph in segments", source=f"builtin:{name}")
     # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
