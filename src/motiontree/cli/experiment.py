@@ -6,7 +6,7 @@ the viewer load only for the commands that draw or render.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +24,7 @@ from motiontree.experiments.config import (
     TREE_SIZE_DEFAULTS,
     VERSATILE_DEFAULTS,
 )
+from motiontree.experiments.responsiveness import RESPONSIVENESS_DEFAULTS
 from motiontree.planner.config import PlannerConfig
 
 experiment_app = typer.Typer(
@@ -354,3 +355,55 @@ def run_all(
     Console().print(f"calibrated: {summary['tests_per_ms']:.1f} tests per ms")
     for name, path in summary["outputs"].items():
         Console().print(f"{name}: {path}")
+
+
+@experiment_app.command("responsiveness")
+def responsiveness(
+    scene: str = typer.Option(RESPONSIVENESS_DEFAULTS.scene, "--scene",
+                              help="Scene of the trials."),
+    trials: int = typer.Option(RESPONSIVENESS_DEFAULTS.trials, "--trials",
+                               help="Trials per kind of change (walk90, walk180, stand90)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the change moments and sides."),
+    out: Path = typer.Option(..., "--out", help="Folder for responsiveness.csv, summary.csv "
+                             "and config.json."),
+    force: bool = _FORCE,
+) -> None:
+    """How fast each controller answers a key: decision and turn latency, overshoot."""
+    from motiontree.experiments.common import check_outputs, write_config
+    from motiontree.experiments.responsiveness import (
+        CONTROLLERS,
+        run_responsiveness,
+        summarise,
+        write_rows,
+    )
+
+    if trials < 1:
+        raise InputError(f"--trials must be at least 1, got {trials}")
+    if seed < 0:
+        raise InputError(f"--seed must be >= 0, got {seed}")
+    names = ("responsiveness.csv", "summary.csv", "config.json")
+    folder = check_outputs(out, names, force)
+    cfg = replace(RESPONSIVENESS_DEFAULTS, scene=scene, trials=trials)
+    with _Bars() as bars:
+        bars.on_run(0, 1, "trials")
+        rows = run_responsiveness(cfg, seed=seed, progress=bars.progress)
+    write_rows(rows, folder / "responsiveness.csv")
+    summary = summarise(rows)
+    cols = ("controller", "kind", "trials", "decision_s", "turn_s", "overshoot_m",
+            "unanswered", "collisions")
+    with open(folder / "summary.csv", "w", encoding="utf-8") as f:
+        f.write(",".join(cols) + "\n")
+        for r in summary:
+            f.write(",".join("" if r[c] is None else str(r[c]) for c in cols) + "\n")
+    write_config(folder / "config.json", {"experiment": "responsiveness", "seed": seed,
+                                          "config": asdict(cfg),
+                                          "controllers": [list(c) for c in CONTROLLERS]})
+    t = Table(title=f"responsiveness on {scene}, {trials} trials per change")
+    for i, c in enumerate(cols):
+        t.add_column(c.replace("_", " "), justify="left" if i < 2 else "right")
+    for r in summary:
+        t.add_row(*("-" if r[c] is None else (f"{r[c]:.2f}" if isinstance(r[c], float)
+                                              else str(r[c])) for c in cols))
+    Console().print(t)
+    Console().print(f"written: {', '.join(str(folder / n) for n in names)}")
+
