@@ -139,7 +139,7 @@ MAP_OK = "type octile\nheight 2\nwidth 3\nmap\n@.@\n...\n"
     [
         ("type octile\nheight 2\nwidth 3\n", 4, "header ends early"),
         ("type octile\nwidth 3\nheight 2\nmap\n...\n...\n", 2, "expected 'height VALUE'"),
-        ("type octile\nheight two\nwidth 3\nmap\n...\n...\n", 2, "height must be a positive"),
+        ("type octile\nheight two\nwidth 3\nmap\n...\n...\n", 2, "height must be a whole number"),
         ("type octile\nheight 2\nwidth 3\nmap\n...\n..\n", 6, "row has 2 cells, expected 3"),
         ("type octile\nheight 2\nwidth 3\nmap\n...\n", 6, "expected 2 map rows, found 1"),
         ("type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n", 6, "column 2: unknown map character"),

@@ -171,8 +171,8 @@ def test_ascii_short_rows_are_floor_and_spaces_are_floor():
         ("#####\n#G..#\n", None, "no start 'S'"),
         ("# colour: red\n#S.G#\n", 1, "unknown header option 'colour'"),
         ("# cell: wide\n#S.G#\n", 1, "cell must be a number"),
-        ("# cell: -1\n#S.G#\n", 1, "cell must be a positive number"),
-        ("# heading: left\n#S.G#\n", 1, "heading must be a number of degrees"),
+        ("# cell: -1\n#S.G#\n", 1, "cell must be a finite number in [0.01, 100] m"),
+        ("# heading: left\n#S.G#\n", 1, "heading must be a number, got 'left'"),
         ("# cell: 1\n\n\n", None, "no maze rows"),
     ],
 )
@@ -478,7 +478,7 @@ def test_load_scene_rejects_unknown_inputs(tmp_path):
         load_scene(str(tmp_path / "nope.toml"))
     with pytest.raises(InputError, match="unknown scene format"):
         load_scene(_write(tmp_path, "a.json", "{}"))
-    with pytest.raises(InputError, match="cell size must be a positive number"):
+    with pytest.raises(InputError, match=r"cell size must be a finite number in \[0.01, 100\]"):
         load_scene("builtin:maze", cell_m=0.0)
     p = tmp_path / "bin.txt"
     p.write_bytes(b"\xff\xfe#S")

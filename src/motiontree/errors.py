@@ -15,5 +15,6 @@ class InputError(Exception):
         if path is not None:
             where = f"{path}:{line}: " if line is not None else f"{path}: "
         super().__init__(where + message)
+        self.problem = message
         self.path = path
         self.line = line

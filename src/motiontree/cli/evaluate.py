@@ -18,8 +18,11 @@ from rich.table import Table
 
 from motiontree.cli._app import app
 from motiontree.cli.extras import has_extra, require_extra
+from motiontree.cli.options import float_option, seed_option
 from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.errors import InputError
+from motiontree.io import LIMITS
+from motiontree.io import LIMITS
 
 
 def _num(v: Any, fmt: str) -> str:
@@ -99,6 +102,11 @@ def evaluate_cmd(
         raise InputError(f"--problems must be at least 1, got {problems}")
     if cell is not None and not (math.isfinite(cell) and cell > 0):
         raise InputError(f"--cell must be a positive number of metres, got {cell}")
+    seed_option(seed)
+    if interval_ms is not None:
+        float_option(interval_ms, "--interval-ms", LIMITS.min_interval_ms, 1e3, unit="ms")
+    if time_limit is not None:
+        float_option(time_limit, "--time-limit", 0.0, LIMITS.max_sim_s, lo_open=True, unit="s")
     d = EVALUATE_DEFAULTS
     tests = budget_tests if budget_tests is not None else (
         None if budget_ms is not None else d.budget_tests)

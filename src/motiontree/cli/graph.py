@@ -12,9 +12,11 @@ from rich.console import Console
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.options import float_option
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, check_spec, load_graph
 from motiontree.graph.build import BUILD_DEFAULTS, build_from_takes, summary_lines, write_spec
+from motiontree.io import LIMITS, check_target, write_atomic
 
 graph_app = typer.Typer(
     help="Check, show and export motion graphs (a TOML spec file or builtin:default).",
@@ -92,16 +94,13 @@ def export(
     """Export a graph (DOT) to stdout or a file."""
     if not dot:
         raise InputError("choose an export format: --dot")
-    if out is not None and out.exists() and not force:
-        raise InputError("exists; pass --force to overwrite it", path=str(out))
+    if out is not None:
+        check_target(out, force)
     text = load_graph(spec).to_dot()
     if out is None:
         typer.echo(text, nl=False)
         return
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror}", path=str(out)) from None
+    write_atomic(out, text, force=force)
     typer.echo(f"wrote {out}")
 
 
@@ -112,9 +111,10 @@ def _scale_option(text: str) -> str | float:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0):
+    if not (math.isfinite(value) and LIMITS.min_scale <= value <= LIMITS.max_scale):
         raise InputError(
-            f"--scale must be 'auto' or a positive number (metres per unit), got {text!r}"
+            f"--scale must be 'auto' or a number in [{LIMITS.min_scale:g}, "
+            f"{LIMITS.max_scale:g}] (metres per unit), got {text[:40]!r}"
         )
     return value
 
@@ -145,8 +145,11 @@ def build(
 ) -> None:
     """Build a motion graph from BVH takes (pose distance, cuts, blended transitions, largest
     strongly connected component) and write it as a graph spec."""
-    if out.exists() and not force:
-        raise InputError("exists; pass --force to overwrite it", path=str(out))
+    check_target(out, force)
+    float_option(fps, "--fps", LIMITS.min_fps, LIMITS.max_fps, unit="frames per second")
+    float_option(blend_s, "--blend-s", 0.0, LIMITS.max_blend_s, unit="s")
+    float_option(threshold, "--threshold", 0.0, 100.0, lo_open=True, unit="m")
+    float_option(min_clip_s, "--min-clip-s", 0.0, 3600.0, lo_open=True, unit="s")
     config = replace(
         BUILD_DEFAULTS,
         fps=fps,

@@ -12,6 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.options import float_option, run_length_option, seed_option
 from motiontree.control import BudgetSpec, check_output_dir, read_commands, run_headless, write_run
 from motiontree.errors import InputError
 from motiontree.graph import load_graph
@@ -115,6 +116,11 @@ def run(
         raise InputError("choose exactly one driver: --autopilot or --commands LOG")
     if budget_tests is not None and budget_ms is not None:
         raise InputError("choose one budget: --budget-tests N or --budget-ms MS")
+    run_length_option(seconds, interval_ms)
+    seed_option(seed)
+    float_option(render_ms, "--render-ms", 0.0, 1e3, unit="ms")
+    if budget_ms is not None:
+        float_option(budget_ms, "--budget-ms", 0.0, 1e3, unit="ms")
     try:
         spec = BudgetSpec(
             interval_s=interval_ms / 1e3,

@@ -11,6 +11,9 @@ from rich.console import Console
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.options import float_option
+from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_grid, write_atomic
 from motiontree.scene import (
     BUILTIN_NAMES,
     Scene,
@@ -67,7 +70,13 @@ def show(
         None, "--view-cell", help="Metres per character of the top view (default: the grid)."),
 ) -> None:
     """Print a scene's boxes by kind, bounds, start, goal, cameras and a top view."""
+    if view_cell is not None:
+        float_option(view_cell, "--view-cell", LIMITS.min_cell_m, LIMITS.max_cell_m, unit="m")
     s = load_scene(scene, cell_m=cell, wall_height_m=wall_height, check=False)
+    if view_cell is not None:
+        w, d = s.size_m
+        check_grid(math.ceil(w / view_cell), math.ceil(d / view_cell),
+                   f"the top view at --view-cell {view_cell:g}")
     console = Console(highlight=False)
     b = s.bounds
     info = Table(title=f"Scene {s.name}", show_header=False)
@@ -115,13 +124,15 @@ def export(
     as_toml: bool = typer.Option(False, "--toml", help="The TOML scene format."),
     as_ascii: bool = typer.Option(False, "--ascii", help="An ASCII maze on the grid."),
     out: Path | None = typer.Option(None, "--out", "-o", help="Write here instead of stdout."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing --out file."),
     cell: float | None = typer.Option(None, "--cell", help=_CELL_HELP),
     wall_height: float | None = typer.Option(None, "--wall-height", help=_WALL_HELP),
 ) -> None:
     """Write a scene as JSON (metres, degrees), TOML or an ASCII maze."""
     if as_json + as_toml + as_ascii != 1:
-        typer.echo("error: choose exactly one of --json, --toml, --ascii", err=True)
-        raise typer.Exit(2)
+        raise InputError("choose exactly one of --json, --toml, --ascii")
+    if out is not None and out.exists() and not force:
+        raise InputError("exists; pass --force to overwrite it", path=str(out))
     s = load_scene(scene, cell_m=cell, wall_height_m=wall_height)
     if as_json:
         text = json.dumps(s.to_json_dict()) + "\n"
@@ -132,4 +143,4 @@ def export(
     if out is None:
         typer.echo(text, nl=False)
     else:
-        out.write_text(text, encoding="utf-8")
+        write_atomic(out, text, force=force)

@@ -278,6 +278,9 @@ class Autopilot:
         self._cum = np.zeros(0)
         self._progress = 0
         self.replans = 0
+        # False once a plan found no way to the goal: the goal is walled in, and planning
+        # again every frame from the same region would only find that again.
+        self.reachable = True
         self.pressed: int | None = None
         self._pressed_yaw = 0.0
         self._pending: tuple[int | None, float] | None = None
@@ -291,6 +294,7 @@ class Autopilot:
     def _replan(self, x: float, z: float) -> None:
         route = plan_route(self.grid, (x, z), (float(self.goal[0]), float(self.goal[1])),
                            self.config)
+        self.reachable = len(route) > 0
         if len(route) == 0:
             route = np.array([[self.goal[0], self.goal[1]]])
         self.route = route
@@ -316,7 +320,7 @@ class Autopilot:
         near = route[self._progress : window_end]
         d = np.hypot(near[:, 0] - p[0], near[:, 1] - p[1])
         k = int(np.argmin(d))
-        if d[k] > cfg.replan_off_path_m and may_replan:
+        if d[k] > cfg.replan_off_path_m and may_replan and self.reachable:
             self._replan(float(p[0]), float(p[1]))
             return self._target(p, may_replan=False)
         self._progress += k

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_float, parse_json, quote, read_text, replacing
 
 
 @dataclass(frozen=True)
@@ -47,44 +48,51 @@ class CommandRecord:
 
 
 def write_commands(path: str | Path, records: Iterable[CommandRecord]) -> None:
-    """Write ``records`` to ``path`` as JSON lines."""
+    """Write ``records`` to ``path`` as JSON lines (the file is created or truncated; see
+    ``save_commands`` for an atomic write)."""
     with open(path, "w", encoding="utf-8") as f:
         for r in records:
             f.write(r.to_json() + "\n")
 
 
+def save_commands(path: str | Path, records: Iterable[CommandRecord],
+                  force: bool = False) -> None:
+    """Write ``records`` to ``path`` atomically (``motiontree.io.replacing``)."""
+    with replacing([path], force) as (tmp,):
+        write_commands(tmp, records)
+
+
 def _parse_record(text: str, path: str, line: int) -> CommandRecord:
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON ({exc.msg})", path, line) from None
+    obj = parse_json(text, path, line)
     if not isinstance(obj, dict):
         raise InputError("a command record must be a JSON object", path, line)
     for key in ("frame", "t", "command"):
         if key not in obj:
             raise InputError(f"missing field {key!r}", path, line)
     frame = obj["frame"]
-    if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
-        raise InputError(f"'frame' must be a non-negative integer, got {frame!r}", path, line)
-    t = obj["t"]
-    if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t) or t < 0:
-        raise InputError(f"'t' must be a non-negative number of seconds, got {t!r}", path, line)
+    if (isinstance(frame, bool) or not isinstance(frame, int) or frame < 0
+            or frame > LIMITS.max_run_frames):
+        raise InputError(f"'frame' must be an integer in [0, {LIMITS.max_run_frames}], got "
+                         f"{quote(frame)}", path, line)
+    t = check_float(obj["t"], "'t'", 0.0, LIMITS.max_sim_s, unit="s", source=path, line=line)
     cmd = obj["command"]
     if (
         not isinstance(cmd, list)
         or len(cmd) != 2
         or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in cmd)
-        or not all(math.isfinite(v) for v in cmd)
+        # Comparisons, not float(): a 400-digit integer would overflow a conversion.
+        or not all(-1e6 <= v <= 1e6 for v in cmd)
     ):
-        raise InputError(f"'command' must be two finite numbers [x, y], got {cmd!r}", path, line)
+        raise InputError(f"'command' must be two finite numbers [x, y], got {quote(cmd)}",
+                         path, line)
     if math.hypot(cmd[0], cmd[1]) > 1.0 + 1e-6:
-        raise InputError(f"'command' {cmd!r} is longer than 1", path, line)
+        raise InputError(f"'command' {quote(cmd)} is longer than 1", path, line)
     keys = obj.get("keys", [])
     if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
-        raise InputError(f"'keys' must be a list of key names, got {keys!r}", path, line)
+        raise InputError(f"'keys' must be a list of key names, got {quote(keys)}", path, line)
     camera = obj.get("camera", "")
     if not isinstance(camera, str):
-        raise InputError(f"'camera' must be a camera name, got {camera!r}", path, line)
+        raise InputError(f"'camera' must be a camera name, got {quote(camera)}", path, line)
     return CommandRecord(int(frame), float(t), (float(cmd[0]), float(cmd[1])), tuple(keys), camera)
 
 
@@ -94,12 +102,7 @@ def read_commands(path: str | Path) -> list[CommandRecord]:
     Blank lines are skipped. Frames and times must increase strictly from record to record.
     """
     p = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such command log", p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the command log ({exc})", p) from None
+    text = read_text(path, "command log")
     out: list[CommandRecord] = []
     for i, raw in enumerate(text.splitlines(), start=1):
         if not raw.strip():

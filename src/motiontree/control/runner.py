@@ -49,6 +49,7 @@ from motiontree.control.driver import (
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.io import replacing
 from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
 from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
@@ -306,8 +307,13 @@ def write_run(result: RunResult, out_dir: str | Path, force: bool = False,
     is touched. ``protect``: see ``check_output_dir``. Returns the paths written.
     """
     targets = check_output_dir(out_dir, force, protect)
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
-    write_trajectory(targets[0], result.trajectory)
-    write_commands(targets[1], result.commands)
-    targets[2].write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
+    # All three are written completely before any replaces an earlier one (motiontree.io).
+    with replacing(targets, force) as (traj, cmds, summary):
+        write_trajectory(traj, result.trajectory)
+        write_commands(cmds, result.commands)
+        summary.write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
     return targets

@@ -15,7 +15,6 @@ from __future__ import annotations
 import difflib
 import math
 import re
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -31,6 +30,7 @@ from motiontree.graph.model import (
     boundary_distances,
     boundary_from_motion,
 )
+from motiontree.io import LIMITS, check_float, check_regular_file, parse_toml, quote, read_text
 from motiontree.motion import detect_tpose, read_bvh, units
 from motiontree.motion.clip import Clip, ClipSet, clip_from_motion
 from motiontree.motion.skeleton import Motion
@@ -114,7 +114,7 @@ def _type_name(value: Any) -> str:
     if isinstance(value, int | float):
         return f"the number {value}"
     if isinstance(value, str):
-        return f"the string {value!r}"
+        return f"the string {quote(value)}"
     if isinstance(value, list):
         return "a list"
     if isinstance(value, dict):
@@ -125,18 +125,21 @@ def _type_name(value: Any) -> str:
 class _Reader:
     """Typed access to one TOML table, raising one-line ``InputError``s that name the file."""
 
-    def __init__(self, path: str, where: str, table: Any, allowed: set[str]) -> None:
+    def __init__(self, path: str, where: str, table: Any, allowed: set[str],
+                 line: int | None = None) -> None:
         self.path = path
         self.where = where
+        self.line = line
         if not isinstance(table, dict):
             self.fail(f"must be a table, got {_type_name(table)}")
         self.table: dict[str, Any] = table
         unknown = sorted(set(table) - allowed)
         if unknown:
-            self.fail(f"unknown key {unknown[0]!r} (expected one of: {', '.join(sorted(allowed))})")
+            self.fail(f"unknown key {quote(unknown[0])} (expected one of: "
+                      f"{', '.join(sorted(allowed))})")
 
     def fail(self, message: str) -> None:
-        raise InputError(f"{self.where}: {message}", path=self.path)
+        raise InputError(f"{self.where}: {message}", path=self.path, line=self.line)
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -151,20 +154,20 @@ class _Reader:
             self.fail(f"{key!r} must be a non-empty string, got {_type_name(value)}")
         return value
 
-    def number(self, key: str, default: float, minimum: float = 0.0, strict: bool = False) -> float:
+    def number(self, key: str, default: float, minimum: float = 0.0, strict: bool = False,
+               maximum: float = 1e6) -> float:
+        """The number at ``key``, finite and in ``[minimum, maximum]`` (``(minimum, maximum]``
+        with ``strict``)."""
         if key not in self.table:
             return default
         value = self.table[key]
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
+        if isinstance(value, bool) or not isinstance(value, int | float):
             self.fail(f"{key!r} must be a number, got {_type_name(value)}")
-        if value < minimum or (strict and value == minimum):
-            rel = "greater than" if strict else "at least"
-            self.fail(f"{key!r} must be {rel} {minimum:g}, got {value:g}")
-        return float(value)
+        try:
+            return check_float(value, repr(key), minimum, maximum, lo_open=strict)
+        except InputError as exc:
+            self.fail(str(exc))
+            raise
 
     def boolean(self, key: str, default: bool) -> bool:
         if key not in self.table:
@@ -191,12 +194,16 @@ class _Reader:
         return tuple(items)
 
 
-def _toml_error(path: str, exc: tomllib.TOMLDecodeError) -> InputError:
-    text = str(exc)
-    m = re.search(r"\(at line (\d+), column \d+\)", text)
-    if m:
-        return InputError(text[: m.start()].strip() or text, path=path, line=int(m.group(1)))
-    return InputError(text, path=path)
+def _header_lines(text: str, table: str, array: bool) -> list[int]:
+    """1-based lines of the ``[table]`` (``[[table]]`` with ``array``) headers of ``text``."""
+    pat = rf"^\s*\[\[\s*{table}\s*\]\]" if array else rf"^\s*\[\s*{table}\s*\]"
+    rx = re.compile(pat)
+    return [k for k, line in enumerate(text.splitlines(), start=1) if rx.match(line)]
+
+
+def _nth_line(lines: list[int], n: int, count: int) -> int | None:
+    """The line of the ``n``-th (0-based) of ``count`` tables, when the headers found agree."""
+    return lines[n] if len(lines) == count else None
 
 
 def parse_spec(path: str | Path, defaults: GraphDefaults = DEFAULTS) -> GraphSpec:
@@ -208,51 +215,52 @@ def parse_spec(path: str | Path, defaults: GraphDefaults = DEFAULTS) -> GraphSpe
     """
     shown = str(path)
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError("no such graph spec file", path=shown) from None
-    except OSError as exc:
-        raise InputError(f"cannot read the graph spec: {exc.strerror}", path=shown) from None
-    try:
-        doc = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError("the graph spec is not UTF-8 text", path=shown) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise _toml_error(shown, exc) from None
+    text = read_text(p, "graph spec file", LIMITS.max_document_bytes)
+    doc = parse_toml(text, shown)
+
+    def line_of(table: str) -> int | None:
+        found = _header_lines(text, table, False)
+        return found[0] if len(found) == 1 else None
 
     top = _Reader(shown, "spec", doc, _TOP_KEYS)
-    graph = _Reader(shown, "[graph]", doc.get("graph", {}), _GRAPH_KEYS)
+    graph = _Reader(shown, "[graph]", doc.get("graph", {}), _GRAPH_KEYS, line_of("graph"))
     name = graph.string("name", default=p.stem) or p.stem
-    fps = graph.number("fps", defaults.fps, strict=True)
+    fps = graph.number("fps", defaults.fps, LIMITS.min_fps, maximum=LIMITS.max_fps)
     scale: str | float = defaults.scale
     if graph.has("scale"):
         value = graph.table["scale"]
         if value == "auto":
             scale = "auto"
         elif isinstance(value, str):
-            graph.fail(f"'scale' must be \"auto\" or a number (metres per unit), got {value!r}")
+            graph.fail(f"'scale' must be \"auto\" or a number (metres per unit), "
+                       f"got {quote(value)}")
         else:
-            scale = graph.number("scale", 1.0, strict=True)
-    blend_s = graph.number("blend_s", defaults.blend_s)
+            scale = graph.number("scale", 1.0, LIMITS.min_scale, maximum=LIMITS.max_scale)
+    blend_s = graph.number("blend_s", defaults.blend_s, maximum=LIMITS.max_blend_s)
 
     raw_clips = doc.get("clip", [])
     if not isinstance(raw_clips, list):
         top.fail("'clip' must be an array of tables written [[clip]]")
     if not raw_clips:
         top.fail("no clips: add at least one [[clip]] table")
-    clips = tuple(_parse_clip(shown, i + 1, t) for i, t in enumerate(raw_clips))
+    clip_lines = _header_lines(text, "clip", True)
+    clips = tuple(_parse_clip(shown, i + 1, t, _nth_line(clip_lines, i, len(raw_clips)))
+                  for i, t in enumerate(raw_clips))
 
     raw_trans = doc.get("transition", [])
     if not isinstance(raw_trans, list):
         top.fail("'transition' must be an array of tables written [[transition]]")
     transitions = []
+    trans_lines = _header_lines(text, "transition", True)
     for i, t in enumerate(raw_trans):
-        r = _Reader(shown, f"[[transition]] #{i + 1}", t, _TRANSITION_KEYS)
-        blend = r.number("blend_s", -1.0) if r.has("blend_s") else None
+        r = _Reader(shown, f"[[transition]] #{i + 1}", t, _TRANSITION_KEYS,
+                    _nth_line(trans_lines, i, len(raw_trans)))
+        blend = (r.number("blend_s", -1.0, maximum=LIMITS.max_blend_s) if r.has("blend_s")
+                 else None)
         transitions.append(TransitionSpec(i + 1, r.names("from"), r.names("to"), blend))
 
-    auto = _Reader(shown, "[transitions]", doc.get("transitions", {}), _AUTO_KEYS)
+    auto = _Reader(shown, "[transitions]", doc.get("transitions", {}), _AUTO_KEYS,
+                   line_of("transitions"))
     return GraphSpec(
         path=shown,
         base_dir=p.resolve().parent,
@@ -263,15 +271,16 @@ def parse_spec(path: str | Path, defaults: GraphDefaults = DEFAULTS) -> GraphSpe
         clips=clips,
         transitions=tuple(transitions),
         auto=auto.boolean("auto", defaults.auto),
-        threshold_m=auto.number("threshold", defaults.threshold_m, strict=True),
-        velocity_weight_s=auto.number("velocity_weight_s", defaults.velocity_weight_s),
+        threshold_m=auto.number("threshold", defaults.threshold_m, strict=True, maximum=100.0),
+        velocity_weight_s=auto.number("velocity_weight_s", defaults.velocity_weight_s,
+                                      maximum=100.0),
     )
 
 
-def _parse_clip(path: str, number: int, table: Any) -> ClipSpec:
+def _parse_clip(path: str, number: int, table: Any, line: int | None = None) -> ClipSpec:
     label = table.get("name", table.get("builtin")) if isinstance(table, dict) else None
-    where = f"[[clip]] #{number}" + (f" ({label!r})" if isinstance(label, str) else "")
-    r = _Reader(path, where, table, _CLIP_KEYS)
+    where = f"[[clip]] #{number}" + (f" ({quote(label)})" if isinstance(label, str) else "")
+    r = _Reader(path, where, table, _CLIP_KEYS, line)
     builtin = r.string("builtin")
     file = r.string("file")
     if builtin is not None and file is not None:
@@ -292,13 +301,15 @@ def _parse_clip(path: str, number: int, table: Any) -> ClipSpec:
         ):
             r.fail(f"'frames' must be two integers [first, end], got {_type_name(v)}")
         frames = (int(v[0]), int(v[1]))
+        if not all(abs(x) <= LIMITS.max_frames for x in frames):
+            r.fail(f"'frames' must be within +-{LIMITS.max_frames}, got {quote(v)}")
     tags = None
     if r.has("tags"):
         v = r.table["tags"]
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             r.fail(f"'tags' must be a list of strings, got {_type_name(v)}")
         tags = tuple(v)
-    heading = r.number("heading_offset_deg", 0.0, minimum=-math.inf)
+    heading = r.number("heading_offset_deg", 0.0, minimum=-3600.0, maximum=3600.0)
     return ClipSpec(number, name, builtin, file, frames, tags, heading)
 
 
@@ -323,6 +334,9 @@ def read_take(path: Path, scale: str | float, fps: float) -> Take:
     Raises ``InputError`` for a file that cannot be read.
     """
     motion = read_bvh(path)
+    if motion.n_frames < 2:
+        raise InputError(f"has {motion.n_frames} frame(s); a take needs at least 2",
+                         path=str(path))
     file_frames, file_fps = motion.n_frames, float(motion.fps)
     tpose = detect_tpose(motion)
     factor = units.detect_scale(motion) if scale == "auto" else float(scale)
@@ -368,7 +382,7 @@ def build_graph(
     takes: dict[Path, Take | InputError] = {}
     for cs in spec.clips:
         if cs.name in declared:
-            add("duplicate-name", f"clip name {cs.name!r} is used more than once", cs.name)
+            add("duplicate-name", f"clip name {quote(cs.name)} is used more than once", cs.name)
             continue
         declared.add(cs.name)
         try:
@@ -398,7 +412,7 @@ def build_graph(
                     key = "from" if side == 0 else "to"
                     add(
                         "unknown-clip",
-                        f"[[transition]] #{t.number}: {key!r} names unknown clip {n!r}"
+                        f"[[transition]] #{t.number}: {key!r} names unknown clip {quote(n)}"
                         f"{_suggest(n, declared)}",
                         n,
                     )
@@ -438,7 +452,7 @@ def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
         known = sorted(motions)
         raise _ClipProblem(
             "unknown-builtin",
-            f"clip {cs.name!r}: no built-in clip named {cs.builtin!r}"
+            f"clip {quote(cs.name)}: no built-in clip named {quote(cs.builtin)}"
             f"{_suggest(str(cs.builtin), known)}; built-in clips are: {', '.join(known)}",
         )
     motion = motions[cs.builtin]
@@ -478,10 +492,14 @@ def _file_clip(
     read: Callable[[Path, str | float, float], Take],
 ) -> tuple[Clip, Boundary]:
     assert cs.file is not None
+    if "\0" in cs.file:
+        raise _ClipProblem("bvh-read", f"clip {quote(cs.name)}: 'file' holds a NUL character")
     path = (spec.base_dir / cs.file).resolve()
     if path not in takes:
-        if not path.is_file():
-            takes[path] = InputError("no such BVH file", path=cs.file)
+        try:
+            check_regular_file(path, "BVH file")
+        except InputError as exc:
+            takes[path] = InputError(exc.problem, path=cs.file)
         else:
             try:
                 takes[path] = read(path, spec.scale, spec.fps)
@@ -489,19 +507,19 @@ def _file_clip(
                 takes[path] = exc
     take = takes[path]
     if isinstance(take, InputError):
-        raise _ClipProblem("bvh-read", f"clip {cs.name!r}: {take}")
+        raise _ClipProblem("bvh-read", f"clip {quote(cs.name)}: {take}")
     n = take.file_frames
     # A whole take leaves out a synthetic T-pose frame; an explicit range is taken as written.
     a, b = cs.frames if cs.frames is not None else (1 if take.tpose else 0, n - 1)
     if a < 0 or b <= a:
         raise _ClipProblem(
             "empty-range",
-            f"clip {cs.name!r}: frames [{a}, {b}] are empty: need 0 <= first < end",
+            f"clip {quote(cs.name)}: frames [{a}, {b}] are empty: need 0 <= first < end",
         )
     if b >= n:
         raise _ClipProblem(
             "range-past-end",
-            f"clip {cs.name!r}: frames [{a}, {b}] go past the end of {cs.file} ({n} frames, "
+            f"clip {quote(cs.name)}: frames [{a}, {b}] go past the end of {cs.file} ({n} frames, "
             f"so the end frame can be at most {n - 1})",
         )
     ratio = take.motion.fps / take.file_fps
@@ -511,7 +529,8 @@ def _file_clip(
     if stop <= start:
         raise _ClipProblem(
             "empty-range",
-            f"clip {cs.name!r}: frames [{a}, {b}] are shorter than one frame at {spec.fps:g} fps",
+            f"clip {quote(cs.name)}: frames [{a}, {b}] are shorter than one frame at "
+            f"{spec.fps:g} fps",
         )
     heading = math.radians(cs.heading_offset_deg)
     clip = clip_from_motion(

@@ -22,6 +22,9 @@ Glossary:
 - Axes are the file's own; the CMU conversions read here are all +Y up.
 
 Malformed files raise ``InputError`` with the file, the line and one line of explanation.
+Sizes and values are checked against ``motiontree.io.LIMITS`` before anything is allocated
+from them: frames (at most the lines present, and ``max_frames``), joints, frames x joints,
+OFFSETs and channel values (``max_bvh_value``) and the Frame Time.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_lines, parse_whole, quote, read_bytes, write_atomic
 from motiontree.motion.quat import (
     quat_about_axis,
     quat_conj,
@@ -84,6 +88,7 @@ class _Parser:
             text = text.replace("\r", "\n")  # classic Mac line ends
         self.text = text
         self.source = source
+        check_lines(text, source, "BVH file")
         self.lines = text.split("\n")
 
     def fail(self, message: str, line: int | None) -> InputError:
@@ -106,13 +111,14 @@ class _Parser:
                 tok = toks[k]
                 if not seen_header:
                     if tok != "HIERARCHY":
-                        raise self.fail(f"missing HIERARCHY: the file starts with {tok!r}", lineno)
+                        raise self.fail(f"missing HIERARCHY: the file starts with {quote(tok)}",
+                                        lineno)
                     seen_header = True
                     k += 1
                     continue
                 if tok in ("ROOT", "JOINT"):
                     if pending is not None:
-                        raise self.fail(f"{nodes[pending].name!r} has no '{{'", lineno)
+                        raise self.fail(f"{quote(nodes[pending].name)} has no '{{'", lineno)
                     if tok == "ROOT":
                         if nodes:
                             raise self.fail("a second ROOT (one skeleton per file)", lineno)
@@ -126,7 +132,8 @@ class _Parser:
                         raise self.fail(f"{tok} without a name", lineno)
                     name = toks[k + 1]
                     if name in names:
-                        raise self.fail(f"joint name {name!r} is used twice", lineno)
+                        raise self.fail(f"joint name {quote(name)} is used twice", lineno)
+                    self._check_joint_count(nodes, lineno)
                     names.add(name)
                     pending = len(nodes)
                     nodes.append(_Node(name, stack[-1] if stack else -1, lineno))
@@ -135,7 +142,7 @@ class _Parser:
                     if k + 1 >= len(toks) or toks[k + 1] != "Site":
                         raise self.fail("expected 'End Site'", lineno)
                     if pending is not None:
-                        raise self.fail(f"{nodes[pending].name!r} has no '{{'", lineno)
+                        raise self.fail(f"{quote(nodes[pending].name)} has no '{{'", lineno)
                     if not stack:
                         raise self.fail("End Site outside the ROOT's braces", lineno)
                     parent = nodes[stack[-1]]
@@ -147,6 +154,7 @@ class _Parser:
                     while name in names:
                         name += "_"
                     names.add(name)
+                    self._check_joint_count(nodes, lineno)
                     pending = len(nodes)
                     nodes.append(_Node(name, stack[-1], lineno, is_end_site=True, channels=()))
                     k += 2
@@ -160,32 +168,33 @@ class _Parser:
                     k += 1
                 elif tok == "}":
                     if pending is not None:
-                        raise self.fail(f"{nodes[pending].name!r} has no '{{'", lineno)
+                        raise self.fail(f"{quote(nodes[pending].name)} has no '{{'", lineno)
                     if not stack:
                         raise self.fail("unbalanced braces: '}' with no open block", lineno)
                     node = nodes[stack.pop()]
                     if node.offset is None:
-                        raise self.fail(f"{node.name!r} has no OFFSET", lineno)
+                        raise self.fail(f"{quote(node.name)} has no OFFSET", lineno)
                     if node.channels is None:
                         node.channels = ()
                     k += 1
                 elif tok == "OFFSET":
                     node = self._open_node(nodes, stack, pending, tok, lineno)
                     if node.offset is not None:
-                        raise self.fail(f"a second OFFSET for {node.name!r}", lineno)
+                        raise self.fail(f"a second OFFSET for {quote(node.name)}", lineno)
                     vals = toks[k + 1 : k + 4]
                     if len(vals) < 3 or not all(_NUMBER.fullmatch(v) for v in vals):
                         raise self.fail("OFFSET needs three numbers", lineno)
                     node.offset = (float(vals[0]), float(vals[1]), float(vals[2]))
-                    if not all(np.isfinite(node.offset)):
-                        raise self.fail("OFFSET is not finite", lineno)
+                    if not all(abs(v) <= LIMITS.max_bvh_value for v in node.offset):
+                        raise self.fail(f"OFFSET values must be within +-{LIMITS.max_bvh_value:g}"
+                                        " (file units)", lineno)
                     k += 4
                 elif tok == "CHANNELS":
                     node = self._open_node(nodes, stack, pending, tok, lineno)
                     if node.is_end_site:
                         raise self.fail("an End Site has no CHANNELS", lineno)
                     if node.channels is not None:
-                        raise self.fail(f"a second CHANNELS for {node.name!r}", lineno)
+                        raise self.fail(f"a second CHANNELS for {quote(node.name)}", lineno)
                     node.channels = self._channels(toks[k + 1 :], lineno)
                     k += 2 + len(node.channels)
                 elif tok == "MOTION":
@@ -197,12 +206,12 @@ class _Parser:
                     if not nodes:
                         raise self.fail("no ROOT before MOTION", lineno)
                     if k + 1 < len(toks):
-                        raise self.fail(f"unexpected {toks[k + 1]!r} after MOTION", lineno)
+                        raise self.fail(f"unexpected {quote(toks[k + 1])} after MOTION", lineno)
                     return nodes, i
                 else:
                     after_root = nodes and not stack
                     where = "after the ROOT's closing '}'" if after_root else "in HIERARCHY"
-                    raise self.fail(f"unexpected {tok!r} {where}", lineno)
+                    raise self.fail(f"unexpected {quote(tok)} {where}", lineno)
         last = self._last_line()
         if not seen_header:
             raise self.fail("missing HIERARCHY: the file is empty", last)
@@ -214,16 +223,22 @@ class _Parser:
         self, nodes: list[_Node], stack: list[int], pending: int | None, tok: str, lineno: int
     ) -> _Node:
         if pending is not None:
-            raise self.fail(f"{tok} before the '{{' of {nodes[pending].name!r}", lineno)
+            raise self.fail(f"{tok} before the '{{' of {quote(nodes[pending].name)}", lineno)
         if not stack:
             raise self.fail(f"{tok} outside any joint block", lineno)
         return nodes[stack[-1]]
 
+    def _check_joint_count(self, nodes: list[_Node], lineno: int) -> None:
+        if len(nodes) >= LIMITS.max_joints:
+            raise self.fail(f"more than the limit of {LIMITS.max_joints} joints and End Sites",
+                            lineno)
+
     def _channels(self, rest: list[str], lineno: int) -> tuple[str, ...]:
         if not rest or not _WHOLE.fullmatch(rest[0]):
-            got = repr(rest[0]) if rest else "nothing"
+            got = quote(rest[0]) if rest else "nothing"
             raise self.fail(f"CHANNELS needs a count, got {got}", lineno)
-        n = int(rest[0])
+        n = parse_whole(rest[0], "the CHANNELS count", len(CHANNEL_NAMES), source=self.source,
+                        line=lineno)
         listed = rest[1 : 1 + n]
         if len(listed) < n:
             raise self.fail(f"CHANNELS says {n} but lists {len(listed)}", lineno)
@@ -232,7 +247,7 @@ class _Parser:
             canon = _CANONICAL.get(name.lower())
             if canon is None:
                 raise self.fail(
-                    f"unknown channel {name!r} (expected X/Y/Z + position/rotation)", lineno
+                    f"unknown channel {quote(name)} (expected X/Y/Z + position/rotation)", lineno
                 )
             if canon in out:
                 raise self.fail(f"channel {canon} listed twice", lineno)
@@ -254,22 +269,31 @@ class _Parser:
             raise self.fail("file ends after MOTION (no 'Frames:' line)", self._last_line())
         line = self.lines[i].strip()
         if not line.startswith("Frames:"):
-            raise self.fail(f"expected 'Frames: N' after MOTION, got {line[:40]!r}", i + 1)
+            raise self.fail(f"expected 'Frames: N' after MOTION, got {quote(line)}", i + 1)
         value = line[len("Frames:") :].strip()
         if not _WHOLE.fullmatch(value):
-            raise self.fail(f"bad Frames: line: {value!r} is not a whole number", i + 1)
-        n_frames = int(value)
+            raise self.fail(f"bad Frames: line: {quote(value)} is not a whole number", i + 1)
+        n_frames = parse_whole(value, "Frames:", LIMITS.max_frames, source=self.source,
+                               line=i + 1)
+        # Each frame is a line of its own, so the lines left bound the frames before any
+        # array is sized from the header.
+        if n_frames > len(self.lines) - (i + 2):
+            raise self.fail(f"'Frames: {n_frames}' but the file has only "
+                            f"{max(len(self.lines) - (i + 2), 0)} lines after it (truncated?)",
+                            i + 1)
         j = self._next_nonblank(i + 1)
         if j is None:
             raise self.fail("file ends after Frames: (no 'Frame Time:' line)", self._last_line())
         parts = self.lines[j].split()
         if len(parts) < 2 or parts[0] != "Frame" or not parts[1].startswith("Time:"):
-            got = self.lines[j].strip()[:40]
-            raise self.fail(f"expected 'Frame Time: seconds', got {got!r}", j + 1)
+            got = quote(self.lines[j].strip())
+            raise self.fail(f"expected 'Frame Time: seconds', got {got}", j + 1)
         value = " ".join([parts[1][len("Time:") :]] + parts[2:]).strip()
         seconds = float(value) if _NUMBER.fullmatch(value) else 0.0
-        if not (0.0 < seconds < np.inf and 1.0 / seconds < np.inf):
-            raise self.fail(f"bad Frame Time: {value!r} (need a positive number of seconds)", j + 1)
+        lo, hi = LIMITS.min_frame_time_s, LIMITS.max_frame_time_s
+        if not (lo <= seconds <= hi):
+            raise self.fail(f"bad Frame Time: {quote(value)} (need {lo:g} to {hi:g} seconds)",
+                            j + 1)
         return n_frames, seconds, j + 1
 
     def _next_nonblank(self, i: int) -> int | None:
@@ -312,7 +336,7 @@ class _Parser:
                 flat = np.fromstring(data, dtype=np.float64, sep=" ")
             except (ValueError, DeprecationWarning):
                 return None
-        if flat.size != n_frames * n_channels or not np.all(np.isfinite(flat)):
+        if flat.size != n_frames * n_channels or not np.all(np.abs(flat) <= LIMITS.max_bvh_value):
             return None
         return flat.reshape(n_frames, n_channels)
 
@@ -334,10 +358,11 @@ class _Parser:
                 )
             for col, tok in enumerate(toks):
                 if not _NUMBER.fullmatch(tok):
-                    raise self.fail(f"{tok[:20]!r} is not a number (value {col + 1})", lineno)
+                    raise self.fail(f"{quote(tok, 20)} is not a number (value {col + 1})", lineno)
             out[row] = [float(t) for t in toks]
-            if not np.all(np.isfinite(out[row])):
-                raise self.fail("a value is out of range (not finite)", lineno)
+            if not np.all(np.abs(out[row]) <= LIMITS.max_bvh_value):
+                raise self.fail(f"a value is out of range (not within "
+                                f"+-{LIMITS.max_bvh_value:g})", lineno)
             row += 1
         if row < n_frames:
             raise self.fail(
@@ -365,6 +390,9 @@ def parse_bvh(data: bytes | str, source: str = "<bvh>", drop_tpose: bool = False
     nodes, motion_line = parser.parse_hierarchy()
     n_frames, frame_time, first = parser.parse_header(motion_line)
     n_channels = sum(len(n.channels or ()) for n in nodes)
+    if n_frames * len(nodes) > LIMITS.max_joint_frames:
+        raise InputError(f"{n_frames} frames of {len(nodes)} joints are more than the limit of "
+                         f"{LIMITS.max_joint_frames} joint poses", path=source, line=first)
     values = parser.parse_values(first, n_frames, n_channels)
     if n_channels == 0:
         values = np.zeros((n_frames, 0))
@@ -383,14 +411,7 @@ def read_bvh(path: str | Path, drop_tpose: bool = False) -> Motion:
     malformed file (message names the file and line).
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError("no such file", path=str(path)) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a BVH file", path=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror or exc}", path=str(path)) from None
+    data = read_bytes(path)
     return parse_bvh(data, source=str(path), drop_tpose=drop_tpose)
 
 
@@ -592,10 +613,6 @@ def _angles(q: np.ndarray, order: str) -> np.ndarray:
 
 
 def write_bvh(motion: Motion, path: str | Path) -> None:
-    """Write ``motion`` to ``path`` as BVH (see ``format_bvh``); ``InputError`` if it cannot."""
-    path = Path(path)
-    text = format_bvh(motion)
-    try:
-        path.write_text(text, encoding="utf-8", newline="\n")
-    except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", path=str(path)) from None
+    """Write ``motion`` to ``path`` as BVH (see ``format_bvh``), atomically, replacing a
+    regular file there; ``InputError`` if it cannot (see ``motiontree.io.write_atomic``)."""
+    write_atomic(path, format_bvh(motion), force=True)

@@ -17,13 +17,24 @@ grid and the raw counts, so it can be merged with more runs and re-normalised.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.io import (
+    LIMITS,
+    check_float,
+    check_grid,
+    check_int,
+    parse_json,
+    quote,
+    read_text,
+    write_atomic,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,42 +151,80 @@ class ChoiceStats:
             "cells": cells,
             "transitions": trans,
         }
-        Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+        write_atomic(path, json.dumps(doc, indent=1) + "\n", force=True)
 
     @staticmethod
     def load(path: str | Path) -> ChoiceStats:
-        """Read a statistics file; ``InputError`` naming the file for anything malformed."""
+        """Read a statistics file; ``InputError`` naming the file for anything malformed.
+
+        Sizes are checked before the tables are allocated: the grid against
+        ``LIMITS.max_grid_cells``, grid cells times clips against ``LIMITS.max_table_entries``;
+        every number must be finite and in range (``cell_m`` in metres, counts >= 0).
+        """
         p = str(path)
-        try:
-            doc = json.loads(Path(path).read_text())
-        except FileNotFoundError:
-            raise InputError("no such statistics file", path=p) from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise InputError(f"not a JSON statistics file ({exc})", path=p) from None
+        doc = parse_json(read_text(path, "statistics file", LIMITS.max_document_bytes), p)
         if not isinstance(doc, dict) or doc.get("format") != "motiontree-choice-stats":
             raise InputError("not a motiontree statistics file (format key missing)", path=p)
-        try:
-            names = tuple(str(n) for n in doc["clips"])
-            idx = {n: i for i, n in enumerate(names)}
-            shape = np.array(doc["shape"], dtype=np.int64)
-            cell = np.zeros((int(shape[0] * shape[1]), len(names)))
-            for i, row in doc["cells"].items():
+
+        def fail(message: str) -> NoReturn:
+            raise InputError(f"malformed statistics file: {message}", path=p)
+
+        for key in ("clips", "shape", "origin", "cell_m", "cells", "transitions"):
+            if key not in doc:
+                fail(f"missing key {key!r}")
+        clips = doc["clips"]
+        if not isinstance(clips, list) or not all(isinstance(n, str) for n in clips):
+            fail("'clips' must be a list of clip names")
+        names = tuple(clips)
+        idx = {n: i for i, n in enumerate(names)}
+        if len(idx) != len(names):
+            fail("'clips' names a clip twice")
+        shape_v = doc["shape"]
+        if not isinstance(shape_v, list) or len(shape_v) != 2:
+            fail("'shape' must be two cell counts [nx, nz]")
+        nx, nz = (check_int(v, "'shape'", 1, LIMITS.max_grid_cells, source=p) for v in shape_v)
+        check_grid(nx, nz, "the statistics grid", source=p)
+        if nx * nz * max(len(names), 1) > LIMITS.max_table_entries:
+            fail(f"{nx * nz} cells x {len(names)} clips are more than the limit of "
+                 f"{LIMITS.max_table_entries} table entries")
+        origin_v = doc["origin"]
+        if not isinstance(origin_v, list) or len(origin_v) != 2:
+            fail("'origin' must be two numbers [x, z]")
+        lim = LIMITS.max_coordinate_m
+        origin = np.array([check_float(v, "'origin'", -lim, lim, unit="m", source=p)
+                           for v in origin_v], dtype=np.float64)
+        cell_m = check_float(doc["cell_m"], "'cell_m'", LIMITS.min_cell_m, LIMITS.max_cell_m,
+                             unit="m", source=p)
+        smoothing = check_float(doc.get("smoothing", 0.5), "'smoothing'", 0.0, 1e6,
+                                lo_open=True, source=p)
+
+        def counts(table: Any, what: str, row_index: Callable[[str], int],
+                   out: np.ndarray) -> None:
+            if not isinstance(table, dict):
+                fail(f"{what!r} must be an object")
+            for key, row in table.items():
+                i = row_index(key)
+                if not isinstance(row, dict):
+                    fail(f"{what!r} row {quote(key)} must be an object")
                 for n, v in row.items():
-                    cell[int(i), idx[n]] = float(v)
-            trans = np.zeros((len(names), len(names)))
-            for a, row in doc["transitions"].items():
-                for b, v in row.items():
-                    trans[idx[a], idx[b]] = float(v)
-            return ChoiceStats(
-                names,
-                np.array(doc["origin"], dtype=np.float64),
-                float(doc["cell_m"]),
-                shape,
-                cell,
-                trans,
-                float(doc.get("smoothing", 0.5)),
-            )
-        except (KeyError, IndexError, ValueError, TypeError) as exc:
-            raise InputError(
-                f"malformed statistics file ({type(exc).__name__}: {exc})", path=p
-            ) from None
+                    if n not in idx:
+                        fail(f"{what!r} row {quote(key)} names unknown clip {quote(n)}")
+                    out[i, idx[n]] = check_float(v, f"count {what}[{quote(key)}][{quote(n)}]",
+                                                 0.0, 1e15, source=p)
+
+        def cell_index(key: str) -> int:
+            if not key.isdigit() or len(key) > LIMITS.max_digits or int(key) >= nx * nz:
+                fail(f"'cells' key {quote(key)} is not a cell index below {nx * nz}")
+            return int(key)
+
+        def clip_index(key: str) -> int:
+            if key not in idx:
+                fail(f"'transitions' names unknown clip {quote(key)}")
+            return idx[key]
+
+        cell = np.zeros((nx * nz, len(names)))
+        counts(doc["cells"], "cells", cell_index, cell)
+        trans = np.zeros((len(names), len(names)))
+        counts(doc["transitions"], "transitions", clip_index, trans)
+        return ChoiceStats(names, origin, cell_m, np.array([nx, nz], dtype=np.int64), cell,
+                           trans, smoothing)

@@ -17,6 +17,7 @@ from motiontree.errors import InputError
 from motiontree.experiments.common import check_outputs, read_csv
 from motiontree.experiments.evaluate.config import OUTPUT_FILES, RESULT_COLUMNS, SUMMARY_COLUMNS
 from motiontree.experiments.evaluate.running import Evaluation
+from motiontree.io import replacing
 
 
 def check_output_dir(out_dir: str | Path, force: bool = False) -> Path:
@@ -57,11 +58,16 @@ def write_evaluation(result: Evaluation, out_dir: str | Path, force: bool = Fals
                      plots: bool = True) -> list[Path]:
     """Write results.csv, summary.csv, evaluation.json and (with ``plots``) the two plots."""
     out = check_output_dir(out_dir, force)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out)) from None
     paths = [out / "results.csv", out / "summary.csv", out / "evaluation.json"]
-    write_csv(paths[0], result.rows, RESULT_COLUMNS)
-    write_csv(paths[1], result.summary, SUMMARY_COLUMNS)
-    paths[2].write_text(json.dumps(result.info, indent=2) + "\n", encoding="utf-8")
+    # All three are written completely before any replaces an earlier one (motiontree.io).
+    with replacing(paths, force) as (results, summary, info):
+        write_csv(results, result.rows, RESULT_COLUMNS)
+        write_csv(summary, result.summary, SUMMARY_COLUMNS)
+        info.write_text(json.dumps(result.info, indent=2) + "\n", encoding="utf-8")
     if plots:
         from motiontree.experiments.evaluate_plots import plot_evaluation
 

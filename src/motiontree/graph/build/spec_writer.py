@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from motiontree.errors import InputError
 from motiontree.graph.build.assemble import GraphBuild, graph_of_spec
+from motiontree.io import check_target, replacing
 from motiontree.toml_writer import toml_float, toml_str
 
 
@@ -63,36 +62,19 @@ def spec_text(build: GraphBuild, out: Path) -> str:
 def write_spec(build: GraphBuild, out: str | Path, force: bool = False) -> Path:
     """Write the spec of ``build`` to ``out`` and check that it loads as built.
 
-    An existing ``out`` is kept unless ``force``. The text goes to a temporary file beside
-    ``out`` first, is loaded back and compared, then moved into place, so a failed write never
-    leaves a half-written spec. Raises ``InputError`` when the file cannot be written.
+    An existing ``out`` is kept unless ``force``, and only a regular file is replaced. The text
+    goes to a temporary file beside ``out`` first, is loaded back and compared, then moved into
+    place, so a failed write never leaves a half-written spec (``motiontree.io.replacing``).
+    Raises ``InputError`` when the file cannot be written.
     """
     from motiontree.graph.spec import parse_spec
 
-    out = Path(out)
-    if out.exists() and not force:
-        raise InputError("exists; pass --force to overwrite it", path=str(out))
-    if out.exists() and out.is_dir():
-        raise InputError("is a folder, not a file", path=str(out))
+    out = check_target(out, force)
     text = spec_text(build, out)
-    parent = out.resolve().parent
-    if not parent.is_dir():
-        raise InputError("the folder to write into does not exist", path=str(out))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".graph-build-", suffix=".toml", dir=parent)
-    except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", path=str(out)) from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
+    with replacing([out], force) as (tmp,):
+        tmp.write_text(text, encoding="utf-8", newline="\n")
         spec = parse_spec(tmp)
         loaded = graph_of_spec(replace(spec, path=str(out)), build.takes)
         if loaded.names != build.graph.names or loaded.n_edges() != build.graph.n_edges():
             raise RuntimeError("the written spec does not load as the graph built")
-        os.replace(tmp, out)
-    except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", path=str(out)) from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return out

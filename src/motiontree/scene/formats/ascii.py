@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_float, check_grid, quote
 from motiontree.scene.formats.grid import BEAM, FREE, LOW, PILLAR, TABLE, WALL, grid_scene
 from motiontree.scene.model import (
     DEFAULTS,
@@ -48,14 +49,19 @@ def _marked_rect(cells: list[tuple[int, int, int]], ch: str,
     return rect, cells[0][2]
 
 
-def _positive(value: str, key: str, source: str, line: int) -> float:
+#: Ranges of the numeric header options, metres (``heading`` is degrees).
+_RANGES = {"cell": (LIMITS.min_cell_m, LIMITS.max_cell_m), "wall_height": (0.0, LIMITS.max_cell_m),
+           "goal_radius": (0.0, LIMITS.max_floor_m), "heading": (-3600.0, 3600.0)}
+
+
+def _header_number(value: str, key: str, source: str, line: int) -> float:
     try:
         v = float(value)
     except ValueError:
-        raise InputError(f"{key} must be a number, got {value!r}", source, line) from None
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{key} must be a positive number, got {value!r}", source, line)
-    return v
+        raise InputError(f"{key} must be a number, got {quote(value)}", source, line) from None
+    lo, hi = _RANGES[key]
+    return check_float(v, key, lo, hi, lo_open=key != "heading" and key != "cell",
+                       unit="degrees" if key == "heading" else "m", source=source, line=line)
 
 
 def parse_ascii_maze(
@@ -84,7 +90,7 @@ def parse_ascii_maze(
         if m:
             key = m.group(1).lower()
             if key not in _ASCII_KEYS:
-                raise InputError(f"unknown header option {key!r} (known: "
+                raise InputError(f"unknown header option {quote(key)} (known: "
                                  f"{', '.join(_ASCII_KEYS)})", source, i + 1)
             opts[key] = (m.group(2), i + 1)
         elif raw.strip():
@@ -98,12 +104,13 @@ def parse_ascii_maze(
     if not grid_lines:
         raise InputError("no maze rows", source)
     width = max(len(row) for row in grid_lines)
+    check_grid(width, len(grid_lines), "the maze", source=source, line=first + 1)
     codes = np.zeros((len(grid_lines), width), dtype=np.int8)
     marks: dict[str, list[tuple[int, int, int]]] = {"S": [], "G": []}
     for r, row in enumerate(grid_lines):
         for c, ch in enumerate(row):
             if ch not in ASCII_CELLS:
-                raise InputError(f"column {c + 1}: unknown character {ch!r} (expected one of "
+                raise InputError(f"column {c + 1}: unknown character {quote(ch)} (expected one of "
                                  f"'# . S G b t l p' or space)", source, first + r + 1)
             codes[r, c] = ASCII_CELLS[ch]
             if ch in marks:
@@ -119,13 +126,8 @@ def parse_ascii_maze(
         if key not in opts:
             return None
         value, line = opts[key]
-        if key == "heading":
-            try:
-                return math.radians(float(value))
-            except ValueError:
-                raise InputError(f"heading must be a number of degrees, got {value!r}",
-                                 source, line) from None
-        return _positive(value, key, source, line)
+        v = _header_number(value, key, source, line)
+        return math.radians(v) if key == "heading" else v
 
     cell = cell_m if cell_m is not None else (opt("cell") or defaults.grid_cell_m)
     wall = wall_height_m if wall_height_m is not None else (

@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_float
 from motiontree.scene.cameras import auto_cameras
 from motiontree.scene.model import (
     Scene,
@@ -165,7 +167,17 @@ def grid_scene(
 ) -> Scene:
     """The scene of a grid of cell codes ``codes (H, W)`` integers (see the glossary): merged
     boxes, the start and goal from their marked rectangles (or, unmarked, two free cells far
-    apart), and cameras over the floor; the ASCII and Moving AI readers share it."""
+    apart), and cameras over the floor; the ASCII and Moving AI readers share it.
+
+    ``InputError`` when the floor (cells times ``cell_m``) is wider than
+    ``LIMITS.max_floor_m`` or the goal radius is not in ``(0, LIMITS.max_floor_m]``."""
+    size_m = max(codes.shape) * cell_m
+    if size_m > LIMITS.max_floor_m:
+        raise InputError(f"the floor is {size_m:g} m across ({max(codes.shape)} cells of "
+                         f"{cell_m:g} m), more than the limit of {LIMITS.max_floor_m:g} m",
+                         source)
+    check_float(goal_radius_m, "the goal radius", 0.0, LIMITS.max_floor_m, lo_open=True,
+                unit="m", source=source)
     boxes, kinds, lines = _cell_boxes(codes, cell_m, wall_height_m, first_line, d)
     free = codes == FREE
     if start_rect is None or goal_rect is None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_float
 from motiontree.scene.formats.ascii import parse_ascii_maze
 from motiontree.scene.formats.files import read_text
 from motiontree.scene.formats.movingai import read_movingai_map
@@ -36,9 +36,12 @@ def load_scene(
     built-ins; ``None`` means the file's header or ``defaults`` (1.5 m cells, 2.5 m walls).
     With ``check`` the scene is validated and its first problem raised as ``InputError``.
     """
-    for label, v in (("cell size", cell_m), ("wall height", wall_height_m)):
-        if v is not None and not (math.isfinite(v) and v > 0):
-            raise InputError(f"{label} must be a positive number of metres, got {v}", path=spec)
+    if cell_m is not None:
+        check_float(cell_m, "the cell size", LIMITS.min_cell_m, LIMITS.max_cell_m, unit="m",
+                    source=spec)
+    if wall_height_m is not None:
+        check_float(wall_height_m, "the wall height", 0.0, LIMITS.max_cell_m, lo_open=True,
+                    unit="m", source=spec)
     if spec.startswith("builtin:"):
         from motiontree.scene.builtin import builtin_scene
 
@@ -50,7 +53,8 @@ def load_scene(
             raise InputError("unknown scene format (expected builtin:NAME, .toml, .txt, .maze "
                              "or .map)", path=spec)
         readers: dict[str, Callable[[], Scene]] = {
-            "toml": lambda: parse_toml_scene(read_text(path), spec, defaults),
+            "toml": lambda: parse_toml_scene(read_text(path, max_bytes=LIMITS.max_document_bytes),
+                                             spec, defaults),
             "ascii": lambda: parse_ascii_maze(read_text(path), spec, cell_m, wall_height_m,
                                               defaults),
             "movingai": lambda: read_movingai_map(path, cell_m, wall_height_m, defaults),

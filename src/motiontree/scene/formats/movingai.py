@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_grid, parse_whole, quote
 from motiontree.scene.formats.files import read_text
 from motiontree.scene.formats.grid import (
     FREE,
@@ -68,19 +69,18 @@ def _movingai_codes(path: str, text: str) -> tuple[np.ndarray, np.ndarray, int]:
         parts = lines[k].split()
         if not parts or parts[0].lower() != key or len(parts) != (1 if key == "map" else 2):
             want = "map" if key == "map" else f"{key} VALUE"
-            raise InputError(f"expected {want!r}, got {lines[k].strip()!r}", path, k + 1)
+            raise InputError(f"expected {want!r}, got {quote(lines[k].strip())}", path, k + 1)
         if key != "map":
             header[key] = parts[1]
     dims = []
     for k, key in ((1, "height"), (2, "width")):
-        try:
-            v = int(header[key])
-        except ValueError:
-            v = 0
+        v = parse_whole(header[key], key, LIMITS.max_grid_cells, source=path, line=k + 1)
         if v <= 0:
-            raise InputError(f"{key} must be a positive integer, got {header[key]!r}", path, k + 1)
+            raise InputError(f"{key} must be a positive integer, got {quote(header[key])}",
+                             path, k + 1)
         dims.append(v)
     h, w = dims
+    check_grid(w, h, "the map", source=path, line=2)
     rows = lines[4:]
     while rows and not rows[-1].strip():
         rows.pop()
@@ -180,21 +180,23 @@ def read_scen(path: str | Path) -> list[ScenProblem]:
             try:
                 ints.append(int(value))
             except ValueError:
-                raise InputError(f"{label} must be an integer, got {value!r}", str(p), k) from None
+                raise InputError(f"{label} must be an integer, got {quote(value)}",
+                                 str(p), k) from None
         try:
             length = float(parts[8])
         except ValueError:
-            raise InputError(f"optimal length must be a number, got {parts[8]!r}",
+            raise InputError(f"optimal length must be a number, got {quote(parts[8])}",
                              str(p), k) from None
         bucket, width, height, sc, sr, gc, gr = ints
         if width <= 0 or height <= 0:
             raise InputError(f"map size {width} x {height} must be positive", str(p), k)
+        check_grid(width, height, "the map", source=str(p), line=k)
         for label, c, r in (("start", sc, sr), ("goal", gc, gr)):
             if not (0 <= c < width and 0 <= r < height):
                 raise InputError(f"{label} cell ({c}, {r}) is outside the {width} x {height} map",
                                  str(p), k)
         if not (math.isfinite(length) and length >= 0):
-            raise InputError(f"optimal length must be >= 0, got {parts[8]!r}", str(p), k)
+            raise InputError(f"optimal length must be >= 0, got {quote(parts[8])}", str(p), k)
         out.append(ScenProblem(bucket, parts[1], width, height, sc, sr, gc, gr, length, k))
     return out
 

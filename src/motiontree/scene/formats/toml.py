@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_float, parse_toml, quote
 from motiontree.scene.cameras import auto_cameras, camera_for_region, fov_to_cover
 from motiontree.scene.model import (
     DEFAULTS,
@@ -49,20 +49,20 @@ class _Toml:
         allowed = _TOML_TABLES[what]
         for key in data:
             if key not in allowed:
-                self.fail(f"[{what}]: unknown key {key!r} (known: {', '.join(allowed)})")
+                self.fail(f"[{what}]: unknown key {quote(key)} (known: {', '.join(allowed)})")
 
     def fail(self, message: str) -> None:
         raise InputError(message, self.source, self.line)
 
-    def number(self, key: str, default: float | None = None) -> float:
+    def number(self, key: str, default: float | None = None,
+               lo: float = -LIMITS.max_coordinate_m, hi: float = LIMITS.max_coordinate_m,
+               unit: str = "m") -> float:
         if key not in self.data:
             if default is None:
                 self.fail(f"[{self.what}]: missing {key!r}")
             return float(default)  # type: ignore[arg-type]
-        v = self.data[key]
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            self.fail(f"[{self.what}]: {key} must be a number, got {v!r}")
-        return float(v)
+        return check_float(self.data[key], f"[{self.what}]: {key}", lo, hi, unit=unit,
+                           source=self.source, line=self.line)
 
     def vector(self, key: str, n: int, required: bool = True) -> np.ndarray | None:
         if key not in self.data:
@@ -72,31 +72,26 @@ class _Toml:
         v = self.data[key]
         if (not isinstance(v, list) or len(v) != n
                 or any(isinstance(e, bool) or not isinstance(e, int | float) for e in v)):
-            self.fail(f"[{self.what}]: {key} must be a list of {n} numbers, got {v!r}")
-        return np.array(v, dtype=np.float64)
+            self.fail(f"[{self.what}]: {key} must be a list of {n} numbers, got {quote(v)}")
+        lim = LIMITS.max_coordinate_m
+        return np.array([check_float(e, f"[{self.what}]: {key}", -lim, lim, unit="m",
+                                     source=self.source, line=self.line) for e in v],
+                        dtype=np.float64)
 
     def string(self, key: str, default: str) -> str:
         v = self.data.get(key, default)
         if not isinstance(v, str) or not v:
-            self.fail(f"[{self.what}]: {key} must be a non-empty string, got {v!r}")
+            self.fail(f"[{self.what}]: {key} must be a non-empty string, got {quote(v)}")
         return v
 
 
 def parse_toml_scene(text: str, source: str = "<scene.toml>",
                      defaults: SceneDefaults = DEFAULTS) -> Scene:
     """Read a TOML scene (format in docs/FORMATS.md). The scene is not validated."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
-        if m:
-            msg = msg[: m.start()].strip() + f" (column {m.group(2)})"
-            raise InputError(f"TOML syntax: {msg}", source, int(m.group(1))) from None
-        raise InputError(f"TOML syntax: {msg}", source) from None
+    doc = parse_toml(text, source)
     for key in doc:
         if key not in _TOML_TABLES:
-            raise InputError(f"unknown table or key {key!r} (known: "
+            raise InputError(f"unknown table or key {quote(key)} (known: "
                              f"{', '.join(_TOML_TABLES)})", source)
 
     def lines_for(table: str, array: bool, n: int) -> list[int | None]:
@@ -131,14 +126,17 @@ def parse_toml_scene(text: str, source: str = "<scene.toml>",
 
     st, gt = single("start", True), single("goal", True)
     assert st is not None and gt is not None
-    start = (st.number("x"), st.number("z"), math.radians(st.number("heading_deg", 0.0)))
-    goal = (gt.number("x"), gt.number("z"), gt.number("radius", defaults.goal_radius_m))
+    start = (st.number("x"), st.number("z"),
+             math.radians(st.number("heading_deg", 0.0, -3600.0, 3600.0, "degrees")))
+    goal = (gt.number("x"), gt.number("z"),
+            gt.number("radius", defaults.goal_radius_m, 0.0, LIMITS.max_floor_m))
     sc = single("scene", False)
     name = sc.string("name", Path(source).stem) if sc else Path(source).stem
     bounds = sc.vector("bounds", 4, required=False) if sc else None
     box_arr = np.array(boxes, dtype=np.float64).reshape(-1, 6)
     if bounds is None:
         bounds = _default_bounds(box_arr, start, goal)
+    _check_floor(bounds, source, sc.line if sc is not None and "bounds" in sc.data else None)
 
     cam_entries = entries("camera")
     cam_lines = lines_for("camera", True, len(cam_entries))
@@ -150,18 +148,19 @@ def parse_toml_scene(text: str, source: str = "<scene.toml>",
         assert region is not None
         pos, tgt = t.vector("position", 3, False), t.vector("target", 3, False)
         if (pos is None) != (tgt is None):
-            t.fail(f"[camera] {cname!r}: give both position and target, or neither")
+            t.fail(f"[camera] {quote(cname)}: give both position and target, or neither")
         if pos is None:
             if "fov_deg" in t.data:
-                t.fail(f"[camera] {cname!r}: fov_deg needs position and target")
+                t.fail(f"[camera] {quote(cname)}: fov_deg needs position and target")
             heading = math.radians(t.number("view_heading_deg",
-                                            defaults.camera_view_heading_deg))
+                                            defaults.camera_view_heading_deg, -3600.0, 3600.0,
+                                            "degrees"))
             cameras.append(camera_for_region(cname, region, heading, defaults))
             continue
         if "view_heading_deg" in t.data:
-            t.fail(f"[camera] {cname!r}: view_heading_deg is for cameras without a position")
+            t.fail(f"[camera] {quote(cname)}: view_heading_deg is for cameras without a position")
         assert tgt is not None
-        fov = (t.number("fov_deg") if "fov_deg" in t.data
+        fov = (t.number("fov_deg", None, 0.0, 180.0, "degrees") if "fov_deg" in t.data
                else fov_to_cover(pos, tgt, region, defaults))
         cameras.append(Camera(cname, pos, tgt, fov, region))
     if not cameras:
@@ -177,6 +176,15 @@ def parse_toml_scene(text: str, source: str = "<scene.toml>",
         lines=SourceLines(boxes=tuple(box_lines), start=st.line, goal=gt.line,
                           cameras=tuple(cam_lines), bounds=scene_line),
     )
+
+
+def _check_floor(bounds: np.ndarray, source: str, line: int | None) -> None:
+    """``InputError`` when the floor is wider or deeper than ``LIMITS.max_floor_m``: the
+    planner and the autopilot lay grids over it."""
+    size = max(float(bounds[2] - bounds[0]), float(bounds[3] - bounds[1]))
+    if size > LIMITS.max_floor_m:
+        raise InputError(f"the floor is {size:g} m across, more than the limit of "
+                         f"{LIMITS.max_floor_m:g} m", source, line)
 
 
 def _default_bounds(boxes: np.ndarray, start: tuple[float, float, float],
