@@ -99,7 +99,7 @@ def quote(token: object, limit: int = LIMITS.max_quoted) -> str:
 
 
 def _mib(n: int) -> str:
-    return f"{n / 2**20:g} MiB"
+    return f"{n / 2**20:.4g} MiB" if n >= 2**20 else f"{n} bytes"
 
 
 def check_regular_file(path: str | Path, what: str = "file",
@@ -248,6 +248,8 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
     except RecursionError:
         raise InputError("TOML nested too deeply (arrays or tables inside each other)",
                          source) from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise InputError(f"TOML value out of range ({str(exc)[:60]})", source) from None
 
 
 def _no_constant(name: str) -> Any:

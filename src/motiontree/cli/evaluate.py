@@ -22,7 +22,6 @@ from motiontree.cli.options import float_option, seed_option
 from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.errors import InputError
 from motiontree.io import LIMITS
-from motiontree.io import LIMITS
 
 
 def _num(v: Any, fmt: str) -> str:
