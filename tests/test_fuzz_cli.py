@@ -4,7 +4,9 @@ message instead), a valid one exit 0; never a traceback, and a failed command le
 nothing half-written.
 
 Every case runs in this process (fast); the cases that are size or hang hazards run again
-in a child process limited to 1 GiB of address space and 10 s, as a user would meet them.
+in a child process limited to 1 GiB of address space and 10 s of processor time, as a user
+would meet them. The wall-clock limit is looser (30 s) because the machine running the tests
+may be shared; a process blocked on a FIFO uses no processor time and still meets it.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ CASES = all_cases(SHARED_DATA if SHARED_DATA.is_dir() else None)
 # Far beyond what any case needs once fixed; only there to turn a hang into a failure.
 _IN_PROCESS_TIMEOUT_S = 60
 _LIMIT_AS = 1 << 30
-_LIMIT_S = 10.0
+_LIMIT_CPU_S = 10
+_LIMIT_WALL_S = 30.0
 
 
 class _Hang(Exception):
@@ -133,6 +136,7 @@ def test_case_in_process(case: Case, tmp_path: Path) -> None:
 
 def _limits() -> None:
     resource.setrlimit(resource.RLIMIT_AS, (_LIMIT_AS, _LIMIT_AS))
+    resource.setrlimit(resource.RLIMIT_CPU, (_LIMIT_CPU_S, _LIMIT_CPU_S + 1))
 
 
 def _child_env() -> dict[str, str]:
@@ -152,11 +156,11 @@ def _run_limited(case: Case, root: Path) -> str | None:
     try:
         proc = subprocess.run(
             [sys.executable, "-c", "from motiontree.cli import main; main()", *argv],
-            capture_output=True, text=True, timeout=_LIMIT_S, preexec_fn=_limits,
+            capture_output=True, text=True, timeout=_LIMIT_WALL_S, preexec_fn=_limits,
             env=_child_env(), stdin=subprocess.DEVNULL,
         )
     except subprocess.TimeoutExpired:
-        return f"{case.name}: still running after {_LIMIT_S} s"
+        return f"{case.name}: still running after {_LIMIT_WALL_S} s"
     try:
         check_outcome(case, proc.returncode, proc.stdout, proc.stderr, before,
                       _snapshot(folder))
@@ -166,8 +170,8 @@ def _run_limited(case: Case, root: Path) -> str | None:
 
 
 def test_hazards_in_limited_processes(tmp_path: Path) -> None:
-    """Size and hang hazards answer as promised within 10 s and 1 GiB of address space
-    (two child processes at a time)."""
+    """Size and hang hazards answer as promised within 10 s of processor time and 1 GiB of
+    address space (two child processes at a time); a process killed at a limit fails."""
     by_name = {c.name: c for c in CASES}
     hazards = [by_name[n] for n in HAZARDS if n in by_name]
     assert len(hazards) >= 30

@@ -40,8 +40,9 @@ class Limits:
     max_file_bytes: int = 64 * 2**20
     max_lines: int = 2_000_000
     # TOML and JSON documents (scenes, graph specs, statistics) are read whole into Python
-    # objects, which take some 50 times their text: a smaller limit.
-    max_document_bytes: int = 8 * 2**20
+    # objects, which take some 50 times their text, and TOML is read at about 1 MB/s: a
+    # smaller limit (a scene of 40,000 boxes).
+    max_document_bytes: int = 4 * 2**20
     # BVH: frames, joints (End Sites included) and frames x joints (the size of the pose
     # arrays: 5e6 joint poses are about 300 MB of rotations and translations).
     max_frames: int = 1_000_000

@@ -351,7 +351,7 @@ def bvh_cases(data_dir: Path | None) -> Iterator[Case]:
                        ("frames_huge", TINY_BVH.replace(b"Frames: 3", b"Frames: 10000000")),
                        ("frame_time_huge", TINY_BVH.replace(b"0.0333333", b"1e300")),
                        ("offset_huge", TINY_BVH.replace(b"OFFSET 0 10 0", b"OFFSET 0 1e300 0")),
-                       ("root_1e308", _every_value(TINY_BVH, b"1e308"))):
+                       ("root_1e308", _every_value(TINY_BVH, b"1e308") or b"")):
         yield Case(f"bvh/build_{name}", "bvh", build, {"take.bvh": data}, "error")
     yield from _special_cases("bvh", "build", "take.bvh", build)
 
@@ -362,7 +362,8 @@ def _every_value(data: bytes, value: bytes) -> bytes | None:
     if not sep:
         return None
     line, nl, values = rest.partition(b"\n")
-    return head + sep + line + nl + replace_number(value, every=True)(values, None)  # type: ignore[arg-type,operator]
+    replaced = replace_number(value, every=True)(values, random.Random(0))
+    return None if replaced is None else head + sep + line + nl + replaced
 
 
 def spec_cases(data_dir: Path | None) -> Iterator[Case]:
@@ -458,9 +459,9 @@ def scene_cases(data_dir: Path | None) -> Iterator[Case]:
         expect = "any" if name in ("neg", "zero") else "error"  # validation problems
         specific[f"radius_{name}"] = (sub(rb"^radius = .*$", b"radius = " + v), expect)
 
-        def both(d: bytes, r: object, v: bytes = v) -> bytes | None:
-            out = no_bounds(d, r)  # type: ignore[arg-type]
-            return sub(rb"^radius = .*$", b"radius = " + v)(out, r)  # type: ignore[arg-type]
+        def both(d: bytes, r: random.Random, v: bytes = v) -> bytes | None:
+            out = no_bounds(d, r)
+            return None if out is None else sub(rb"^radius = .*$", b"radius = " + v)(out, r)
 
         specific[f"no_bounds_radius_{name}"] = (both, expect)
     for key, label in ((rb"^x = 1.5$", "start_x"), (rb"^z = 6.5$", "goal_z")):

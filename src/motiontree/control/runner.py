@@ -49,7 +49,7 @@ from motiontree.control.driver import (
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
-from motiontree.io import replacing
+from motiontree.io import check_target, replacing
 from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
 from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
@@ -285,16 +285,23 @@ def check_output_dir(out_dir: str | Path, force: bool = False,
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError("is not a folder", str(out))
+    # Found before the run, not after it: the folder must be creatable below a folder.
+    above = next((p for p in out.absolute().parents if p.exists()), None)
+    if not out.exists() and above is not None and not above.is_dir():
+        raise InputError(f"cannot create the folder: {above} is a file", str(out))
     targets = [out / name for name in OUTPUT_FILES]
     guarded = {Path(p).resolve() for p in protect}
     for t in targets:
         if t.resolve() in guarded:
             raise InputError(f"writing the run here would overwrite {t.name}, which it reads; "
                              "choose another output folder", str(out))
-    existing = [t.name for t in targets if t.exists()]
+    existing = [t.name for t in targets if t.exists() or t.is_symlink()]
     if existing and not force:
         raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
                          str(out))
+    for t in targets:
+        if t.exists() or t.is_symlink():
+            check_target(t, force)  # only a regular file is ever replaced
     return targets
 
 
