@@ -3,6 +3,7 @@ atomic writer every command uses."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from pathlib import Path
@@ -169,7 +170,7 @@ def test_bvh_frames_header_is_checked_against_the_lines_present() -> None:
         parse_bvh(_BVH.replace("0.0333", "1e300"), "f.bvh")
     with pytest.raises(InputError, match="OFFSET values must be within"):
         parse_bvh(_BVH.replace("OFFSET 0 0 0", "OFFSET 0 1e300 0"), "f.bvh")
-    with pytest.raises(InputError, match="f.bvh:7: a value is out of range"):
+    with pytest.raises(InputError, match="f.bvh:10: a value is out of range"):
         parse_bvh(_BVH.replace("1 2 3", "1e308 2 3"), "f.bvh")
 
 
@@ -205,3 +206,15 @@ def test_autopilot_plans_a_walled_in_goal_once() -> None:
     for k in range(50):
         pilot.decide(k / 30.0, np.array([1.5 + 0.05 * k, 2.25]), 0.0)
     assert pilot.replans == 1
+
+
+def test_run_says_when_the_goal_is_walled_in(tmp_path: Path, cli) -> None:
+    """A run toward a walled-in goal ends, notes it on stderr and records it in the summary."""
+    maze = tmp_path / "walled.txt"
+    maze.write_text("#########\n#S......#\n#...###.#\n#...#G#.#\n#...###.#\n#########\n")
+    result = cli("run", "--scene", str(maze), "--autopilot", "--seconds", "1",
+                 "--budget-tests", "10", "--out", str(tmp_path / "out"))
+    assert result.code == 0, result.err
+    assert "found no way to the goal" in result.err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["autopilot_goal_reachable"] is False and summary["autopilot_replans"] == 1

@@ -154,6 +154,9 @@ def run(
     result.summary["graph"] = graph
     write_run(result, out, force=force, protect=protect)
     Console().print(_summary_table(result.summary, out))
+    if result.summary.get("autopilot_goal_reachable") is False:
+        console.print("note: the autopilot found no way to the goal (walled in?); it headed "
+                      "straight for it until the time was up.")
     if not spec.deterministic:
         console.print("note: a time budget depends on this machine's speed; use --budget-tests "
                       "for runs that replay exactly.")

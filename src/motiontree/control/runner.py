@@ -226,6 +226,9 @@ def run_headless(
         "sim_fps": n / wall_s if wall_s > 0 else None,
         "autopilot_replans": (source.autopilot.replans if isinstance(source, AutopilotCommands)
                               else None),
+        # False when the autopilot found no way to the goal (it is walled in).
+        "autopilot_goal_reachable": (source.autopilot.reachable
+                                     if isinstance(source, AutopilotCommands) else None),
         "clip_names": list(names),
     }
     return RunResult(traj, driver.records or [], summary, played, driver.choices)
