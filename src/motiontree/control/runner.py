@@ -49,7 +49,7 @@ from motiontree.control.driver import (
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
-from motiontree.io import check_target, replacing
+from motiontree.io import check_regular_file, check_target, replacing
 from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
 from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
@@ -247,6 +247,7 @@ def write_trajectory(path: str | Path, trajectory: dict[str, np.ndarray]) -> Non
 def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a trajectory CSV written by ``write_trajectory``; ``InputError`` if malformed."""
     p = str(path)
+    check_regular_file(path, "trajectory")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))

@@ -41,6 +41,7 @@ from motiontree.experiments.navigation import (
 )
 from motiontree.experiments.record_stats import build_stats
 from motiontree.graph import MotionGraph
+from motiontree.io import check_regular_file
 from motiontree.planner import ChoiceStats, get_strategy
 from motiontree.scene import Scene
 
@@ -91,7 +92,8 @@ def check_outputs(out_dir: str | Path, names: Sequence[str], force: bool,
 
 def read_csv(path: str | Path) -> list[dict[str, str]]:
     """Rows of a CSV with a header line, values as text; ``InputError`` naming the file if it
-    cannot be read."""
+    cannot be read (or is not a regular file: a FIFO would block)."""
+    check_regular_file(path, "CSV file")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             return list(csv.DictReader(f))
