@@ -12,6 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.options import float_option, run_length_option, seed_option
 from motiontree.control import BudgetSpec, check_output_dir, read_commands, run_headless, write_run
 from motiontree.errors import InputError
 from motiontree.graph import load_graph
@@ -135,6 +136,11 @@ def run(
         raise InputError("choose exactly one driver: --autopilot or --commands LOG")
     if budget_tests is not None and budget_ms is not None:
         raise InputError("choose one budget: --budget-tests N or --budget-ms MS")
+    run_length_option(seconds, interval_ms)
+    seed_option(seed)
+    float_option(render_ms, "--render-ms", 0.0, 1e3, unit="ms")
+    if budget_ms is not None:
+        float_option(budget_ms, "--budget-ms", 0.0, 1e3, unit="ms")
     try:
         spec = BudgetSpec(
             interval_s=interval_ms / 1e3,
@@ -170,6 +176,9 @@ def run(
         f"strategy {result.summary['strategy']} ({result.summary['strategy_name']})")
     write_run(result, out, force=force, protect=protect)
     Console().print(_summary_table(result.summary, out))
+    if result.summary.get("autopilot_goal_reachable") is False:
+        console.print("note: the autopilot found no way to the goal (walled in?); it headed "
+                      "straight for it until the time was up.")
     if not spec.deterministic:
         console.print("note: a time budget depends on this machine's speed; use --budget-tests "
                       "for runs that replay exactly.")

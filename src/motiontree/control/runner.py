@@ -49,6 +49,7 @@ from motiontree.control.driver import (
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.io import check_regular_file, check_target, replacing
 from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
 from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
@@ -225,6 +226,9 @@ def run_headless(
         "sim_fps": n / wall_s if wall_s > 0 else None,
         "autopilot_replans": (source.autopilot.replans if isinstance(source, AutopilotCommands)
                               else None),
+        # False when the autopilot found no way to the goal (it is walled in).
+        "autopilot_goal_reachable": (source.autopilot.reachable
+                                     if isinstance(source, AutopilotCommands) else None),
         "clip_names": list(names),
     }
     return RunResult(traj, driver.records or [], summary, played, driver.choices)
@@ -243,6 +247,7 @@ def write_trajectory(path: str | Path, trajectory: dict[str, np.ndarray]) -> Non
 def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a trajectory CSV written by ``write_trajectory``; ``InputError`` if malformed."""
     p = str(path)
+    check_regular_file(path, "trajectory")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
@@ -284,16 +289,23 @@ def check_output_dir(out_dir: str | Path, force: bool = False,
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError("is not a folder", str(out))
+    # Found before the run, not after it: the folder must be creatable below a folder.
+    above = next((p for p in out.absolute().parents if p.exists()), None)
+    if not out.exists() and above is not None and not above.is_dir():
+        raise InputError(f"cannot create the folder: {above} is a file", str(out))
     targets = [out / name for name in OUTPUT_FILES]
     guarded = {Path(p).resolve() for p in protect}
     for t in targets:
         if t.resolve() in guarded:
             raise InputError(f"writing the run here would overwrite {t.name}, which it reads; "
                              "choose another output folder", str(out))
-    existing = [t.name for t in targets if t.exists()]
+    existing = [t.name for t in targets if t.exists() or t.is_symlink()]
     if existing and not force:
         raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
                          str(out))
+    for t in targets:
+        if t.exists() or t.is_symlink():
+            check_target(t, force)  # only a regular file is ever replaced
     return targets
 
 
@@ -306,8 +318,13 @@ def write_run(result: RunResult, out_dir: str | Path, force: bool = False,
     is touched. ``protect``: see ``check_output_dir``. Returns the paths written.
     """
     targets = check_output_dir(out_dir, force, protect)
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
-    write_trajectory(targets[0], result.trajectory)
-    write_commands(targets[1], result.commands)
-    targets[2].write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
+    # All three are written completely before any replaces an earlier one (motiontree.io).
+    with replacing(targets, force) as (traj, cmds, summary):
+        write_trajectory(traj, result.trajectory)
+        write_commands(cmds, result.commands)
+        summary.write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
     return targets
