@@ -362,6 +362,28 @@ def _turn_in_place(
     return synthesize(cfg, n, path, plans, ctl, name)
 
 
+def _two_steps(
+    cfg: GaitConfig,
+    path: Path,
+    end: float,
+    step: dict[str, float],
+    *feet: tuple[str, float, float, float],
+) -> dict[str, FootPlan]:
+    """Plans where each foot of ``feet`` ``(foot, t_off, off_pitch, t_on)`` lifts once from
+    standing and lands once at the end pose (``end`` seconds along ``path``), with the landing
+    and lift shape ``step`` (keywords of ``_still_stance``)."""
+    return {
+        foot: FootPlan(
+            foot,
+            [
+                _still_stance(cfg, path, foot, 0.0, False, t_off=t_off, off_pitch=pitch, **step),
+                _still_stance(cfg, path, foot, end, False, t_on=t_on, **step),
+            ],
+        )
+        for foot, t_off, pitch, t_on in feet
+    }
+
+
 def _step_back(cfg: GaitConfig) -> Motion:
     n = _frames(1.5, cfg)
     end = n * cfg.frame_s
@@ -373,22 +395,7 @@ def _step_back(cfg: GaitConfig) -> Motion:
 
     path = path_from_poses(n, cfg, pose)
     step = {"land_pitch": -0.25, "land_s": 0.15, "lift_m": 0.07, "sway_m": 0.03, "off_s": 0.15}
-    plans = {
-        RIGHT: FootPlan(
-            RIGHT,
-            [
-                _still_stance(cfg, path, RIGHT, 0.0, False, t_off=0.25, off_pitch=-0.15, **step),
-                _still_stance(cfg, path, RIGHT, end, False, t_on=0.68, **step),
-            ],
-        ),
-        LEFT: FootPlan(
-            LEFT,
-            [
-                _still_stance(cfg, path, LEFT, 0.0, False, t_off=0.80, off_pitch=-0.35, **step),
-                _still_stance(cfg, path, LEFT, end, False, t_on=1.20, **step),
-            ],
-        ),
-    }
+    plans = _two_steps(cfg, path, end, step, (RIGHT, 0.25, -0.15, 0.68), (LEFT, 0.80, -0.35, 1.20))
     ctl = Controls(gait=lambda t: 0.3 * window((t - 0.1) / 1.3))
     return synthesize(cfg, n, path, plans, ctl, "step_back")
 
@@ -633,22 +640,7 @@ def _sidestep(cfg: GaitConfig, sign: float, name: str) -> Motion:
     path = path_from_poses(n, cfg, pose)
     near, far = (LEFT, RIGHT) if sign > 0 else (RIGHT, LEFT)
     step = {"land_pitch": -0.08, "land_s": 0.08, "lift_m": 0.06, "sway_m": 0.03, "off_s": 0.1}
-    plans = {
-        near: FootPlan(
-            near,
-            [
-                _still_stance(cfg, path, near, 0.0, False, t_off=0.1, off_pitch=-0.15, **step),
-                _still_stance(cfg, path, near, end, False, t_on=0.38, **step),
-            ],
-        ),
-        far: FootPlan(
-            far,
-            [
-                _still_stance(cfg, path, far, 0.0, False, t_off=0.44, off_pitch=-0.2, **step),
-                _still_stance(cfg, path, far, end, False, t_on=0.76, **step),
-            ],
-        ),
-    }
+    plans = _two_steps(cfg, path, end, step, (near, 0.1, -0.15, 0.38), (far, 0.44, -0.2, 0.76))
     ctl = Controls(gait=lambda t: 0.25 * window((t - 0.04) / 0.8))
     return synthesize(cfg, n, path, plans, ctl, name)
 
