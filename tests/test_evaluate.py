@@ -41,6 +41,7 @@ from motiontree.experiments.metrics import (
     held_mask,
     problem_metrics,
     response_latencies,
+    stalled_seconds,
     time_to_goal,
     walk_speed,
 )
@@ -605,3 +606,23 @@ def test_evaluate_paths_repeats_the_evaluations_runs(tmp_path, cli):
                          (["--problem", "3", "--planners", "fmt3"], "statistics")):
         code, _, err = cli(*base, *extra, "--out", str(tmp_path / "x.png"))
         assert code == 2 and err.startswith("error:") and words in err, err
+
+
+def test_stalled_seconds_count_a_held_key_that_gets_nowhere():
+    """A root that walks for 4 s and then circles a 0.8 m loop for 8 s with the key held is
+    stalled (within 1 m of where it was 5 s before) from 9 s at the latest, and from 8 s at
+    the earliest, when the walk's last metre leaves the window; walking on or releasing the
+    key is no stall."""
+    dt = 1.0 / 30.0
+    t = np.arange(0.0, 12.0, dt)
+    walking = t < 4.0
+    ang = (t - 4.0) * 2.0
+    x = np.where(walking, 0.0, 0.4 * np.sin(ang))
+    z = np.where(walking, t, 4.0 + 0.4 * (1.0 - np.cos(ang)))
+    traj = {"t": t, "root_x": x, "root_z": z}
+    held = np.ones(len(t), dtype=bool)
+    stalled = stalled_seconds(traj, held)
+    assert 3.0 - 0.2 <= stalled <= 3.0 + 1.0 + 0.2
+    assert stalled_seconds(traj, np.zeros(len(t), dtype=bool)) == 0.0
+    straight = {"t": t, "root_x": np.zeros(len(t)), "root_z": t * 1.0}
+    assert stalled_seconds(straight, held) == 0.0

@@ -33,6 +33,10 @@ Glossary:
 - Collision frame: a frame whose avatar AABB overlaps an obstacle box with positive volume
   (open intervals on all three axes, touching is free); out of bounds: the AABB leaves the floor.
   Checked here from the rows, independently of the planner and the runner.
+- Stalled: a held frame ``k`` at least ``stall_window_s`` into the run whose root lies within
+  ``stall_radius_m`` of where it was ``stall_window_s`` earlier, a key held all that time: the
+  avatar is stuck (circling, dithering at a corner, cycling clips in place), which no forced
+  stop counts. ``stalled_s`` is how long, in seconds.
 - Crouch use: the fraction of frames playing a clip tagged ``crouch``.
 - Time ratio: time to the goal over the optimal time, the ``.scen`` optimal path length in
   metres divided by the walking speed (``walk_speed``).
@@ -57,6 +61,8 @@ class MetricsConfig:
     response_rad: float = math.radians(30.0)  # heading within this of the command: answered
     change_rad: float = math.radians(1.0)  # commands closer than this are the same command
     min_command: float = 1e-6  # shorter world commands are no command
+    stall_window_s: float = 5.0  # a held key that moves the root less than
+    stall_radius_m: float = 1.0  # this far in that long is a stall
 
 
 METRICS_DEFAULTS = MetricsConfig()
@@ -252,6 +258,26 @@ def walk_speed(clipset: Any) -> tuple[float, str]:
     return float(speed[best]), str(clipset.names[best])
 
 
+def stalled_seconds(trajectory: dict[str, np.ndarray], held: np.ndarray,
+                    config: MetricsConfig = METRICS_DEFAULTS) -> float:
+    """Seconds of stalled frames (see the module glossary)."""
+    n = len(trajectory["t"])
+    if n < 2:
+        return 0.0
+    dt = frame_dt(trajectory)
+    w = int(round(config.stall_window_s / dt))
+    if w < 1 or n <= w:
+        return 0.0
+    x = trajectory["root_x"]
+    z = trajectory["root_z"]
+    near = np.hypot(x[w:] - x[:-w], z[w:] - z[:-w]) < config.stall_radius_m
+    # Held on every frame of the window: a run of held frames at least w + 1 long ends here.
+    run = np.zeros(n, dtype=np.int64)
+    for k in range(n):
+        run[k] = (run[k - 1] + 1 if k else 1) if held[k] else 0
+    return float(np.sum(near & (run[w:] > w)) * dt)
+
+
 def problem_metrics(
     trajectory: dict[str, np.ndarray],
     commands: Sequence[Any] | None,
@@ -295,4 +321,5 @@ def problem_metrics(
         "command_changes": lat.changes,
         "changes_answered": lat.answered,
         "crouch_frac": crouch_fraction(trajectory, crouch_clips),
+        "stalled_s": stalled_seconds(trajectory, held, config),
     }

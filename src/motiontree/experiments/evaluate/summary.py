@@ -81,6 +81,7 @@ def summarise(rows: Sequence[dict[str, Any]],
             "latency_median_s": _median(_finite(mine, "latency_median_s")),
             "changes_answered_frac": answered / changes if changes else math.nan,
             "crouch_frac": sum(c * t for c, t in crouch) / crouch_t if crouch_t > 0 else 0.0,
+            "stalled_s": sum(_finite(mine, "stalled_s")),
             "mean_tree_size": float(np.mean(tree)) if tree else math.nan,
             "wall_s": sum(_finite(mine, "wall_s")),
         })
