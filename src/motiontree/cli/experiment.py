@@ -21,10 +21,10 @@ from motiontree.errors import InputError
 from motiontree.experiments.config import (
     NAVIGATION_DEFAULTS,
     POSITIONS_DEFAULTS,
+    RESPONSIVENESS_DEFAULTS,
     TREE_SIZE_DEFAULTS,
     VERSATILE_DEFAULTS,
 )
-from motiontree.experiments.responsiveness import RESPONSIVENESS_DEFAULTS
 from motiontree.planner.config import PlannerConfig
 
 experiment_app = typer.Typer(

@@ -115,3 +115,19 @@ CALIBRATION_DEFAULTS = CalibrationConfig()
 TREE_SIZE_DEFAULTS = TreeSizeConfig()
 POSITIONS_DEFAULTS = PositionsConfig()
 VERSATILE_DEFAULTS = VersatileConfig()
+
+
+@dataclass(frozen=True)
+class ResponsivenessConfig:
+    """Defaults of the responsiveness experiment (``experiments.responsiveness``)."""
+
+    scene: str = "builtin:open"
+    trials: int = 6  # per kind of change
+    change_after_s: tuple[float, float] = (3.0, 5.0)  # t_change is drawn uniformly in this
+    follow_s: float = 4.0  # simulated seconds after the change
+    respond_deg: float = 30.0
+    tests_per_frame: int = CONTROL_DEFAULTS.tests_per_frame
+    interval_s: float = CONTROL_DEFAULTS.interval_s
+
+
+RESPONSIVENESS_DEFAULTS = ResponsivenessConfig()

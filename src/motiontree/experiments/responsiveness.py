@@ -23,14 +23,13 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from motiontree.control import BudgetSpec, CommandRecord, run_headless
-from motiontree.control.config import CONTROL_DEFAULTS
+from motiontree.experiments.config import RESPONSIVENESS_DEFAULTS, ResponsivenessConfig
 from motiontree.experiments.evaluate.planners import planner_run_kwargs
 
 KINDS: tuple[str, ...] = ("walk90", "walk180", "stand90")
@@ -45,20 +44,6 @@ CONTROLLERS: tuple[tuple[str, str], ...] = (
 )
 
 
-@dataclass(frozen=True)
-class ResponsivenessConfig:
-    """Defaults of the responsiveness experiment (see the module glossary)."""
-
-    scene: str = "builtin:open"
-    trials: int = 6  # per kind of change
-    change_after_s: tuple[float, float] = (3.0, 5.0)  # t_change is drawn uniformly in this
-    follow_s: float = 4.0  # simulated seconds after the change
-    respond_deg: float = 30.0
-    tests_per_frame: int = CONTROL_DEFAULTS.tests_per_frame
-    interval_s: float = CONTROL_DEFAULTS.interval_s
-
-
-RESPONSIVENESS_DEFAULTS = ResponsivenessConfig()
 
 _UP = (0.0, 1.0)
 _KEYS = {(0.0, 1.0): ("up",), (1.0, 0.0): ("right",), (-1.0, 0.0): ("left",),
@@ -165,9 +150,9 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per controller and kind: trials, median decision and turn latency, median overshoot,
     turns never completed, collision frames."""
     out = []
+    order = {c: i for i, (c, _) in enumerate(CONTROLLERS)}
     keys = sorted({(r["controller"], r["kind"]) for r in rows},
-                  key=lambda k: ([c for c, _ in CONTROLLERS].index(k[0])
-                                 if k[0] in [c for c, _ in CONTROLLERS] else 99, k[1]))
+                  key=lambda k: (order.get(k[0], len(order)), k[1]))
     for name, kind in keys:
         sel = [r for r in rows if r["controller"] == name and r["kind"] == kind]
 

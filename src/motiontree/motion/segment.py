@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from motiontree.motion.clip import BodyMargins, Clip, clip_from_motion, pose_compose
+from motiontree.motion.clip import BodyMargins, Clip, clip_from_motion
 from motiontree.motion.inertialize import Inertializer, angular_velocity
 from motiontree.motion.quat import quat_about_axis, quat_mul, quat_yaw
 from motiontree.motion.skeleton import Motion
@@ -218,15 +218,3 @@ def baked_transition(
         f"[{f0}:{f1}]",
     )
 
-
-def ground_pose_at(clip: Clip, frame: int) -> np.ndarray:
-    """Root ground pose ``(3,)`` of ``clip`` at ``frame`` in ``[0, n_frames]`` (clip frame)."""
-    if frame == clip.n_frames:
-        return np.asarray(clip.end_pose, dtype=np.float64).copy()
-    return np.asarray(clip.root_track[frame], dtype=np.float64).copy()
-
-
-def world_of_segment(clip_origin: np.ndarray, clip: Clip, frame: int) -> np.ndarray:
-    """World ground pose ``(3,)`` of ``clip``'s frame ``frame`` with the clip placed at
-    ``clip_origin (3,)``."""
-    return pose_compose(np.asarray(clip_origin, dtype=np.float64), ground_pose_at(clip, frame))

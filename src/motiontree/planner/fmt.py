@@ -153,6 +153,10 @@ class Planner:
             )
         self._succ_offset = np.ascontiguousarray(graph.succ_offset, dtype=np.int64)
         self._succ = np.ascontiguousarray(graph.succ, dtype=np.int64)
+        # The most children a node can have: the size of the selection buffers.
+        self._max_children = min(
+            self.config.max_nodes, max(1, int(np.diff(self._succ_offset).max(initial=1)))
+        )
         self._end_pose = np.ascontiguousarray(cs.end_pose, dtype=np.float64)
         self._clip_dur = cs.n_frames.astype(np.float64) / cs.fps
         self._clip_args = clipset_kernel_args(cs)
@@ -409,8 +413,7 @@ class Planner:
 
         Timed strategies score a child by the best open leaf below it, and a child whose open
         leaves do not reach ``safe_s`` ahead (or as far as any child's do) scores ``-inf``."""
-        cap = self.config.max_nodes
-        n_out = min(cap, max(1, int(np.diff(self._succ_offset).max(initial=1))))
+        n_out = self._max_children
         out_child = np.empty(n_out, dtype=np.int64)
         out_score = np.empty(n_out, dtype=np.float64)
         if not self.strategy.timed:
