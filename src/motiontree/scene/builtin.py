@@ -1,11 +1,11 @@
-"""The built-in scenes: ``maze``, ``obstacles``, ``open`` and ``doors``, as ASCII mazes plus
-designer cameras and moving boxes.
+"""The built-in scenes: ``maze``, ``obstacles``, ``open``, ``doors`` and ``corridor``, as ASCII
+mazes plus designer cameras and moving boxes.
 
 Glossary:
 - Each scene is an ASCII maze (see ``formats.parse_ascii_maze``) with a 1 m cell: rows run
   along +Z (down the text), columns along +X; corridors are two cells (2 m) wide so that
-  walking turns fit, and start and goal are 2 x 2 blocks of ``S`` / ``G``, which puts them on
-  their corridor's centre line.
+  walking turns fit (``corridor``'s are three), and start and goal are blocks of ``S`` / ``G``
+  as wide as their corridor, which puts them on its centre line.
 - Designer cameras are given in cells as a region ``(col0, row0, col1, row1)`` and a view
   heading in degrees; they scale with the cell size, are placed by
   ``cameras.camera_for_region`` and tile the floor (neighbours share borders).
@@ -111,6 +111,43 @@ DOORS = """\
 """
 
 
+# A straight corridor 3 m wide and 21 m long, the start at one end facing down it, then a bend
+# toward +X and 10 m more to the goal; 15 m x 27 m. A key changed while walking down the
+# straight asks for a turn toward a wall 1.5 m away, or back the way the avatar came.
+CORRIDOR = """\
+# name: corridor
+# cell: 1.0
+# heading: 0
+###############
+#SSS###########
+#SSS###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...###########
+#...........GG#
+#...........GG#
+#...........GG#
+###############
+"""
+
+
 @dataclass(frozen=True)
 class MovingSpec:
     """A moving box in cells (x, z) and metres (y): ``size``, key ``times`` (s), key ``mins``."""
@@ -163,6 +200,7 @@ _BUILTINS: dict[str, tuple[str, tuple[CameraSpec, ...]]] = {
     "obstacles": (OBSTACLES, _OBSTACLE_CAMERAS),
     "open": (OPEN, ()),
     "doors": (DOORS, ()),
+    "corridor": (CORRIDOR, ()),
 }
 
 _MOVING: dict[str, tuple[MovingSpec, ...]] = {"doors": _DOORS_MOVING}
