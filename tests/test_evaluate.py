@@ -35,9 +35,11 @@ from motiontree.experiments.evaluate import (
 )
 from motiontree.experiments.evaluate.planners import planner_run_kwargs
 from motiontree.experiments.metrics import (
+    clip_slides,
     collision_frames,
     command_adherence,
     crouch_fraction,
+    foot_contacts,
     held_mask,
     problem_metrics,
     response_latencies,
@@ -121,6 +123,74 @@ def test_latency_counts_until_the_heading_is_within_30_degrees():
     first = int(np.ceil((1.0 + 60.0 / 110.0) * 30.0))
     assert lat.median_s == pytest.approx((first - 30) * DT)
     assert lat.answered == 1
+
+
+def test_decision_latency_and_overshoot_of_a_change():
+    """Walking +Z at 1 m/s, a key to +X at 1 s, a turning clip from 1.5 s that turns 90 deg/s:
+    the motion changes 0.5 s after the key, and the root walks on 0.5 m and then along the
+    arc until the heading is within 30 degrees of the key."""
+    n = 120
+    t = np.arange(n) * DT
+    cmd = np.tile([0.0, 1.0], (n, 1))
+    cmd[30:] = [1.0, 0.0]
+    heading = np.radians(np.clip((t - 1.5) * 90.0, 0.0, 90.0))
+    x, z = np.zeros(n), np.zeros(n)
+    for k in range(1, n):
+        x[k] = x[k - 1] + DT * math.sin(heading[k - 1])
+        z[k] = z[k - 1] + DT * math.cos(heading[k - 1])
+    clip = np.where(t >= 1.5, "walk_left_90", "walk")
+    lat = response_latencies(_traj(n, x=x, z=z, heading=heading, cmd=cmd, clip=clip))
+    assert list(lat.change_frames) == [30]
+    assert lat.decision_median_s == pytest.approx(0.5, abs=1e-9)
+    turned = 30 + int(np.flatnonzero(np.abs(heading[30:] - math.pi / 2)
+                                     <= math.radians(30.0))[0])
+    assert lat.overshoot_median_m == pytest.approx(z[turned] - z[30], abs=1e-9)
+    assert 0.5 < lat.overshoot_median_m < 0.5 + 2.0 / 3.0
+
+
+def test_no_motion_change_before_the_next_key_has_no_decision_latency():
+    """A key replaced before the clip changes leaves no decision latency."""
+    n = 60
+    cmd = np.tile([1.0, 0.0], (n, 1))
+    cmd[30:] = [-1.0, 0.0]
+    lat = response_latencies(_traj(n, cmd=cmd))
+    assert lat.changes == 2 and np.isnan(lat.decision_s).all()
+    assert math.isnan(lat.decision_median_s)
+
+
+def test_clip_slides_recompute_each_clip_end_switch_and_skip_early_ones():
+    """A switch at the old clip's end gets graph build's slide of that clip pair, the same for
+    every switch of that pair; a switch after the old clip played less than its length gets
+    none."""
+    cs = GRAPH.clipset
+    n_start = int(cs.n_frames[cs.index("walk_start")])
+    n_walk = int(cs.n_frames[cs.index("walk")])
+    clip = (["walk_start"] * n_start + ["walk"] * n_walk + ["walk_stop"] * 10
+            + ["walk_start"] * 5 + ["walk"] * 3)
+    traj = _traj(len(clip), clip=clip)
+    cache: dict[tuple[str, str], float] = {}
+    got = clip_slides(traj, cs, foot_contacts(cs), cache)
+    assert len(got) == 4
+    assert np.isfinite(got[:2]).all() and 0.0 <= got[0] < 0.05
+    assert set(cache) == {("walk_start", "walk"), ("walk", "walk_stop")}
+    assert np.isnan(got[2:]).all()  # walk_stop and walk_start left after 10 and 5 frames
+
+
+def test_summary_weights_the_slide_by_transitions_and_takes_medians_of_the_rest():
+    rows = [{"planner": "p", "problem": i, "reached": True, "sim_s": 10.0, "forced_stops": 0,
+             "adherence_deg": 10.0, "adherence_frames": 5, "command_changes": 1,
+             "changes_answered": 1, "crouch_frac": 0.0, "mean_tree_size": 1.0, "wall_s": 1.0,
+             "time_ratio": 1.0, "hold_frames": 0, "collision_frames": 0,
+             "out_of_bounds_frames": 0, "latency_median_s": 0.5, "stalled_s": 0.0,
+             "decision_median_s": d, "overshoot_median_m": o, "slide_cm": sl,
+             "slide_max_cm": mx, "slide_transitions": k}
+            for i, (d, o, sl, mx, k) in enumerate([(0.2, 1.0, 1.0, 2.0, 3), (0.4, 2.0, 3.0, 5.0, 1),
+                                                  (math.nan, 3.0, math.nan, math.nan, 0)])]
+    s = summarise(rows)[0]
+    assert s["decision_median_s"] == pytest.approx(0.3)
+    assert s["overshoot_median_m"] == pytest.approx(2.0)
+    assert s["slide_cm"] == pytest.approx((3 * 1.0 + 1 * 3.0) / 4)
+    assert s["slide_max_cm"] == 5.0 and s["slide_transitions"] == 4
 
 
 def test_a_change_superseded_before_the_answer_has_no_latency():

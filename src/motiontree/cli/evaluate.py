@@ -34,7 +34,7 @@ def _summary_table(summary: list[dict[str, Any]], info: dict[str, Any]) -> Table
               collapse_padding=True)
     t.add_column("planner", no_wrap=True, min_width=7)
     for col in ("goal", "t/opt", "t/opt\ncommon", "stops\n/min", "adh\ndeg", "lat\ns",
-                "crouch", "coll", "tree"):
+                "dec\ns", "slide\ncm", "crouch", "coll", "tree"):
         t.add_column(col, justify="right", no_wrap=True)
     for s in summary:
         t.add_row(
@@ -45,6 +45,8 @@ def _summary_table(summary: list[dict[str, Any]], info: dict[str, Any]) -> Table
             _num(s["stops_per_min"], ".2f"),
             _num(s["adherence_deg"], ".1f"),
             _num(s["latency_median_s"], ".2f"),
+            _num(s["decision_median_s"], ".2f"),
+            _num(s["slide_cm"], ".1f"),
             f"{100 * s['crouch_frac']:.0f}%",
             str(s["collision_frames"] + s["out_of_bounds_frames"]),
             _num(s["mean_tree_size"], ".0f"),
@@ -146,7 +148,8 @@ def evaluate_cmd(
                   f"{info['longest_optimal_time_s']:.0f} s at that speed")
     console.print("t/opt: median time over optimal time of the reached problems (common: of "
                   "the problems every planner reached); adh: command adherence; lat: response "
-                  "latency; coll: collision frames")
+                  "(turn) latency; dec: decision latency; slide: foot slide per transition; "
+                  "coll: collision frames")
     if not info["deterministic"]:
         console.print("note: a time budget depends on this machine's speed and load; use "
                       "--budget-tests for results that repeat exactly.")

@@ -37,6 +37,29 @@ Glossary:
   ``stall_radius_m`` of where it was ``stall_window_s`` earlier, a key held all that time: the
   avatar is stuck (circling, dithering at a corner, cycling clips in place), which no forced
   stop counts. ``stalled_s`` is how long, in seconds.
+- Decision latency of a change at ``k``: ``t[j] - t[k]`` for the first frame ``j > k`` whose
+  motion is not the one playing at ``k`` (its clip's base name differs: a segment ``walk@12``
+  or a transition segment ``walk@6<idle@3`` counts as ``walk``), the command unchanged from
+  ``k`` to ``j`` as for the response latency. Motion matching's jumps inside one clip do not
+  show in a trajectory's clip column, so its figure is an upper bound.
+- Overshoot of a change at ``k``: how far the root goes on along its heading at ``k`` before
+  the heading comes within ``response_rad`` of the command (metres, >= 0), answered changes only.
+- Lateral offset of a change at ``k``: the largest distance of the root from the line through
+  its position at ``k`` along the command's direction (the desired path), up to the frame
+  given (metres); after a 90 degree change, how far sideways the avatar goes past the new line.
+- Transition: a frame ``k >= 1`` whose clip starts a new motion: its base name differs from
+  frame ``k - 1``'s, or it is a transition segment (``<`` in its name). Continuation segments
+  of one clip are not transitions. Where the clip clock of each frame is known (the
+  responsiveness experiment keeps it), a jump inside one clip is one too.
+- Foot slide of a transition at ``k``: ``graph build``'s measure (``graph.build.footslide``,
+  feet and contact heights found the same way over the graph's clips): the horizontal travel of
+  the foot that slides most, between consecutive planted frames, over frames ``k - 1`` to
+  ``k + slide_frames`` as shown (joint positions of the run), or recomputed from the clip frames
+  as the player draws a clip change (``graph.build.blending``: the old clip's last frame, the
+  new clip's first ``slide_frames + 1`` with the boundary offset fading out). The recomputation
+  holds for a switch at the old clip's end into the new clip's frame 0, what every clip-level
+  planner does; a switch after the old clip played less than its length (motion matching's
+  jumps, interrupts) is not measured that way.
 - Crouch use: the fraction of frames playing a clip tagged ``crouch``.
 - Time ratio: time to the goal over the optimal time, the ``.scen`` optimal path length in
   metres divided by the walking speed (``walk_speed``).
@@ -47,9 +70,13 @@ from __future__ import annotations
 import math
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from motiontree.graph.build.takes import BuildTake
+    from motiontree.motion.clip import ClipSet
 
 
 @dataclass(frozen=True)
@@ -63,6 +90,9 @@ class MetricsConfig:
     min_command: float = 1e-6  # shorter world commands are no command
     stall_window_s: float = 5.0  # a held key that moves the root less than
     stall_radius_m: float = 1.0  # this far in that long is a stall
+    # Frames after a switch the foot slide is measured over: the playback's blend length
+    # (ControlConfig.blend_frames), as graph build measures its transitions.
+    slide_frames: int = 6
 
 
 METRICS_DEFAULTS = MetricsConfig()
@@ -141,10 +171,13 @@ def command_adherence(trajectory: dict[str, np.ndarray], held: np.ndarray | None
 
 @dataclass(frozen=True)
 class Latencies:
-    """Response latencies of a run (see the glossary)."""
+    """Response latencies of a run and what goes with them (see the glossary)."""
 
     change_frames: np.ndarray  # (M,) int64 frames where the command changed
-    latency_s: np.ndarray  # (M,) float64 seconds, nan where unanswered
+    latency_s: np.ndarray  # (M,) float64 seconds, nan where unanswered (turn latency)
+    # (M,) float64 seconds until the played motion changed, nan where it did not in time.
+    decision_s: np.ndarray | None = None
+    overshoot_m: np.ndarray | None = None  # (M,) float64 metres, nan where unanswered
 
     @property
     def changes(self) -> int:
@@ -156,13 +189,69 @@ class Latencies:
 
     @property
     def median_s(self) -> float:
-        ok = self.latency_s[np.isfinite(self.latency_s)]
-        return float(np.median(ok)) if len(ok) else math.nan
+        return _finite_median(self.latency_s)
+
+    @property
+    def decision_median_s(self) -> float:
+        return _finite_median(self.decision_s)
+
+    @property
+    def overshoot_median_m(self) -> float:
+        return _finite_median(self.overshoot_m)
+
+
+def _finite_median(v: np.ndarray | None) -> float:
+    if v is None:
+        return math.nan
+    ok = v[np.isfinite(v)]
+    return float(np.median(ok)) if len(ok) else math.nan
+
+
+def base_motion(name: str) -> str:
+    """The clip a (segment) clip name plays: ``walk@12`` and ``walk@6<idle@3`` are ``walk``."""
+    return name.split("<", 1)[0].split("@", 1)[0]
+
+
+def decision_frame(clips: Sequence[str] | np.ndarray, k: int, end: int) -> int | None:
+    """The first frame in ``(k, end)`` whose motion (``base_motion``) differs from frame
+    ``k``'s, or None. ``clips``: the clip name of every frame."""
+    here = base_motion(str(clips[k]))
+    return next((j for j in range(k + 1, min(end, len(clips)))
+                 if base_motion(str(clips[j])) != here), None)
+
+
+def _ground(trajectory: dict[str, np.ndarray], k: int, stop: int) -> np.ndarray:
+    """Root ground positions ``(n, 2)`` (x, z) of frames ``k`` to ``stop - 1``, relative to
+    frame ``k``'s."""
+    xz = np.stack((np.asarray(trajectory["root_x"][k:stop], dtype=np.float64),
+                   np.asarray(trajectory["root_z"][k:stop], dtype=np.float64)), axis=1)
+    return xz - xz[0]
+
+
+def overshoot_along(trajectory: dict[str, np.ndarray], k: int, stop: int) -> float:
+    """How far (metres, >= 0) the root goes along its heading at frame ``k`` over frames ``k`` to
+    ``stop - 1``."""
+    h = float(trajectory["heading"][k])
+    along = _ground(trajectory, k, max(stop, k + 1)) @ np.array([math.sin(h), math.cos(h)])
+    return float(max(0.0, along.max()))
+
+
+def lateral_offset(trajectory: dict[str, np.ndarray], k: int, stop: int,
+                   direction: Sequence[float]) -> float:
+    """The largest distance (metres) of the root from the line through its frame-``k`` position
+    along world ``direction (2,)`` (x, z), over frames ``k`` to ``stop - 1``; 0 for no direction."""
+    d = np.asarray(direction, dtype=np.float64).reshape(2)
+    n = math.hypot(d[0], d[1])
+    if n == 0.0:
+        return 0.0
+    rel = _ground(trajectory, k, max(stop, k + 1))
+    return float(np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]).max() / n)
 
 
 def response_latencies(trajectory: dict[str, np.ndarray], held: np.ndarray | None = None,
                        config: MetricsConfig = METRICS_DEFAULTS) -> Latencies:
-    """Every command change of a run and its response latency (see the glossary)."""
+    """Every command change of a run, its response (turn) and decision latencies and its
+    overshoot (see the glossary)."""
     t = np.asarray(trajectory["t"], dtype=np.float64)
     heading = np.asarray(trajectory["heading"], dtype=np.float64)
     cmd = np.stack((trajectory["command_x"], trajectory["command_z"]), axis=1).astype(float)
@@ -170,7 +259,7 @@ def response_latencies(trajectory: dict[str, np.ndarray], held: np.ndarray | Non
         held = held_mask(trajectory, None, config)
     n = len(t)
     if n == 0:
-        return Latencies(np.zeros(0, dtype=np.int64), np.zeros(0))
+        return Latencies(np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
     same_as_prev = np.zeros(n, dtype=bool)
     if n > 1:
         both = held[1:] & held[:-1]
@@ -180,6 +269,9 @@ def response_latencies(trajectory: dict[str, np.ndarray], held: np.ndarray | Non
     off = np.abs(_wrap(heading - cmd_heading)) > config.response_rad
     changes = np.flatnonzero(held & ~same_as_prev & off)
     lat = np.full(len(changes), math.nan)
+    dec = np.full(len(changes), math.nan)
+    over = np.full(len(changes), math.nan)
+    clips = trajectory["clip"]
     for i, k in enumerate(changes.tolist()):
         # The command lasts while each next frame holds the same command.
         end = k + 1
@@ -189,7 +281,117 @@ def response_latencies(trajectory: dict[str, np.ndarray], held: np.ndarray | Non
         hit = np.flatnonzero(err <= config.response_rad)
         if len(hit):
             lat[i] = t[k + int(hit[0])] - t[k]
-    return Latencies(changes.astype(np.int64), lat)
+            over[i] = overshoot_along(trajectory, k, k + int(hit[0]) + 1)
+        j = decision_frame(clips, k, end)
+        if j is not None:
+            dec[i] = t[j] - t[k]
+    return Latencies(changes.astype(np.int64), lat, dec, over)
+
+
+# --- Foot slide per transition ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FootContacts:
+    """The joints foot slide watches and the heights below which each counts as planted."""
+
+    feet: np.ndarray  # (k,) int64 joint indices
+    contact_y: np.ndarray  # (k,) float64 metres
+
+
+@dataclass(frozen=True)
+class _Frames:
+    """Joint positions standing in for a take where ``graph.build.footslide`` reads one."""
+
+    positions: np.ndarray  # (F, J, 3) float64, metres
+    first: int = 0
+
+
+def foot_contacts(clipset: ClipSet) -> FootContacts:
+    """Feet and contact heights over every frame of the clip set's clips, found as ``graph
+    build`` finds them over its takes (``foot_joints``, ``contact_heights``)."""
+    from motiontree.graph.build.footslide import contact_heights, foot_joints
+
+    takes = cast("list[BuildTake]", [_Frames(np.asarray(c.positions, dtype=np.float64))
+                                     for c in clipset.clips])
+    feet = foot_joints(takes)
+    return FootContacts(feet, np.asarray(contact_heights(takes, feet), dtype=np.float64))
+
+
+def transition_frames(clips: Sequence[str] | np.ndarray, clip_time: np.ndarray | None = None,
+                      hold: np.ndarray | None = None, n_frames: dict[str, int] | None = None,
+                      advance: float = 1.0) -> np.ndarray:
+    """Frames ``(M,)`` int64 where a transition shows (see the glossary).
+
+    With ``clip_time (N,)`` (each frame's clip time in clip frames, ``FrameState.clip_time``),
+    ``hold (N,)`` bool and ``n_frames`` (frames per clip name) a jump inside one clip counts too:
+    a frame of the same clip whose clock did not move on by ``advance`` clip frames (nor wrap
+    round from the clip's end to its start), outside holds.
+    """
+    names = [str(c) for c in clips]
+    out = []
+    for k in range(1, len(names)):
+        if names[k] != names[k - 1]:
+            if base_motion(names[k]) != base_motion(names[k - 1]) or "<" in names[k]:
+                out.append(k)
+            continue
+        if clip_time is None or (hold is not None and (hold[k] or hold[k - 1])):
+            continue
+        expected = float(clip_time[k - 1]) + advance
+        if abs(float(clip_time[k]) - expected) <= 0.5:
+            continue
+        size = (n_frames or {}).get(names[k])
+        if size is not None and abs(float(clip_time[k]) - (expected - size)) <= 0.5:
+            continue
+        out.append(k)
+    return np.array(out, dtype=np.int64)
+
+
+def shown_slides(joints: np.ndarray, frames: np.ndarray, contacts: FootContacts,
+                 config: MetricsConfig = METRICS_DEFAULTS) -> np.ndarray:
+    """Foot slide ``(M,)`` metres of the transitions at ``frames (M,)`` from the joint positions
+    shown, ``joints (N, J, 3)`` float64 world metres, one row per trajectory frame."""
+    from motiontree.graph.build.footslide import foot_slide
+
+    out = np.empty(len(frames))
+    for i, k in enumerate(np.asarray(frames, dtype=np.int64).tolist()):
+        p = joints[max(k - 1, 0): k + config.slide_frames + 1]
+        out[i] = foot_slide(p, contacts.feet, contacts.contact_y)
+    return out
+
+
+def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: FootContacts,
+                cache: dict[tuple[str, str], float] | None = None,
+                config: MetricsConfig = METRICS_DEFAULTS) -> np.ndarray:
+    """Foot slide ``(M,)`` metres of every transition of ``transition_frames``, recomputed from
+    the clip frames (see the glossary); nan for a switch after the old clip played less than
+    its length. ``cache`` keeps the slide of each (old, new) clip pair between calls."""
+    from motiontree.graph.build.blending import blend_positions
+    from motiontree.graph.build.footslide import foot_slide
+
+    clips = [str(c) for c in trajectory["clip"]]
+    frames = transition_frames(clips)
+    index = {n: i for i, n in enumerate(clipset.names)}
+    played = clipset.fps * frame_dt(trajectory)  # clip frames per trajectory frame
+    cache = {} if cache is None else cache
+    out = np.full(len(frames), math.nan)
+    for i, k in enumerate(frames.tolist()):
+        a, b = clips[k - 1], clips[k]
+        ia, ib = index.get(a), index.get(b)
+        if ia is None or ib is None:
+            continue
+        start = k - 1
+        while start > 0 and clips[start - 1] == a:
+            start -= 1
+        # Shown for less than its length (a clip frame of slack for the carried remainder):
+        # left early or entered late, which the clip frames alone cannot redraw.
+        if (k - start) * played < int(clipset.n_frames[ia]) - 1.5:
+            continue
+        if (a, b) not in cache:
+            p = blend_positions(clipset.clips[ia], clipset.clips[ib], config.slide_frames)
+            cache[(a, b)] = foot_slide(p, contacts.feet, contacts.contact_y)
+        out[i] = cache[(a, b)]
+    return out
 
 
 def collision_frames(trajectory: dict[str, np.ndarray], boxes: np.ndarray,
@@ -289,10 +491,15 @@ def problem_metrics(
     walk_speed_mps: float,
     crouch_clips: Collection[str],
     config: MetricsConfig = METRICS_DEFAULTS,
+    clipset: ClipSet | None = None,
+    contacts: FootContacts | None = None,
+    slide_cache: dict[tuple[str, str], float] | None = None,
 ) -> dict[str, Any]:
     """Every metric of one run as a flat dict (keys as the columns of ``results.csv``).
 
     ``goal``: ``(x, z, radius)``; ``optimal_m``: the optimal path length in metres.
+    ``clipset`` (with its ``contacts``, found when not given, and a ``slide_cache`` kept
+    between runs): the run's clips, for the foot slide per transition (nan without).
     """
     n = len(trajectory["t"])
     sim_s = float(trajectory["t"][-1]) if n else 0.0
@@ -304,6 +511,11 @@ def problem_metrics(
     hit, out = collision_frames(trajectory, boxes, bounds)
     adherence, adherence_n = command_adherence(trajectory, held, config)
     lat = response_latencies(trajectory, held, config)
+    slides = np.zeros(0)
+    if clipset is not None:
+        feet = contacts if contacts is not None else foot_contacts(clipset)
+        slides = clip_slides(trajectory, clipset, feet, slide_cache, config)
+        slides = 100.0 * slides[np.isfinite(slides)]
     return {
         "reached": reached_t is not None,
         "time_to_goal_s": reached_t if reached_t is not None else math.nan,
@@ -318,6 +530,11 @@ def problem_metrics(
         "adherence_deg": adherence,
         "adherence_frames": adherence_n,
         "latency_median_s": lat.median_s,
+        "decision_median_s": lat.decision_median_s,
+        "overshoot_median_m": lat.overshoot_median_m,
+        "slide_cm": float(slides.mean()) if len(slides) else math.nan,
+        "slide_max_cm": float(slides.max()) if len(slides) else math.nan,
+        "slide_transitions": int(len(slides)),
         "command_changes": lat.changes,
         "changes_answered": lat.answered,
         "crouch_frac": crouch_fraction(trajectory, crouch_clips),

@@ -21,14 +21,16 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "time_to_goal_s", "time_ratio", "sim_s", "forced_stops", "stops_per_min", "hold_frames",
     "collision_frames", "out_of_bounds_frames", "adherence_deg", "adherence_frames",
     "latency_median_s", "command_changes", "changes_answered", "crouch_frac", "stalled_s",
+    "decision_median_s", "overshoot_median_m", "slide_cm", "slide_max_cm", "slide_transitions",
     "path_length_m", "mean_tree_size", "tests_total", "wall_s", "error",
 )
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "planner", "problems", "reached", "success_rate", "median_time_ratio",
     "median_time_ratio_common", "common_problems", "stops_per_min", "forced_stops",
     "hold_frames", "collision_frames", "out_of_bounds_frames", "adherence_deg",
-    "latency_median_s", "changes_answered_frac", "crouch_frac", "stalled_s", "mean_tree_size",
-    "wall_s",
+    "latency_median_s", "changes_answered_frac", "crouch_frac", "stalled_s",
+    "decision_median_s", "overshoot_median_m", "slide_cm", "slide_max_cm", "slide_transitions",
+    "mean_tree_size", "wall_s",
 )
 OUTPUT_FILES = ("results.csv", "summary.csv", "evaluation.json", "success.png",
                 "time_ratio.png")

@@ -20,6 +20,7 @@ from motiontree.experiments.evaluate.problems import problem_scene
 from motiontree.experiments.metrics import (
     MetricsConfig,
     crouch_clip_names,
+    foot_contacts,
     problem_metrics,
     walk_speed,
 )
@@ -72,6 +73,8 @@ def _context(setup: Setup) -> dict[str, Any]:
             walk_speed=speed,
             walk_clip=walk_clip,
             crouch=crouch_clip_names(graph.clipset),
+            feet=foot_contacts(graph.clipset),
+            slides={},  # foot slide per (old, new) clip pair, filled as runs meet them
         )
     return _CONTEXT
 
@@ -137,7 +140,8 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
     m = problem_metrics(
         result.trajectory, result.commands, goal=scene.goal, boxes=scene.boxes,
         bounds=scene.bounds, optimal_m=optimal_m, walk_speed_mps=ctx["walk_speed"],
-        crouch_clips=ctx["crouch"], config=setup.metrics,
+        crouch_clips=ctx["crouch"], config=setup.metrics, clipset=ctx["graph"].clipset,
+        contacts=ctx["feet"], slide_cache=ctx["slides"],
     )
     s = result.summary
     row.update(m)

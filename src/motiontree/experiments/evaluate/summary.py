@@ -26,6 +26,12 @@ def _finite(rows: Sequence[dict[str, Any]], col: str) -> list[float]:
     return [v for v in (_f(r[col]) for r in rows) if math.isfinite(v)]
 
 
+def _finite_get(rows: Sequence[dict[str, Any]], col: str) -> list[float]:
+    """The finite values of column ``col``, rows without it skipped (results written before
+    the column existed)."""
+    return [v for v in (_f(r.get(col)) for r in rows) if math.isfinite(v)]
+
+
 def _median(v: Sequence[float]) -> float:
     return float(np.median(v)) if len(v) else math.nan
 
@@ -37,8 +43,10 @@ def summarise(rows: Sequence[dict[str, Any]],
 
     Success rate: reached / problems. Median time ratio over the reached problems, and over the
     problems every planner reached (``_common``). Stops per minute: all forced stops over all
-    simulated minutes. Adherence: mean over all counted frames. Latency: median of the
-    per-problem medians. Crouch use: weighted by simulated time.
+    simulated minutes. Adherence: mean over all counted frames. Latency (turn and decision)
+    and overshoot: medians of the per-problem medians. Foot slide: mean over every measured
+    transition (the per-problem means weighted by their counts), and the largest. Crouch use:
+    weighted by simulated time.
     """
     names = list(planners) if planners else list(dict.fromkeys(r["planner"] for r in rows))
     reached_by: dict[str, set[Any]] = {n: set() for n in names}
@@ -62,6 +70,10 @@ def summarise(rows: Sequence[dict[str, Any]],
         crouch = [(c, t) for c, t in crouch if math.isfinite(c) and math.isfinite(t)]
         crouch_t = sum(t for _, t in crouch)
         tree = _finite(mine, "mean_tree_size")
+        slid = [(_f(r.get("slide_cm")), _f(r.get("slide_transitions"))) for r in mine]
+        slid = [(v, k) for v, k in slid if math.isfinite(v) and math.isfinite(k) and k > 0]
+        slide_n = sum(k for _, k in slid)
+        slide_max = [v for v in (_f(r.get("slide_max_cm")) for r in mine) if math.isfinite(v)]
         out.append({
             "planner": n,
             "problems": len(mine),
@@ -82,6 +94,11 @@ def summarise(rows: Sequence[dict[str, Any]],
             "changes_answered_frac": answered / changes if changes else math.nan,
             "crouch_frac": sum(c * t for c, t in crouch) / crouch_t if crouch_t > 0 else 0.0,
             "stalled_s": sum(_finite(mine, "stalled_s")),
+            "decision_median_s": _median(_finite_get(mine, "decision_median_s")),
+            "overshoot_median_m": _median(_finite_get(mine, "overshoot_median_m")),
+            "slide_cm": sum(v * k for v, k in slid) / slide_n if slide_n else math.nan,
+            "slide_max_cm": max(slide_max) if slide_max else math.nan,
+            "slide_transitions": int(slide_n),
             "mean_tree_size": float(np.mean(tree)) if tree else math.nan,
             "wall_s": sum(_finite(mine, "wall_s")),
         })
