@@ -359,51 +359,65 @@ def run_all(
 
 @experiment_app.command("responsiveness")
 def responsiveness(
-    scene: str = typer.Option(RESPONSIVENESS_DEFAULTS.scene, "--scene",
-                              help="Scene of the trials."),
+    scenes: list[str] = typer.Option(list(RESPONSIVENESS_DEFAULTS.scenes), "--scene",
+                                     help="Scene of the trials (repeat for several)."),
     trials: int = typer.Option(RESPONSIVENESS_DEFAULTS.trials, "--trials",
-                               help="Trials per kind of change (walk90, walk180, stand90)."),
+                               help="Trials per kind of change (walk90, walk180, stand90, "
+                               "sweep)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the change moments and sides."),
-    out: Path = typer.Option(..., "--out", help="Folder for responsiveness.csv, summary.csv "
-                             "and config.json."),
+    out: Path = typer.Option(..., "--out", help="Folder for responsiveness.csv, summary.csv, "
+                             "paths.csv, config.json and a paths_SCENE.png per scene."),
     force: bool = _FORCE,
 ) -> None:
-    """How fast each controller answers a key: decision and turn latency, overshoot."""
+    """How fast each controller answers a key or a turning stick: decision and turn latency,
+    overshoot, lateral overshoot, sweep error and lag, foot slide per transition."""
+    require_extra("experiment responsiveness", "plots")
     from motiontree.experiments.common import check_outputs, write_config
     from motiontree.experiments.responsiveness import (
         CONTROLLERS,
+        PATH_COLUMNS,
+        SUMMARY_COLUMNS,
+        plot_paths,
         run_responsiveness,
         summarise,
         write_rows,
     )
+    from motiontree.scene import load_scene
 
     if trials < 1:
         raise InputError(f"--trials must be at least 1, got {trials}")
     if seed < 0:
         raise InputError(f"--seed must be >= 0, got {seed}")
-    names = ("responsiveness.csv", "summary.csv", "config.json")
+    scenes = list(dict.fromkeys(scenes))
+    if not scenes:
+        raise InputError("give at least one --scene")
+    for sc in scenes:
+        load_scene(sc)  # a bad scene is an error before any trial runs
+    names = ["responsiveness.csv", "summary.csv", "paths.csv", "config.json"]
     folder = check_outputs(out, names, force)
-    cfg = replace(RESPONSIVENESS_DEFAULTS, scene=scene, trials=trials)
+    cfg = replace(RESPONSIVENESS_DEFAULTS, scenes=tuple(scenes), trials=trials)
     with _Bars() as bars:
         bars.on_run(0, 1, "trials")
-        rows = run_responsiveness(cfg, seed=seed, progress=bars.progress)
+        rows, paths = run_responsiveness(cfg, CONTROLLERS, seed=seed, progress=bars.progress)
     write_rows(rows, folder / "responsiveness.csv")
     summary = summarise(rows)
-    cols = ("controller", "kind", "trials", "decision_s", "turn_s", "overshoot_m",
-            "unanswered", "collisions")
-    with open(folder / "summary.csv", "w", encoding="utf-8") as f:
-        f.write(",".join(cols) + "\n")
-        for r in summary:
-            f.write(",".join("" if r[c] is None else str(r[c]) for c in cols) + "\n")
+    write_rows(summary, folder / "summary.csv", SUMMARY_COLUMNS)
+    write_rows(paths, folder / "paths.csv", PATH_COLUMNS)
     write_config(folder / "config.json", {"experiment": "responsiveness", "seed": seed,
                                           "config": asdict(cfg),
                                           "controllers": [list(c) for c in CONTROLLERS]})
-    t = Table(title=f"responsiveness on {scene}, {trials} trials per change")
-    for i, c in enumerate(cols):
-        t.add_column(c.replace("_", " "), justify="left" if i < 2 else "right")
-    for r in summary:
-        t.add_row(*("-" if r[c] is None else (f"{r[c]:.2f}" if isinstance(r[c], float)
-                                              else str(r[c])) for c in cols))
-    Console().print(t)
-    Console().print(f"written: {', '.join(str(folder / n) for n in names)}")
-
+    figures = plot_paths(folder / "paths.csv", folder)
+    cols = ("controller", "kind", "trials", "decision_s", "turn_s", "overshoot_m", "lateral_m",
+            "sweep_mean_deg", "sweep_lag_s", "slide_cm", "unanswered", "collisions")
+    for sc in scenes:
+        t = Table(title=f"responsiveness on {sc}, {trials} trials per change (medians)")
+        for i, c in enumerate(cols):
+            t.add_column(c.replace("_", " "), justify="left" if i < 2 else "right")
+        for r in summary:
+            if r["scene"] != sc:
+                continue
+            t.add_row(*("-" if r[c] is None else (f"{r[c]:.2f}" if isinstance(r[c], float)
+                                                  else str(r[c])) for c in cols))
+        Console().print(t)
+    Console().print(f"written: {', '.join(str(folder / n) for n in names)}, "
+                    f"{', '.join(str(p) for p in figures)}")

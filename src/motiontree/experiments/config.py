@@ -121,11 +121,16 @@ VERSATILE_DEFAULTS = VersatileConfig()
 class ResponsivenessConfig:
     """Defaults of the responsiveness experiment (``experiments.responsiveness``)."""
 
-    scene: str = "builtin:open"
+    scenes: tuple[str, ...] = ("builtin:open", "builtin:corridor")
     trials: int = 6  # per kind of change
     change_after_s: tuple[float, float] = (3.0, 5.0)  # t_change is drawn uniformly in this
     follow_s: float = 4.0  # simulated seconds after the change
     respond_deg: float = 30.0
+    # The stick of a sweep turns this fast for this long after the change, then stays.
+    sweep_rate_deg_s: float = 90.0
+    sweep_s: float = 2.0
+    max_lag_s: float = 1.5  # the sweep's lag is looked for up to this shift
+    path_before_s: float = 1.0  # paths.csv starts this long before the change
     tests_per_frame: int = CONTROL_DEFAULTS.tests_per_frame
     interval_s: float = CONTROL_DEFAULTS.interval_s
 
