@@ -365,32 +365,41 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def plot_paths(paths_csv: str | Path, out_dir: str | Path, prefix: str = "paths") -> list[Path]:
+def plot_paths(paths_csv: str | Path, out_dir: str | Path, prefix: str = "paths",
+               margin_m: float = 0.75) -> list[Path]:
     """One figure per scene of ``paths.csv``: a panel per kind (rows) and controller (columns),
     each trial's root path (solid) and its desired path (dashed), in the frame of the change:
     the root at the change at the origin, the command before it up (standing: the heading),
     turns to the left mirrored so every trial turns right. A dot marks the change, a cross the
-    end."""
+    end; walls are grey."""
     from matplotlib.figure import Figure
 
     from motiontree.experiments.common import read_csv
     from motiontree.experiments.figures import _save
+    from motiontree.scene import load_scene
 
     rows = read_csv(paths_csv)
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     written = []
     for scene in scenes:
+        boxes = load_scene(scene).boxes
         mine = [r for r in rows if r["scene"] == scene]
         names = list(dict.fromkeys(r["controller"] for r in mine))
         kinds = [k for k in KINDS if any(r["kind"] == k for r in mine)]
         fig = Figure(figsize=(2.6 * len(names), 2.6 * len(kinds)))
         axes = fig.subplots(len(kinds), len(names), squeeze=False, sharex=True, sharey=True)
+        seen: list[np.ndarray] = []  # every point drawn, to fix the common view
+        firsts: dict[tuple[int, int], Sequence[dict[str, str]]] = {}
         for ri, kind in enumerate(kinds):
             for ci, name in enumerate(names):
                 ax = axes[ri][ci]
                 sel = [r for r in mine if r["kind"] == kind and r["controller"] == name]
-                for trial in dict.fromkeys(r["trial"] for r in sel):
-                    _draw_trial(ax, [r for r in sel if r["trial"] == trial])
+                trials = [[r for r in sel if r["trial"] == i]
+                          for i in dict.fromkeys(r["trial"] for r in sel)]
+                for one in trials:
+                    seen.extend(_draw_trial(ax, one))
+                if trials:
+                    firsts[(ri, ci)] = trials[0]
                 ax.set_aspect("equal", adjustable="box")
                 ax.grid(True, lw=0.3, alpha=0.5)
                 if ri == 0:
@@ -400,6 +409,14 @@ def plot_paths(paths_csv: str | Path, out_dir: str | Path, prefix: str = "paths"
                 if ri == len(kinds) - 1:
                     ax.set_xlabel("to the turn's side (m)", fontsize=8)
                 ax.tick_params(labelsize=7)
+        if seen:
+            pts = np.concatenate(seen)
+            lo, hi = np.nanmin(pts, axis=0) - margin_m, np.nanmax(pts, axis=0) + margin_m
+            axes[0][0].set_xlim(lo[0], hi[0])
+            axes[0][0].set_ylim(lo[1], hi[1])
+        for (ri, ci), first_trial in firsts.items():
+            if len(boxes):
+                _draw_walls(axes[ri][ci], first_trial, boxes)
         fig.suptitle(f"responsiveness on {scene}: root paths (solid) against the desired paths "
                      "(dashed) from the change (dot)", fontsize=9)
         fig.tight_layout()
@@ -408,32 +425,62 @@ def plot_paths(paths_csv: str | Path, out_dir: str | Path, prefix: str = "paths"
     return written
 
 
-def _draw_trial(ax: Any, rows: Sequence[dict[str, str]]) -> None:
-    """One trial's path and desired path, in the frame of its change (see ``plot_paths``)."""
+def _change_frame(rows: Sequence[dict[str, str]]) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The map from world ``(n, 2)`` (x, z) to a trial's frame of the change (see
+    ``plot_paths``), or None when the trial ends before its change."""
     t = np.array([float(r["t_rel_s"]) for r in rows])
-    xz = np.array([(float(r["x"]), float(r["z"])) for r in rows])
     k0 = int(np.searchsorted(t, -1e-9))
     if k0 >= len(t):
-        return
+        return None
     # "Ahead" is the command held before the change (the heading when there was none).
     before = rows[k0 - 1] if k0 > 0 else rows[k0]
     cx, cz = float(before["command_x"]), float(before["command_z"])
     h = math.atan2(cx, cz) if math.hypot(cx, cz) > 0 else float(rows[k0]["heading"])
     side = float(rows[k0]["side"])
+    origin = np.array([float(rows[k0]["x"]), float(rows[k0]["z"])])
     fwd = np.array([math.sin(h), math.cos(h)])
     # A right turn (side +1, camera space) turns the heading negative: toward -X of the body.
     right = np.array([-math.cos(h), math.sin(h)])
 
     def local(p: np.ndarray) -> np.ndarray:
-        rel = p - xz[k0]
+        rel = np.asarray(p, dtype=np.float64).reshape(-1, 2) - origin
         return np.stack((side * (rel @ right), rel @ fwd), axis=1)
 
+    return local
+
+
+def _draw_walls(ax: Any, rows: Sequence[dict[str, str]], boxes: np.ndarray) -> None:
+    """The footprints of the scene's boxes in the frame of the change of trial ``rows``,
+    without widening the panel's view (a straight corridor's walls are the same lines in
+    every trial's frame)."""
+    from matplotlib.patches import Polygon
+
+    local = _change_frame(rows)
+    if local is None:
+        return
+    ax.set_autoscale_on(False)
+    for b in np.asarray(boxes, dtype=np.float64).reshape(-1, 6):
+        corners = local(np.array([(b[0], b[2]), (b[3], b[2]), (b[3], b[5]), (b[0], b[5])]))
+        ax.add_patch(Polygon(corners, closed=True, facecolor="#c8c8c8", edgecolor="none",
+                             zorder=0))
+
+
+def _draw_trial(ax: Any, rows: Sequence[dict[str, str]]) -> list[np.ndarray]:
+    """One trial's path and desired path, in the frame of its change (see ``plot_paths``); the
+    points drawn."""
+    local = _change_frame(rows)
+    if local is None:
+        return []
+    t = np.array([float(r["t_rel_s"]) for r in rows])
+    k0 = int(np.searchsorted(t, -1e-9))
+    xz = np.array([(float(r["x"]), float(r["z"])) for r in rows])
     got = local(xz)
     line = ax.plot(got[:, 0], got[:, 1], lw=0.9)[0]
     want = np.array([(float(r["desired_x"]), float(r["desired_z"])) for r in rows[k0:]
-                     if r["desired_x"] != ""])
-    if len(want):
-        w = local(want)
+                     if r["desired_x"] != ""]).reshape(-1, 2)
+    w = local(want)
+    if len(w):
         ax.plot(w[:, 0], w[:, 1], ls="--", lw=0.7, color=line.get_color(), alpha=0.8)
     ax.plot([0.0], [0.0], "o", ms=2.5, color=line.get_color())
     ax.plot(got[-1:, 0], got[-1:, 1], "x", ms=3.5, color=line.get_color())
+    return [got, w]
