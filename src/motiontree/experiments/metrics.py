@@ -37,11 +37,10 @@ Glossary:
   ``stall_radius_m`` of where it was ``stall_window_s`` earlier, a key held all that time: the
   avatar is stuck (circling, dithering at a corner, cycling clips in place), which no forced
   stop counts. ``stalled_s`` is how long, in seconds.
-- Decision latency of a change at ``k``: ``t[j] - t[k]`` for the first frame ``j > k`` whose
-  motion is not the one playing at ``k`` (its clip's base name differs: a segment ``walk@12``
-  or a transition segment ``walk@6<idle@3`` counts as ``walk``), the command unchanged from
-  ``k`` to ``j`` as for the response latency. Motion matching's jumps inside one clip do not
-  show in a trajectory's clip column, so its figure is an upper bound.
+- Decision latency of a change at ``k``: ``t[j] - t[k]`` for the first transition ``j > k``
+  (below: a new motion shows), the command unchanged from ``k`` to ``j`` as for the response
+  latency. Motion matching's jumps inside one clip do not show in a trajectory's clip column,
+  so its figure is an upper bound.
 - Overshoot of a change at ``k``: how far the root goes on along its heading at ``k`` before
   the heading comes within ``response_rad`` of the command (metres, >= 0), answered changes only.
 - Lateral offset of a change at ``k``: the largest distance of the root from the line through
@@ -212,14 +211,6 @@ def base_motion(name: str) -> str:
     return name.split("<", 1)[0].split("@", 1)[0]
 
 
-def decision_frame(clips: Sequence[str] | np.ndarray, k: int, end: int) -> int | None:
-    """The first frame in ``(k, end)`` whose motion (``base_motion``) differs from frame
-    ``k``'s, or None. ``clips``: the clip name of every frame."""
-    here = base_motion(str(clips[k]))
-    return next((j for j in range(k + 1, min(end, len(clips)))
-                 if base_motion(str(clips[j])) != here), None)
-
-
 def _ground(trajectory: dict[str, np.ndarray], k: int, stop: int) -> np.ndarray:
     """Root ground positions ``(n, 2)`` (x, z) of frames ``k`` to ``stop - 1``, relative to
     frame ``k``'s."""
@@ -271,7 +262,7 @@ def response_latencies(trajectory: dict[str, np.ndarray], held: np.ndarray | Non
     lat = np.full(len(changes), math.nan)
     dec = np.full(len(changes), math.nan)
     over = np.full(len(changes), math.nan)
-    clips = trajectory["clip"]
+    switches = transition_frames(trajectory["clip"])
     for i, k in enumerate(changes.tolist()):
         # The command lasts while each next frame holds the same command.
         end = k + 1
@@ -282,9 +273,9 @@ def response_latencies(trajectory: dict[str, np.ndarray], held: np.ndarray | Non
         if len(hit):
             lat[i] = t[k + int(hit[0])] - t[k]
             over[i] = overshoot_along(trajectory, k, k + int(hit[0]) + 1)
-        j = decision_frame(clips, k, end)
-        if j is not None:
-            dec[i] = t[j] - t[k]
+        j = switches[np.searchsorted(switches, k, side="right"):]
+        if len(j) and j[0] < end:
+            dec[i] = t[j[0]] - t[k]
     return Latencies(changes.astype(np.int64), lat, dec, over)
 
 
