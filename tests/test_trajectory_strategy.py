@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,11 @@ from motiontree.graph.segments import segment_graph
 from motiontree.planner import Planner, PlannerConfig, TestBudget
 from motiontree.planner import kernels as K
 from motiontree.scene import load_scene
-from motiontree.scene.collision import CollisionWorld
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from motiontree.scene.collision import CollisionWorld, feasible_batch_numpy
+from strategies import room_scenes
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +58,9 @@ def test_growth_stops_at_the_horizon_in_seconds(segmented, open_world):
 
 
 def test_exits_grow_only_near_the_root(segmented, open_world):
-    """An exit child hangs only under a node ending within the fine horizon; further out the
+    """Without coarse nodes: an exit child hangs only under a node ending within the fine horizon; further out the
     tree follows continuations and clip ends, and such nodes are marked partial."""
-    p = _planner(segmented, open_world, horizon_s=3.0, fine_s=0.5)
+    p = _planner(segmented, open_world, horizon_s=3.0, fine_s=0.5, coarse=False)
     p.grow(TestBudget(20_000))
     a = p.arrays
     edge_cost = segmented.graph.edge_cost
@@ -76,7 +82,7 @@ def test_exits_grow_only_near_the_root(segmented, open_world):
 def test_a_node_on_the_desired_path_outranks_one_off_it(segmented, open_world):
     """Among the root's children, the log priority is highest for the clip whose end lies
     nearest the desired trajectory (walking on toward the key beats turning away)."""
-    p = _planner(segmented, open_world, horizon_s=2.0)
+    p = _planner(segmented, open_world, horizon_s=2.0, coarse=False)
     p.grow(TestBudget(1))  # expands the root only
     a = p.arrays
     kids = []
@@ -122,3 +128,138 @@ def test_a_timed_strategy_needs_a_positive_horizon(segmented, open_world):
     _, world = open_world
     with pytest.raises(ValueError, match="horizon"):
         Planner(segmented.graph, world, PlannerConfig(horizon_s=0.0), strategy="trajectory")
+
+
+# -- coarse nodes -------------------------------------------------------------------------
+
+
+def _step32(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """Where a clip with end pose ``delta`` played from ``pose`` ends, rounded to float32 as
+    the tree stores poses (the kernels' own arithmetic, restated)."""
+    x, z, h = (float(v) for v in pose)
+    c, s = math.cos(h), math.sin(h)
+    px = x + delta[0] * c + delta[1] * s
+    pz = z - delta[0] * s + delta[1] * c
+    ph = h + delta[2]
+    ph -= 2.0 * math.pi * math.floor((ph + math.pi) / (2.0 * math.pi))
+    return np.array([px, pz, ph], dtype=np.float32).astype(np.float64)
+
+
+def _run(graph, clip: int, coarse: bool) -> list[int]:
+    """The segments a node plays: its clip, and for a coarse node the rest of its motion."""
+    out = [int(clip)]
+    while coarse and graph.continuation[out[-1]] >= 0:
+        out.append(int(graph.continuation[out[-1]]))
+    return out
+
+
+def check_coarse_tree(p: Planner, graph, world: CollisionWorld) -> None:
+    """Every node of a tree with coarse nodes: each segment it stands for is free from the pose
+    the segment before it ends at; its children start where its run ends, are successors of
+    the run's last segment, and add its run's time; a fine node (the root and refined nodes
+    only) is never below a coarse one."""
+    a = p.arrays
+    cs = graph.clipset
+    dur = cs.n_frames / cs.fps
+    nodes = _alive(p)
+    clips, poses = [], []
+    run_end: dict[int, np.ndarray] = {}
+    for k in nodes:
+        coarse = bool(a["flags"][k] & K.COARSE)
+        pose = a["pose"][k].astype(np.float64)
+        run = _run(graph, a["clip"][k], coarse)
+        for c in run:
+            clips.append(c)
+            poses.append(pose)
+            pose = _step32(pose, cs.end_pose[c])
+        run_end[int(k)] = (pose, run[-1], float(dur[run].sum()))
+        np.testing.assert_allclose(a["end"][k], pose[:2], atol=1e-4)
+    free = feasible_batch_numpy(
+        world.boxes, world.bounds, cs, np.array(clips, dtype=np.int64), np.array(poses)
+    )
+    assert free.all(), "every segment a node stands for is collision-free"
+    for k in nodes:
+        par = int(a["parent"][k])
+        if par < 0:
+            assert k == p.root and not a["flags"][k] & K.COARSE
+            continue
+        end_pose, last, run_s = run_end[par]
+        np.testing.assert_array_equal(a["pose"][k].astype(np.float64), end_pose)
+        assert a["clip"][k] in graph.successors(last)
+        assert a["depth"][k] == a["depth"][par] + 1
+        assert a["tend"][k] - a["tend"][par] == pytest.approx(
+            run_end[int(k)][2], abs=1e-3
+        )
+        if not a["flags"][k] & K.COARSE:
+            assert not a["flags"][par] & K.COARSE, "fine nodes only under fine nodes"
+
+
+@settings(max_examples=12, deadline=None)
+@given(scene=room_scenes(), ops=st.lists(st.sampled_from(["grow", "select", "key"]),
+                                          min_size=1, max_size=25),
+       keys=st.lists(st.floats(-math.pi, math.pi), min_size=1, max_size=25))
+def test_coarse_trees_keep_every_promise(segmented, scene, ops, keys):
+    """Grown, re-rooted (and thus refined) and re-keyed at random in random rooms, a tree of
+    coarse nodes keeps every node collision-free segment by segment and its links exact."""
+    g = segmented.graph
+    world = CollisionWorld(scene.boxes, scene.bounds)
+    p = Planner(g, world, PlannerConfig(max_nodes=4000, horizon_s=4.0), strategy="trajectory")
+    start = g.names.index("idle@0")
+    if not p.is_free(start, scene.start):
+        return
+    p.reset(start, scene.start)
+    for i, op in enumerate(ops):
+        if op == "grow":
+            p.grow(TestBudget(300))
+        elif op == "select":
+            sel = p.select_next()
+            assert p.root_clip == sel.clip
+        else:
+            h = keys[i % len(keys)]
+            p.set_command(np.array([math.sin(h), math.cos(h)]))
+        check_coarse_tree(p, g, world)
+
+
+def test_a_coarse_tree_keeps_decision_points_near_the_root(segmented, open_world):
+    """The tree reaches its horizon, and the root's own motion keeps its decision points:
+    after a re-rooting the root is one segment whose children are the rest of its motion and
+    its exits; nothing below a coarse node is fine."""
+    coarse = _planner(segmented, open_world, horizon_s=6.0)
+    coarse.grow(TestBudget(3_000))
+    a = coarse.arrays
+    nodes = _alive(coarse)
+    assert (a["tend"][nodes] - a["tend"][coarse.root]).max() >= 6.0 - 1e-6
+    coarse.select_next()
+    coarse.grow(TestBudget(3_000))
+    a = coarse.arrays
+    g = segmented.graph
+    r = coarse.root
+    assert not a["flags"][r] & K.COARSE
+    kids = []
+    c = a["child"][r]
+    while c >= 0:
+        kids.append(int(a["clip"][c]))
+        c = a["sib"][c]
+    cont = int(g.continuation[a["clip"][r]])
+    if cont >= 0:
+        assert cont in kids
+        exits = g.successors(int(a["clip"][r]))
+        assert set(kids) <= set(int(x) for x in exits)
+
+
+def test_coarse_runs_pass_the_beam_safely():
+    """On the obstacles scene (a beam to crouch under, a block, a table) the autopilot with
+    strategy 5 on decision points reaches the goal with no collision frame, and a rerun with
+    the same test budget is identical."""
+    runs = [
+        run_headless("builtin:obstacles", "builtin:default", "trajectory", autopilot=True,
+                     seconds=90)
+        for _ in range(2)
+    ]
+    s = runs[0].summary
+    assert s["reached_goal"] and s["collisions"] == 0 and s["out_of_bounds"] == 0
+    crouched = [c for c in runs[0].trajectory["clip"] if str(c).startswith("crouch")]
+    assert crouched, "the beam is passed crouching"
+    for col in ("root_x", "root_z", "heading", "tree_size"):
+        np.testing.assert_array_equal(runs[0].trajectory[col], runs[1].trajectory[col])
+

@@ -49,6 +49,7 @@ from motiontree.control.driver import (
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.graph.segments import with_decision_points
 from motiontree.io import check_regular_file, check_target, replacing
 from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
 from motiontree.scene import Scene, load_scene
@@ -161,6 +162,9 @@ def run_headless(
         interval_s=control_config.interval_s, tests=control_config.tests_per_frame
     )
     scene, graph = _load(scene, graph)
+    if planner_factory is None and get_strategy(strategy).timed:
+        # A strategy that decides every few tenths of a second needs the decision points.
+        graph = with_decision_points(graph)
     if isinstance(stats, str | Path):
         stats = ChoiceStats.load(stats)
     world = CollisionWorld(scene.boxes, scene.bounds)

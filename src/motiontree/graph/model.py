@@ -62,6 +62,10 @@ class MotionGraph:
     # How noticeable taking each edge is, metres of pose difference (a segmented graph's exits;
     # None: every edge alike). A planner may weigh it against staying on the motion playing.
     edge_cost: np.ndarray | None = None  # (E,) float64
+    # The clip that plays on along the same motion after each clip (a segmented graph's
+    # continuation edge), -1 where that motion ends; None for a graph of whole clips. A planner
+    # may treat such a run of clips as one motion until the avatar comes near.
+    continuation: np.ndarray | None = None  # (C,) int64
     pred_offset: np.ndarray = field(init=False, repr=False)  # (C + 1,) int64
     pred: np.ndarray = field(init=False, repr=False)  # (E,) int64, sorted per clip
 
@@ -83,6 +87,23 @@ class MotionGraph:
             if cost.shape != succ.shape or not np.all(np.isfinite(cost)) or np.any(cost < 0):
                 raise ValueError(f"edge_cost must be {succ.shape} finite and >= 0")
             object.__setattr__(self, "edge_cost", cost)
+        if self.continuation is not None:
+            cont = np.asarray(self.continuation, dtype=np.int64)
+            if cont.shape != (n,) or np.any(cont < -1) or np.any(cont >= n):
+                raise ValueError(f"continuation must be ({n},) clip indices or -1")
+            for c in np.flatnonzero(cont >= 0):
+                if cont[c] not in succ[off[c]:off[c + 1]]:
+                    raise ValueError(f"continuation of clip {c} is not one of its successors")
+            # Each run c, cont[c], ... must end: no clip is reached twice along one.
+            seen_in = np.full(n, -1, dtype=np.int64)
+            for c in range(n):
+                k = c
+                while k >= 0 and seen_in[k] != c:
+                    seen_in[k] = c
+                    k = int(cont[k])
+                if k >= 0:
+                    raise ValueError(f"the continuation from clip {c} loops")
+            object.__setattr__(self, "continuation", cont)
         object.__setattr__(self, "succ_offset", off)
         object.__setattr__(self, "succ", succ)
         src = np.repeat(np.arange(n, dtype=np.int64), np.diff(off))
@@ -102,6 +123,7 @@ class MotionGraph:
         source: str = "",
         baked: bool = False,
         edge_cost: Sequence[float] | np.ndarray | None = None,
+        continuation: Sequence[int] | np.ndarray | None = None,
     ) -> MotionGraph:
         """A graph from ``(source, target)`` clip index pairs ``(E, 2)``.
 
@@ -140,6 +162,7 @@ class MotionGraph:
             source=source,
             baked=baked,
             edge_cost=cost,
+            continuation=None if continuation is None else np.asarray(continuation, np.int64),
         )
 
     @property
@@ -227,9 +250,13 @@ class MotionGraph:
         )
         blend = None if self.blend_frames is None else self.blend_frames[mask]
         cost = None if self.edge_cost is None else self.edge_cost[mask]
+        cont = None
+        if self.continuation is not None:
+            old = self.continuation[keep]
+            cont = np.where(old >= 0, new_index[np.maximum(old, 0)], -1)
         return MotionGraph.from_edges(
             clipset, new_index[e[mask]], blend, name=self.name, source=self.source,
-            baked=self.baked, edge_cost=cost,
+            baked=self.baked, edge_cost=cost, continuation=cont,
         )
 
     def to_dot(self) -> str:

@@ -26,7 +26,8 @@ Glossary:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -34,7 +35,14 @@ from motiontree.graph.model import MotionGraph, to_local
 from motiontree.motion.clip import BodyMargins, Clip, ClipSet
 from motiontree.motion.segment import baked_transition, segment_clip
 
-__all__ = ["SEGMENT_DEFAULTS", "SegmentConfig", "SegmentedGraph", "cut_points", "segment_graph"]
+__all__ = [
+    "SEGMENT_DEFAULTS",
+    "SegmentConfig",
+    "SegmentedGraph",
+    "cut_points",
+    "segment_graph",
+    "with_decision_points",
+]
 
 
 @dataclass(frozen=True)
@@ -261,6 +269,11 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     arr = np.array(edges, dtype=np.int64)[order]
     kind_arr = np.array(kinds)[order]
     cost_arr = np.array(costs, dtype=np.float64)[order]
+    cont = np.full(len(clips), -1, dtype=np.int64)
+    for i in range(len(clips)):
+        for j, kind, _ in succ_of[i]:
+            if kind == "continue":
+                cont[i] = j
     seg_graph = MotionGraph.from_edges(
         clipset,
         arr,
@@ -268,6 +281,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         source=f"{graph.source or graph.name}",
         baked=True,
         edge_cost=np.where(kind_arr == "exit", cost_arr + config.exit_cost_m, 0.0),
+        continuation=cont,
     )
     edge_info = {
         (int(i), int(j)): (kinds[int(o)], costs[int(o)])
@@ -292,3 +306,24 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         kind=tuple(k for k, _ in info),
         cost=np.array([c for _, c in info], dtype=np.float64),
     )
+
+
+def with_decision_points(graph: MotionGraph) -> MotionGraph:
+    """``graph`` itself when it has decision points already (a ``continuation``), else it cut
+    into segments with the default configuration: the built-in graphs' own ``-segments``
+    forms, a user's graph once per graph object (a few seconds for 40 clips)."""
+    if graph.continuation is not None:
+        return graph
+    src = graph.source
+    if src.startswith("builtin:") and not src.endswith("-segments"):
+        from motiontree.graph.builtin import builtin_graph
+
+        return builtin_graph(src.removeprefix("builtin:") + "-segments")
+    return _segmented(graph)
+
+
+@lru_cache(maxsize=8)
+def _segmented(graph: MotionGraph) -> MotionGraph:
+    seg = segment_graph(graph).graph
+    return replace(seg, source=f"{graph.source or graph.name} in segments")
+

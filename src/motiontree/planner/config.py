@@ -59,7 +59,7 @@ class PlannerConfig:
     chunk_s: float = 5e-5  # wall-clock budgets are checked at least this often
     min_command: float = 1e-6  # a command shorter than this means "stay"
     # Trajectory matching (strategy 5; see the module docstring).
-    horizon_s: float = 5.0  # timed strategies grow no node ending later than this
+    horizon_s: float = 8.0  # timed strategies grow no node ending later than this
     safe_s: float = 1.5  # a choice must be proven free this far ahead, where any choice is
     time_reward_per_s: float = 4.0
     trajectory_sigma_m: float = 0.5
@@ -68,8 +68,14 @@ class PlannerConfig:
     trajectory_decay_s: float = 2.0  # the error T seconds ahead weighs exp(-T / this)
     trajectory_step_s: float = 1.0 / 30.0  # spacing of the desired trajectory's samples
     speed_mps: float | None = None  # goal speed of a held key; None: the fastest clip's
+    trajectory_progress_per_m: float = 20.0  # log priority per metre along the command
     switch_cost_per_m: float = 50.0  # log priority per metre of a graph's edge cost
     # Timed strategies grow a graph's fine edges (a segmented graph's exits) only from nodes
     # ending this close to the root's end; further out a node grows its continuations, and
     # its exits once the avatar has come that close. 0: everywhere.
     fine_s: float = 1.5
+    # On graphs with continuations (segmented graphs), timed strategies grow coarse nodes: a
+    # whole run of segments as one node, split into segments with exits only near the root:
+    # the motion playing is refined this far beyond the root's end, seconds.
+    coarse: bool = True
+    refine_s: float = 0.0

@@ -189,6 +189,7 @@ class Planner:
         self.fpar[K.P_TRAJ_NOMINAL_S] = c.trajectory_nominal_s
         self.fpar[K.P_TIME_REWARD] = c.time_reward_per_s
         self.fpar[K.P_TRAJ_DECAY_S] = c.trajectory_decay_s
+        self.fpar[K.P_TRAJ_PROGRESS] = c.trajectory_progress_per_m
         if self.strategy.timed:
             self.fpar[K.P_FINE_S] = c.fine_s
         # Fine edges: the graph's costed edges (a segmented graph's exits).
@@ -208,6 +209,24 @@ class Planner:
         self._clip_turn = np.ascontiguousarray(cs.end_pose[:, 2], dtype=np.float64)
         # The cost of switching into a clip: the largest edge cost into it (exact for segmented
         # graphs, where every edge into a transition segment is the same exit).
+        # Runs of clips playing one motion (a segmented graph's continuations): coarse nodes.
+        n_clips = cs.n_clips
+        cont = (
+            np.full(n_clips, -1, dtype=np.int64)
+            if graph.continuation is None
+            else np.ascontiguousarray(graph.continuation, dtype=np.int64)
+        )
+        self._coarse = bool(
+            self.strategy.timed and c.coarse and graph.continuation is not None
+        )
+        self._cont = cont
+        self._chain_last, self._chain_dur, self._chain_turn = _runs(
+            cont, self._clip_dur, self._clip_turn
+        )
+        self.meta[K.M_COARSE] = 1 if self._coarse else 0
+        if self._coarse:
+            # Exits grow from every fine node: fine nodes exist only near the root.
+            self.fpar[K.P_FINE_S] = 0.0
         self._clip_cost = np.zeros(cs.n_clips, dtype=np.float64)
         if graph.edge_cost is not None:
             np.maximum.at(self._clip_cost, self._succ, graph.edge_cost * c.switch_cost_per_m)
@@ -229,10 +248,11 @@ class Planner:
         self._tree = K.TreeArrays(meta=self.meta, **self._a)
         self._prio = K.PrioArrays(
             self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
-            self._traj, self._clip_turn, self._clip_cost,
+            self._traj, self._clip_turn, self._clip_cost, self._chain_dur, self._chain_turn,
         )
         self._graph = K.GraphArrays(
-            self._succ_offset, self._succ, self._end_pose, self._succ_fine
+            self._succ_offset, self._succ, self._end_pose, self._succ_fine, self._cont,
+            self._chain_last,
         )
         self._coll = K.CollisionArrays(self._clip_args, self._world_args, self._scratch)
         # Where the refresh of all priorities (types 1, 4) stands: [cursor, nodes visited].
@@ -396,6 +416,8 @@ class Planner:
             clip = int(a["clip"][best])
             pose = a["pose"][best].astype(np.float64)
             K.reroot(best, self._tree, self.fpar)
+            if self._coarse:
+                K.refine_near(self._tree, self._prio, self._graph, self.config.refine_s)
             self._root_moved()
             return Selection(clip, pose, SelectStatus.OK, tests)
         pose = self.root_end_pose
@@ -590,3 +612,39 @@ class Planner:
                 if int(c) not in order:
                     order.append(int(c))
         return np.array(order, dtype=np.int64)
+
+
+def _runs(
+    cont: np.ndarray, clip_dur: np.ndarray, clip_turn: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For every clip, the last clip, duration (s) and heading change (rad) of its run
+    ``c, cont[c], ...`` (``cont`` (C,) int64, -1 where a motion ends; it must not loop)."""
+    n = len(cont)
+    last = np.arange(n, dtype=np.int64)
+    dur = np.asarray(clip_dur, dtype=np.float64).copy()
+    turn = np.asarray(clip_turn, dtype=np.float64).copy()
+    done = cont < 0
+    # Ends first: each clip's run is itself plus its continuation's.
+    order: list[int] = []
+    state = np.zeros(n, dtype=np.int8)
+    for c in range(n):
+        stack = [c]
+        while stack:
+            k = stack[-1]
+            if state[k] == 2:
+                stack.pop()
+            elif done[k] or state[int(cont[k])] == 2:
+                state[k] = 2
+                order.append(k)
+                stack.pop()
+            else:
+                state[k] = 1
+                stack.append(int(cont[k]))
+    for k in order:
+        if cont[k] >= 0:
+            j = int(cont[k])
+            last[k] = last[j]
+            dur[k] = clip_dur[k] + dur[j]
+            turn[k] = clip_turn[k] + turn[j]
+    return last, dur, turn
+

@@ -8,7 +8,7 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   ``depth (N,) int32`` absolute generation (relative depth = ``depth[k] - depth[root]``);
   ``flags (N,) uint8`` ALIVE | EXPANDED | DEFERRED | PARTIAL (expanded without its fine
   edges: a node ending beyond ``P_FINE_S`` gets its continuations only, and the rest once
-  re-rooting brings it within that horizon);
+  re-rooting brings it within that horizon) | COARSE (see below);
   ``pose (N, 3) float32`` world start pose (x, z, heading) of the node's clip;
   ``end (N, 2) float32`` world (x, z) where the clip ends, so the paper's accumulated
   displacement from the root is ``v_k = end[k] - pose[root, :2]``;
@@ -18,6 +18,15 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   products along shared prefixes is the order of these sums; ``tend (N,) float32`` seconds
   from the tree's reset to where the node's clip ends (the root's end is when the next
   decision falls).
+- Coarse nodes (``M_COARSE``, graphs with a ``continuation``, e.g. a segmented graph): a
+  coarse node of clip ``c`` stands for the whole run ``c, cont[c], cont[cont[c]], ...`` to
+  where that motion ends, tested segment by segment in one go (each segment counts as one
+  test), with ``end`` and ``tend`` where the run ends and the successors of its last
+  segment as children. Near the root (``refine``) a coarse node is split into its first
+  segment, now a fine node whose exits are still to grow (PARTIAL), and a coarse node for the
+  rest that takes over its children; every pose is the one the run was tested at, so the
+  split costs no test. Look-ahead thus costs one node per motion, and decision points (exits)
+  exist where the avatar can reach them soon.
 - Heap ``hkey (N,) float32``, ``hnode (N,) int32``: a binary max-heap of leaves to expand.
   Entries are deleted lazily: one is stale when its node is dead, expanded, or its key no
   longer equals the node's key.
@@ -53,6 +62,7 @@ ALIVE = np.uint8(1)
 EXPANDED = np.uint8(2)
 DEFERRED = np.uint8(4)
 PARTIAL = np.uint8(8)
+COARSE = np.uint8(16)
 
 # meta indices
 M_ROOT = 0
@@ -63,7 +73,10 @@ M_HWM = 4  # slots [0, hwm) have been used at least once
 M_DEFER = 5  # entries in defer
 M_STRATEGY = 6  # BASE_* code of the strategy
 M_MAXDEPTH = 7
-META_LAYOUT = (M_ROOT, M_HEAP, M_FREE, M_ALIVE, M_HWM, M_DEFER, M_STRATEGY, M_MAXDEPTH)
+M_COARSE = 8  # 1: children are coarse nodes (see the glossary), else 0
+META_LAYOUT = (
+    M_ROOT, M_HEAP, M_FREE, M_ALIVE, M_HWM, M_DEFER, M_STRATEGY, M_MAXDEPTH, M_COARSE
+)
 N_META = len(META_LAYOUT)
 
 # fpar indices
@@ -95,6 +108,7 @@ P_TRAJ_NOMINAL_S = 24
 P_TIME_REWARD = 25  # log priority a path gains per second it reaches
 P_TRAJ_DECAY_S = 26  # the trajectory error T seconds ahead weighs exp(-T / this)
 P_FINE_S = 27  # > 0: fine edges (exits) only from nodes ending this close to the root's end
+P_TRAJ_PROGRESS = 28  # log priority per metre a node goes along the command (no decay)
 FPAR_LAYOUT = (
     P_UX,
     P_UZ,
@@ -124,6 +138,7 @@ FPAR_LAYOUT = (
     P_TIME_REWARD,
     P_TRAJ_DECAY_S,
     P_FINE_S,
+    P_TRAJ_PROGRESS,
 )
 N_FPAR = len(FPAR_LAYOUT)
 
@@ -163,6 +178,8 @@ class PrioArrays(NamedTuple):
     traj: np.ndarray  # (T, 3) float64 desired (x, z, heading) every P_TRAJ_DT from P_TRAJ_T0
     clip_turn: np.ndarray  # (C,) float64 heading change over each clip, radians
     clip_cost: np.ndarray  # (C,) float64 log priority it costs to switch into each clip
+    chain_dur: np.ndarray  # (C,) float64 seconds of the run from each clip (coarse nodes)
+    chain_turn: np.ndarray  # (C,) float64 heading change over that run, radians
 
 
 class GraphArrays(NamedTuple):
@@ -172,6 +189,8 @@ class GraphArrays(NamedTuple):
     succ: np.ndarray  # (E,) int64 successor clips, clip c's at succ_offset[c]:succ_offset[c + 1]
     end_pose: np.ndarray  # (C, 3) float64 (dx, dz, dheading) in the clip frame
     succ_fine: np.ndarray  # (E,) uint8 1 for a fine edge (an exit), grown near the root only
+    cont: np.ndarray  # (C,) int64 the clip continuing each clip's motion, -1 where it ends
+    chain_last: np.ndarray  # (C,) int64 the last clip of the run from each clip
 
 
 class CollisionArrays(NamedTuple):
@@ -232,10 +251,10 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _traj_base(k, clip, pose, end, tend, fpar, traj, clip_turn, clip_dur, clip_cost) -> float:
+def _traj_base(k, pose, end, tend, fpar, traj, turn, dur, cost) -> float:
     """``exp(time reward - error - switch cost)`` of node ``k`` against the desired trajectory
-    (see ``PlannerConfig``), the table's rows interpolated at the node's end time."""
-    c = clip[k]
+    (see ``PlannerConfig``), the table's rows interpolated at the node's end time; ``turn``,
+    ``dur`` and ``cost`` are the node's heading change, duration and switch cost."""
     t_ahead = tend[k] - fpar[P_TRAJ_T0]
     u = t_ahead / fpar[P_TRAJ_DT]
     last = traj.shape[0] - 1
@@ -254,7 +273,7 @@ def _traj_base(k, clip, pose, end, tend, fpar, traj, clip_turn, clip_dur, clip_c
     dh = traj[i, 2] + (traj[j, 2] - traj[i, 2]) * a
     ex = end[k, 0] - dx
     ez = end[k, 1] - dz
-    h = pose[k, 2] + clip_turn[c]
+    h = pose[k, 2] + turn
     # Pseudo-Huber in the distance: quadratic within sigma, linear beyond, so that paths far
     # behind (an avatar held up by obstacles) are still told apart by how far behind.
     err = 2.0 * (math.sqrt(1.0 + (ex * ex + ez * ez) * fpar[P_TRAJ_INV_VAR]) - 1.0)
@@ -262,16 +281,31 @@ def _traj_base(k, clip, pose, end, tend, fpar, traj, clip_turn, clip_dur, clip_c
     # The near future is what the player sees answer the key; further out the path only has to
     # exist (be free) and roughly agree, so the error fades and the time reward takes over.
     err *= math.exp(-max(t_ahead, 0.0) / fpar[P_TRAJ_DECAY_S])
-    dur = clip_dur[c]
-    x = fpar[P_TIME_REWARD] * dur - err * dur / fpar[P_TRAJ_NOMINAL_S] - clip_cost[c]
+    x = fpar[P_TIME_REWARD] * dur - err * dur / fpar[P_TRAJ_NOMINAL_S]
+    w = fpar[P_TRAJ_PROGRESS]
+    if w > 0.0 and fpar[P_STAY] < 0.5:
+        # Where a blocked way forward needs a detour (a step back, a crouch), the error has
+        # faded by the time the detour pays: how far the path gets along the key does not.
+        ux = fpar[P_UX]
+        uz = fpar[P_UZ]
+        nu = math.sqrt(ux * ux + uz * uz)
+        if nu > 1e-12:
+            x += w * ((end[k, 0] - pose[k, 0]) * ux + (end[k, 1] - pose[k, 1]) * uz) / nu
+    # Paths are compared over the same time: a node reaching past the horizon counts for the
+    # part of it within, or putting a detour off would look better than taking it now.
+    horizon = fpar[P_HORIZON_S]
+    if horizon > 0.0 and dur > 0.0:
+        within = (fpar[P_TRAJ_T0] + horizon - (tend[k] - dur)) / dur
+        x *= min(max(within, 0.0), 1.0)
+    x -= cost
     # Bounded so that log(base) stays finite in float32 far off the desired path.
     return math.exp(min(max(x, -60.0), 60.0))
 
 
 @njit(cache=True, nogil=True)
 def node_base(
-    k, meta, clip, parent, pose, end, tend, fpar, stat_shape, cell_p, trans_p, clip_dur, traj,
-    clip_turn, clip_cost,
+    k, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p, trans_p, clip_dur,
+    traj, clip_turn, clip_cost, chain_dur, chain_turn,
 ) -> float:
     """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes).
 
@@ -280,7 +314,11 @@ def node_base(
     count taken and dropped (about a sixth of the growth rate when done per node)."""
     s = meta[M_STRATEGY]
     if s == BASE_TRAJECTORY:
-        return _traj_base(k, clip, pose, end, tend, fpar, traj, clip_turn, clip_dur, clip_cost)
+        c = clip[k]
+        if flags[k] & COARSE:
+            return _traj_base(k, pose, end, tend, fpar, traj, chain_turn[c], chain_dur[c],
+                              clip_cost[c])
+        return _traj_base(k, pose, end, tend, fpar, traj, clip_turn[c], clip_dur[c], clip_cost[c])
     if s == BASE_STATISTICS:
         return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
     cm = _cmd_base(k, clip, pose, end, clip_dur, fpar)
@@ -465,10 +503,53 @@ def next_preorder(n, r, parent, child, sib) -> int:
     return sib[n]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _step(x, z, h, c, end_pose) -> tuple[float, float, float]:
+    """The world pose ``(x, z, heading)`` where clip ``c`` played from ``(x, z, h)`` ends, in
+    float32 precision: a node's pose is stored in float32 and played from there, so that is
+    the pose to test (a clip found free against a touching wall could overlap it by the
+    rounding otherwise)."""
+    cs = math.cos(h)
+    sn = math.sin(h)
+    dx = end_pose[c, 0]
+    dz = end_pose[c, 1]
+    px = x + dx * cs + dz * sn
+    pz = z - dx * sn + dz * cs
+    ph = h + end_pose[c, 2]
+    # Keep headings small so float32 storage stays precise on long runs.
+    ph -= 2.0 * math.pi * math.floor((ph + math.pi) / (2.0 * math.pi))
+    return np.float64(np.float32(px)), np.float64(np.float32(pz)), np.float64(np.float32(ph))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _run_end(c, x, z, h, cont, end_pose) -> tuple[float, float, float]:
+    """Where the run from clip ``c`` (``c, cont[c], ...``) played from ``(x, z, h)`` ends."""
+    while c >= 0:
+        x, z, h = _step(x, z, h, c, end_pose)
+        c = cont[c]
+    return x, z, h
+
+
+@njit(cache=True, nogil=True)
+def _run_is_free(c, x, z, h, cont, end_pose, clip_arrays, world_arrays, scratch
+                 ) -> tuple[bool, int, float, float, float]:
+    """Test the run from clip ``c`` played from ``(x, z, h)`` segment by segment, each from the
+    pose the one before ends at. Returns ``(free, tests, end x, end z, end heading)``."""
+    tests = 0
+    while c >= 0:
+        tests += 1
+        if not clip_is_free(c, x, z, h, clip_arrays, world_arrays, scratch):
+            return False, tests, x, z, h
+        x, z, h = _step(x, z, h, c, end_pose)
+        c = cont[c]
+    return True, tests, x, z, h
+
+
 @njit(cache=True, nogil=True)
 def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
-    """Test every successor of ``leaf``'s clip at the pose where it ends; feasible ones become
-    its children (in successor order) and are queued. Returns ``(tests, nodes added)``.
+    """Test every successor of ``leaf``'s clip (of the last clip of its run, for a coarse
+    leaf) at the pose where it ends; feasible ones become its children (in successor order,
+    coarse ones when ``M_COARSE`` is set) and are queued. Returns ``(tests, nodes added)``.
 
     ``tree``, ``prio``, ``graph`` and ``coll`` are the bundles ``fmt.Planner`` builds (see the
     module glossary).
@@ -496,29 +577,26 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     traj = prio.traj
     clip_turn = prio.clip_turn
     clip_cost = prio.clip_cost
+    chain_dur = prio.chain_dur
+    chain_turn = prio.chain_turn
     succ_offset = graph.succ_offset
     succ = graph.succ
     end_pose = graph.end_pose
     succ_fine = graph.succ_fine
+    cont = graph.cont
     clip_arrays = coll.clips
     world_arrays = coll.world
     scratch = coll.scratch
+    coarse = meta[M_COARSE] != 0
     c = clip[leaf]
+    x0 = float(pose[leaf, 0])
+    z0 = float(pose[leaf, 1])
     h0 = float(pose[leaf, 2])
-    cs = math.cos(h0)
-    sn = math.sin(h0)
-    dx = end_pose[c, 0]
-    dz = end_pose[c, 1]
-    px = float(pose[leaf, 0]) + dx * cs + dz * sn
-    pz = float(pose[leaf, 1]) - dx * sn + dz * cs
-    ph = h0 + end_pose[c, 2]
-    # Keep headings small so float32 storage stays precise on long runs.
-    ph -= 2.0 * math.pi * math.floor((ph + math.pi) / (2.0 * math.pi))
-    # The children's pose is stored in float32 and played from there: test exactly that pose,
-    # or a clip found free against a touching wall could overlap it by the rounding.
-    px = np.float64(np.float32(px))
-    pz = np.float64(np.float32(pz))
-    ph = np.float64(np.float32(ph))
+    if flags[leaf] & COARSE:
+        px, pz, ph = _run_end(c, x0, z0, h0, cont, end_pose)
+        c = graph.chain_last[c]
+    else:
+        px, pz, ph = _step(x0, z0, h0, c, end_pose)
     cs2 = math.cos(ph)
     sn2 = math.sin(ph)
     tests = 0
@@ -534,9 +612,17 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
         elif refine:
             continue
         s = succ[e]
-        tests += 1
-        if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
-            continue
+        if coarse:
+            free, t, ex, ez, _ = _run_is_free(
+                s, px, pz, ph, cont, end_pose, clip_arrays, world_arrays, scratch
+            )
+            tests += t
+            if not free:
+                continue
+        else:
+            tests += 1
+            if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
+                continue
         k = alloc_node(meta, sib)
         clip[k] = s
         parent[k] = leaf
@@ -544,18 +630,22 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
         sib[k] = child[leaf]
         child[leaf] = k
         depth[k] = depth[leaf] + 1
-        flags[k] = ALIVE
         pose[k, 0] = px
         pose[k, 1] = pz
         pose[k, 2] = ph
-        ex = end_pose[s, 0]
-        ez = end_pose[s, 1]
-        end[k, 0] = px + ex * cs2 + ez * sn2
-        end[k, 1] = pz - ex * sn2 + ez * cs2
-        tend[k] = tend[leaf] + clip_dur[s]
+        if coarse:
+            flags[k] = ALIVE | COARSE
+            end[k, 0] = ex
+            end[k, 1] = ez
+            tend[k] = tend[leaf] + chain_dur[s]
+        else:
+            flags[k] = ALIVE
+            end[k, 0] = px + end_pose[s, 0] * cs2 + end_pose[s, 1] * sn2
+            end[k, 1] = pz - end_pose[s, 0] * sn2 + end_pose[s, 1] * cs2
+            tend[k] = tend[leaf] + clip_dur[s]
         b = node_base(
-            k, meta, clip, parent, pose, end, tend, fpar, stat_shape, cell_p, trans_p, clip_dur,
-            traj, clip_turn, clip_cost,
+            k, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p, trans_p,
+            clip_dur, traj, clip_turn, clip_cost, chain_dur, chain_turn,
         )
         logp[k] = logp[leaf] + math.log(b)
         _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
@@ -566,6 +656,100 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     else:
         flags[leaf] &= ~PARTIAL
     return tests, added
+
+
+@njit(cache=True, nogil=True)
+def refine(k, tree, prio, graph) -> int:
+    """Split coarse node ``k`` (see the glossary) into its first segment, a fine node whose
+    exits are still to grow, and a coarse node for the rest of its run, which takes over its
+    children, flags and end. Returns the new node (-1 when ``k`` is one segment: it only turns
+    fine, partial if expanded). No test is needed: every pose is where the run was tested.
+    Priorities of the subtree are left as they were: a refresh recomputes them."""
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    depth = tree.depth
+    flags = tree.flags
+    pose = tree.pose
+    end = tree.end
+    logp = tree.logp
+    tend = tree.tend
+    cont = graph.cont
+    c = clip[k]
+    nxt = cont[c]
+    f = flags[k]
+    if nxt < 0:
+        flags[k] = f & ~COARSE
+        if f & EXPANDED:
+            flags[k] |= PARTIAL  # its exits, if its segment has any, are untried
+        return -1
+    k2 = alloc_node(meta, sib)
+    x, z, h = _step(float(pose[k, 0]), float(pose[k, 1]), float(pose[k, 2]), c, graph.end_pose)
+    clip[k2] = nxt
+    parent[k2] = k
+    sib[k2] = -1
+    depth[k2] = depth[k] + 1
+    pose[k2, 0] = x
+    pose[k2, 1] = z
+    pose[k2, 2] = h
+    end[k2, 0] = end[k, 0]
+    end[k2, 1] = end[k, 1]
+    tend[k2] = tend[k]
+    logp[k2] = logp[k]
+    # The rest of the run keeps what the whole had: its children, expansion and cut-off state.
+    flags[k2] = f & (ALIVE | COARSE | EXPANDED | DEFERRED)
+    if f & DEFERRED:
+        tree.defer[meta[M_DEFER]] = k2
+        meta[M_DEFER] += 1
+    g = child[k]
+    child[k2] = g
+    while g >= 0:
+        parent[g] = k2
+        g = sib[g]
+    # One generation more below: keep depth[child] = depth[parent] + 1.
+    n = child[k2]
+    while n >= 0:
+        depth[n] += 1
+        n = next_preorder(n, k2, parent, child, sib)
+    child[k] = k2
+    end[k, 0] = x
+    end[k, 1] = z
+    tend[k] = tend[k2] - prio.chain_dur[nxt]
+    flags[k] = ALIVE | EXPANDED | PARTIAL
+    return k2
+
+
+@njit(cache=True, nogil=True)
+def refine_near(tree, prio, graph, fine_s) -> int:
+    """Refine the root if it is coarse, and the runs it continues into while they start less
+    than ``fine_s`` seconds after the root's end, so that the decision points of the motion
+    playing have their exits. Returns the nodes added."""
+    meta = tree.meta
+    clip = tree.clip
+    flags = tree.flags
+    tend = tree.tend
+    sib = tree.sib
+    child = tree.child
+    cont = graph.cont
+    r = meta[M_ROOT]
+    added = 0
+    k = r
+    while k >= 0:
+        if flags[k] & COARSE and refine(k, tree, prio, graph) >= 0:
+            added += 1
+        if tend[k] - tend[r] >= fine_s:
+            break
+        nxt = cont[clip[k]]
+        g = child[k] if nxt >= 0 else -1
+        k = -1
+        while g >= 0:
+            if clip[g] == nxt:
+                k = g
+                break
+            g = sib[g]
+    return added
 
 
 @njit(cache=True, nogil=True)
@@ -605,6 +789,8 @@ def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
             _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
             continue
         c = clip[k]
+        if flags[k] & COARSE:
+            c = graph.chain_last[c]
         if meta[M_ALIVE] + succ_offset[c + 1] - succ_offset[c] > cap:
             heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
             counts[0] += tests
@@ -673,8 +859,8 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
     while n >= 0 and visits < max_visits:
         if n != r:
             b = node_base(
-                n, meta, clip, parent, pose, end, tend, fpar, stat_shape, cell_p, trans_p,
-                clip_dur, traj, clip_turn, clip_cost,
+                n, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p,
+                trans_p, clip_dur, traj, clip_turn, clip_cost, prio.chain_dur, prio.chain_turn,
             )
             logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED

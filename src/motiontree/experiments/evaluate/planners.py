@@ -3,7 +3,8 @@
 Glossary:
 - ``canned``: the fixed table from command to clip (``baselines.CannedPlanner``).
 - ``greedy``: the tree's own scoring cut to one clip of look-ahead (``baselines.greedy_config``).
-- ``fmt0`` ... ``fmt4``: the feasible motion tree with exploration strategy 0-4.
+- ``fmt0`` ... ``fmt5``: the feasible motion tree with exploration strategy 0-5; strategy 5
+  (trajectory matching) runs on the graph's decision points (``graph.with_decision_points``).
 - ``mm``: motion matching with its obstacle rule; ``mm-blind``: without it
   (``motiontree.matching``).
 Every one is driven by the same frame loop (``control.run_headless``); ``planner_run_kwargs``
@@ -22,8 +23,8 @@ from motiontree.experiments.baselines import BASELINE_DEFAULTS, greedy_config, m
 from motiontree.matching import MATCHING_DEFAULTS, MatchingConfig, MatchingDatabase
 from motiontree.planner import PlannerConfig
 
-PLANNERS: tuple[str, ...] = ("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3", "fmt4", "mm",
-                             "mm-blind")
+PLANNERS: tuple[str, ...] = ("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3", "fmt4", "fmt5",
+                             "mm", "mm-blind")
 MATCHING_PLANNERS: tuple[str, ...] = ("mm", "mm-blind")
 
 

@@ -86,6 +86,22 @@ def _database(ctx: dict[str, Any]) -> Any:
     return ctx["database"]
 
 
+def _crouch(ctx: dict[str, Any], planner: str) -> frozenset[str]:
+    """Names of the crouching clips the planner plays: the graph's, or its segments' for a
+    planner on decision points."""
+    from motiontree.planner import get_strategy
+
+    if planner.startswith("fmt") and get_strategy(int(planner[3:])).timed:
+        if "crouch_segments" not in ctx:
+            from motiontree.graph.segments import with_decision_points
+
+            ctx["crouch_segments"] = crouch_clip_names(
+                with_decision_points(ctx["graph"]).clipset
+            )
+        return frozenset(ctx["crouch_segments"])
+    return frozenset(ctx["crouch"])
+
+
 def init_worker(setup: Setup) -> None:
     """Build a worker process's context (scene, grid, graph) once, before its first job."""
     _context(setup)
@@ -137,7 +153,7 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
     m = problem_metrics(
         result.trajectory, result.commands, goal=scene.goal, boxes=scene.boxes,
         bounds=scene.bounds, optimal_m=optimal_m, walk_speed_mps=ctx["walk_speed"],
-        crouch_clips=ctx["crouch"], config=setup.metrics,
+        crouch_clips=_crouch(ctx, job.planner), config=setup.metrics,
     )
     s = result.summary
     row.update(m)
