@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from motiontree.control.runner import run_headless
 from motiontree.graph.builtin import builtin_graph
@@ -13,9 +15,6 @@ from motiontree.graph.segments import segment_graph
 from motiontree.planner import Planner, PlannerConfig, TestBudget
 from motiontree.planner import kernels as K
 from motiontree.scene import load_scene
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from motiontree.scene.collision import CollisionWorld, feasible_batch_numpy
 from strategies import room_scenes
 
@@ -58,8 +57,9 @@ def test_growth_stops_at_the_horizon_in_seconds(segmented, open_world):
 
 
 def test_exits_grow_only_near_the_root(segmented, open_world):
-    """Without coarse nodes: an exit child hangs only under a node ending within the fine horizon; further out the
-    tree follows continuations and clip ends, and such nodes are marked partial."""
+    """Without coarse nodes: an exit child hangs only under a node ending within the fine
+    horizon; further out the tree follows continuations and clip ends, and such nodes are
+    marked partial."""
     p = _planner(segmented, open_world, horizon_s=3.0, fine_s=0.5, coarse=False)
     p.grow(TestBudget(20_000))
     a = p.arrays
