@@ -96,13 +96,13 @@ class MotionGraph:
                     raise ValueError(f"continuation of clip {c} is not one of its successors")
             # Each run c, cont[c], ... must end: no clip is reached twice along one.
             seen_in = np.full(n, -1, dtype=np.int64)
-            for c in range(n):
-                k = c
-                while k >= 0 and seen_in[k] != c:
-                    seen_in[k] = c
+            for first in range(n):
+                k = first
+                while k >= 0 and seen_in[k] != first:
+                    seen_in[k] = first
                     k = int(cont[k])
                 if k >= 0:
-                    raise ValueError(f"the continuation from clip {c} loops")
+                    raise ValueError(f"the continuation from clip {first} loops")
             object.__setattr__(self, "continuation", cont)
         object.__setattr__(self, "succ_offset", off)
         object.__setattr__(self, "succ", succ)
