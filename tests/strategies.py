@@ -242,10 +242,11 @@ def arc_clip(
 
 class ToyGraph:
     """What the planner reads of a motion graph: a clip set and successor lists (no edge
-    costs, no baked blends)."""
+    costs, no baked blends, no continuations)."""
 
     edge_cost = None
     baked = False
+    continuation = None
 
     def __init__(self, clips: list[Clip], successors: list[list[int]]) -> None:
         self.clipset = ClipSet.from_clips(clips)

@@ -54,7 +54,11 @@ class SegmentConfig:
     min_transition_s: float = 0.1  # a blend shorter than this would pop
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
-    max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    max_exits: int = 10  # exits kept per decision point, best first
+    # Several entries into one clip where its poses match at more than one place (a turn's
+    # straight lead-in and its turning middle), at least this far apart, seconds.
+    exits_per_clip: int = 3
+    exit_spacing_s: float = 0.3
     # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
     # switch shows, however well the poses match, and a planner should not flip between near
     # equal motions at every decision point.
@@ -137,6 +141,26 @@ def _pose_distance(
     return d
 
 
+def _exit_frames(d: np.ndarray, frames: np.ndarray, threshold: float, most: int,
+                 spacing: int) -> list[int]:
+    """Indices into ``d`` (pose distances ``(N,)`` to candidate frames ``frames (N,)``) of the
+    entries kept into one clip: local minima within ``threshold``, best first, at most
+    ``most``, each ``spacing`` frames or more from those kept before."""
+    n = len(d)
+    minima = [
+        i for i in range(n)
+        if d[i] <= threshold and (i == 0 or d[i] <= d[i - 1]) and (i == n - 1 or d[i] <= d[i + 1])
+    ]
+    minima.sort(key=lambda i: (float(d[i]), i))
+    kept: list[int] = []
+    for i in minima:
+        if len(kept) >= most:
+            break
+        if all(abs(int(frames[i]) - int(frames[j])) >= spacing for j in kept):
+            kept.append(i)
+    return kept
+
+
 def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) -> SegmentedGraph:
     """Cut ``graph`` into segments with exits between them (see the module glossary).
 
@@ -154,6 +178,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
             f"cannot be cut at {fps:g} fps"
         )
     margins = BodyMargins(side_m=cs.margin_xz)
+    spacing = max(1, int(round(config.exit_spacing_s * fps)))
     clips: list[Clip] = []
     src_clip: list[int] = []
     first: list[int] = []
@@ -240,8 +265,8 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
                     local[a][0][s_frame], local[a][1][s_frame],
                     local[c][0][g_arr], local[c][1][g_arr], config.velocity_weight_s,
                 )
-                i = int(np.argmin(d))
-                if d[i] <= config.exit_threshold_m:
+                for i in _exit_frames(d, g_arr, config.exit_threshold_m,
+                                      config.exits_per_clip, spacing):
                     best.append((float(d[i]), c, int(g_arr[i]), ends[i]))
             best.sort()
             for dist, c, g, k_end in best[: config.max_exits]:

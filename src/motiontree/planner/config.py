@@ -69,6 +69,7 @@ class PlannerConfig:
     trajectory_step_s: float = 1.0 / 30.0  # spacing of the desired trajectory's samples
     speed_mps: float | None = None  # goal speed of a held key; None: the fastest clip's
     trajectory_progress_per_m: float = 20.0  # log priority per metre along the command
+    crouch_cost_per_s: float = 1.0  # log priority per second crouching with no key held
     switch_cost_per_m: float = 50.0  # log priority per metre of a graph's edge cost
     # Timed strategies grow a graph's fine edges (a segmented graph's exits) only from nodes
     # ending this close to the root's end; further out a node grows its continuations, and

@@ -199,6 +199,10 @@ class Planner:
             else (graph.edge_cost > 0.0).astype(np.uint8)
         )
         self._speed = c.speed_mps if c.speed_mps is not None else full_speed(cs)
+        if self.strategy.timed:
+            self.fpar[K.P_TRAJ_RATE] = (
+                c.time_reward_per_s + c.trajectory_progress_per_m * self.fpar[K.P_PROGRESS_REF]
+            )
         # Where a clip's root is heading as it ends (clip frame, m/s): the velocity the desired
         # trajectory starts from when that clip is the root.
         last = np.array([clip.root_track[-1] for clip in cs.clips])
@@ -223,6 +227,12 @@ class Planner:
         self._chain_last, self._chain_dur, self._chain_turn = _runs(
             cont, self._clip_dur, self._clip_turn
         )
+        # Crouching costs where standing would do as well (a player who lets go of the keys
+        # expects the avatar to stand, not to squat).
+        crouch = np.zeros(n_clips, dtype=np.float64)
+        crouch[cs.tagged("crouch")] = 1.0
+        self._clip_effort = crouch * c.crouch_cost_per_s * self._clip_dur
+        _, _, self._chain_effort = _runs(cont, self._clip_dur, self._clip_effort)
         self.meta[K.M_COARSE] = 1 if self._coarse else 0
         if self._coarse:
             # Exits grow from every fine node: fine nodes exist only near the root.
@@ -249,6 +259,7 @@ class Planner:
         self._prio = K.PrioArrays(
             self.fpar, self._stat_shape, self._cell_p, self._trans_p, self._clip_dur,
             self._traj, self._clip_turn, self._clip_cost, self._chain_dur, self._chain_turn,
+            self._clip_effort, self._chain_effort,
         )
         self._graph = K.GraphArrays(
             self._succ_offset, self._succ, self._end_pose, self._succ_fine, self._cont,

@@ -109,6 +109,7 @@ P_TIME_REWARD = 25  # log priority a path gains per second it reaches
 P_TRAJ_DECAY_S = 26  # the trajectory error T seconds ahead weighs exp(-T / this)
 P_FINE_S = 27  # > 0: fine edges (exits) only from nodes ending this close to the root's end
 P_TRAJ_PROGRESS = 28  # log priority per metre a node goes along the command (no decay)
+P_TRAJ_RATE = 29  # the most log priority a path can gain per second (heap keys)
 FPAR_LAYOUT = (
     P_UX,
     P_UZ,
@@ -139,6 +140,7 @@ FPAR_LAYOUT = (
     P_TRAJ_DECAY_S,
     P_FINE_S,
     P_TRAJ_PROGRESS,
+    P_TRAJ_RATE,
 )
 N_FPAR = len(FPAR_LAYOUT)
 
@@ -180,6 +182,8 @@ class PrioArrays(NamedTuple):
     clip_cost: np.ndarray  # (C,) float64 log priority it costs to switch into each clip
     chain_dur: np.ndarray  # (C,) float64 seconds of the run from each clip (coarse nodes)
     chain_turn: np.ndarray  # (C,) float64 heading change over that run, radians
+    clip_effort: np.ndarray  # (C,) float64 log priority playing each clip costs (crouching)
+    chain_effort: np.ndarray  # (C,) float64 the same over the run from each clip
 
 
 class GraphArrays(NamedTuple):
@@ -251,10 +255,11 @@ def _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p) -> floa
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _traj_base(k, pose, end, tend, fpar, traj, turn, dur, cost) -> float:
-    """``exp(time reward - error - switch cost)`` of node ``k`` against the desired trajectory
-    (see ``PlannerConfig``), the table's rows interpolated at the node's end time; ``turn``,
-    ``dur`` and ``cost`` are the node's heading change, duration and switch cost."""
+def _traj_base(k, pose, end, tend, fpar, traj, turn, dur, cost, effort) -> float:
+    """``exp(time reward - error - effort - switch cost)`` of node ``k`` against the desired
+    trajectory (see ``PlannerConfig``), the table's rows interpolated at the node's end time;
+    ``turn``, ``dur``, ``cost`` and ``effort`` are the node's heading change, duration, switch
+    cost and the cost of its motion itself when no key is held (crouching)."""
     t_ahead = tend[k] - fpar[P_TRAJ_T0]
     u = t_ahead / fpar[P_TRAJ_DT]
     last = traj.shape[0] - 1
@@ -282,6 +287,8 @@ def _traj_base(k, pose, end, tend, fpar, traj, turn, dur, cost) -> float:
     # exist (be free) and roughly agree, so the error fades and the time reward takes over.
     err *= math.exp(-max(t_ahead, 0.0) / fpar[P_TRAJ_DECAY_S])
     x = fpar[P_TIME_REWARD] * dur - err * dur / fpar[P_TRAJ_NOMINAL_S]
+    if fpar[P_STAY] > 0.5:
+        x -= effort  # with no key held, standing does what crouching would
     w = fpar[P_TRAJ_PROGRESS]
     if w > 0.0 and fpar[P_STAY] < 0.5:
         # Where a blocked way forward needs a detour (a step back, a crouch), the error has
@@ -290,7 +297,10 @@ def _traj_base(k, pose, end, tend, fpar, traj, turn, dur, cost) -> float:
         uz = fpar[P_UZ]
         nu = math.sqrt(ux * ux + uz * uz)
         if nu > 1e-12:
-            x += w * ((end[k, 0] - pose[k, 0]) * ux + (end[k, 1] - pose[k, 1]) * uz) / nu
+            # Up to the graph's usual moving speed: getting through counts, hurrying does not
+            # (how fast is the desired trajectory's business).
+            along = ((end[k, 0] - pose[k, 0]) * ux + (end[k, 1] - pose[k, 1]) * uz) / nu
+            x += w * min(along, fpar[P_PROGRESS_REF] * dur)
     # Paths are compared over the same time: a node reaching past the horizon counts for the
     # part of it within, or putting a detour off would look better than taking it now.
     horizon = fpar[P_HORIZON_S]
@@ -305,7 +315,7 @@ def _traj_base(k, pose, end, tend, fpar, traj, turn, dur, cost) -> float:
 @njit(cache=True, nogil=True)
 def node_base(
     k, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p, trans_p, clip_dur,
-    traj, clip_turn, clip_cost, chain_dur, chain_turn,
+    traj, clip_turn, clip_cost, chain_dur, chain_turn, clip_effort, chain_effort,
 ) -> float:
     """Base priority of node ``k`` under the strategy in ``meta[M_STRATEGY]`` (BASE_* codes).
 
@@ -317,8 +327,9 @@ def node_base(
         c = clip[k]
         if flags[k] & COARSE:
             return _traj_base(k, pose, end, tend, fpar, traj, chain_turn[c], chain_dur[c],
-                              clip_cost[c])
-        return _traj_base(k, pose, end, tend, fpar, traj, clip_turn[c], clip_dur[c], clip_cost[c])
+                              clip_cost[c], chain_effort[c])
+        return _traj_base(k, pose, end, tend, fpar, traj, clip_turn[c], clip_dur[c],
+                          clip_cost[c], clip_effort[c])
     if s == BASE_STATISTICS:
         return _stat_base(k, clip, parent, pose, fpar, stat_shape, cell_p, trans_p)
     cm = _cmd_base(k, clip, pose, end, clip_dur, fpar)
@@ -331,10 +342,19 @@ def node_base(
 
 
 @njit(cache=True, nogil=True, inline="always")
-def node_key(k, meta, depth, logp) -> float:
-    """Heap key of node ``k``: minus its depth for breadth-first, else its log path priority."""
-    if meta[M_STRATEGY] == BASE_DEPTH:
+def node_key(k, meta, depth, logp, tend, fpar) -> float:
+    """Heap key of node ``k``: minus its depth for breadth-first, else its log path priority;
+    for trajectory matching plus the most the rest of the horizon could add to it
+    (``P_TRAJ_RATE`` per second), so that a short path, such as an exit just found, competes
+    with deep ones on what it may still become (an A* bound: the path keeps its place only
+    while its errors do not show it worse)."""
+    s = meta[M_STRATEGY]
+    if s == BASE_DEPTH:
         return -float(depth[k])
+    if s == BASE_TRAJECTORY:
+        left = fpar[P_TRAJ_T0] + fpar[P_HORIZON_S] - tend[k]
+        if left > 0.0:
+            return float(logp[k]) + fpar[P_TRAJ_RATE] * left
     return float(logp[k])
 
 
@@ -428,9 +448,9 @@ def _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar) -> None:
             defer[meta[M_DEFER]] = k
             meta[M_DEFER] += 1
         return
-    if not heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k):
+    if not heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp, tend, fpar), k):
         _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
-        heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
+        heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp, tend, fpar), k)
 
 
 @njit(cache=True, nogil=True)
@@ -447,7 +467,7 @@ def _rebuild_queue(meta, flags, depth, logp, hkey, hnode, defer, tend, fpar) -> 
                 defer[meta[M_DEFER]] = k
                 meta[M_DEFER] += 1
             else:
-                heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
+                heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp, tend, fpar), k)
 
 
 @njit(cache=True, nogil=True)
@@ -645,7 +665,8 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
             tend[k] = tend[leaf] + clip_dur[s]
         b = node_base(
             k, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p, trans_p,
-            clip_dur, traj, clip_turn, clip_cost, chain_dur, chain_turn,
+            clip_dur, traj, clip_turn, clip_cost, chain_dur, chain_turn, prio.clip_effort,
+            prio.chain_effort,
         )
         logp[k] = logp[leaf] + math.log(b)
         _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
@@ -783,7 +804,7 @@ def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
             return R_EMPTY
         if flags[k] & DEFERRED or not growable(k, meta, flags, tend, fpar):
             continue
-        if key != np.float32(node_key(k, meta, depth, logp)):
+        if key != np.float32(node_key(k, meta, depth, logp, tend, fpar)):
             continue  # stale entry left by an earlier occupant of this slot
         if at_cutoff(k, meta, depth, tend, fpar):
             _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
@@ -792,7 +813,7 @@ def grow(max_tests, max_pops, tree, prio, graph, coll, counts) -> int:
         if flags[k] & COARSE:
             c = graph.chain_last[c]
         if meta[M_ALIVE] + succ_offset[c + 1] - succ_offset[c] > cap:
-            heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp), k)
+            heap_push(meta, hkey, hnode, node_key(k, meta, depth, logp, tend, fpar), k)
             counts[0] += tests
             return R_FULL
         t, a = expand(k, tree, prio, graph, coll)
@@ -861,6 +882,7 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
             b = node_base(
                 n, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p,
                 trans_p, clip_dur, traj, clip_turn, clip_cost, prio.chain_dur, prio.chain_turn,
+                prio.clip_effort, prio.chain_effort,
             )
             logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED
@@ -871,7 +893,7 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
                 meta[M_DEFER] += 1
             else:
                 h = meta[M_HEAP]
-                hkey[h] = node_key(n, meta, depth, logp)
+                hkey[h] = node_key(n, meta, depth, logp, tend, fpar)
                 hnode[h] = n
                 meta[M_HEAP] = h + 1
         n = next_preorder(n, r, parent, child, sib)
