@@ -26,7 +26,8 @@ Glossary:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -34,7 +35,14 @@ from motiontree.graph.model import MotionGraph, to_local
 from motiontree.motion.clip import BodyMargins, Clip, ClipSet
 from motiontree.motion.segment import baked_transition, segment_clip
 
-__all__ = ["SEGMENT_DEFAULTS", "SegmentConfig", "SegmentedGraph", "cut_points", "segment_graph"]
+__all__ = [
+    "SEGMENT_DEFAULTS",
+    "SegmentConfig",
+    "SegmentedGraph",
+    "cut_points",
+    "segment_graph",
+    "with_decision_points",
+]
 
 
 @dataclass(frozen=True)
@@ -46,7 +54,11 @@ class SegmentConfig:
     min_transition_s: float = 0.1  # a blend shorter than this would pop
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
-    max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    max_exits: int = 10  # exits kept per decision point, best first
+    # Several entries into one clip where its poses match at more than one place (a turn's
+    # straight lead-in and its turning middle), at least this far apart, seconds.
+    exits_per_clip: int = 3
+    exit_spacing_s: float = 0.3
     # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
     # switch shows, however well the poses match, and a planner should not flip between near
     # equal motions at every decision point.
@@ -129,6 +141,26 @@ def _pose_distance(
     return d
 
 
+def _exit_frames(d: np.ndarray, frames: np.ndarray, threshold: float, most: int,
+                 spacing: int) -> list[int]:
+    """Indices into ``d`` (pose distances ``(N,)`` to candidate frames ``frames (N,)``) of the
+    entries kept into one clip: local minima within ``threshold``, best first, at most
+    ``most``, each ``spacing`` frames or more from those kept before."""
+    n = len(d)
+    minima = [
+        i for i in range(n)
+        if d[i] <= threshold and (i == 0 or d[i] <= d[i - 1]) and (i == n - 1 or d[i] <= d[i + 1])
+    ]
+    minima.sort(key=lambda i: (float(d[i]), i))
+    kept: list[int] = []
+    for i in minima:
+        if len(kept) >= most:
+            break
+        if all(abs(int(frames[i]) - int(frames[j])) >= spacing for j in kept):
+            kept.append(i)
+    return kept
+
+
 def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) -> SegmentedGraph:
     """Cut ``graph`` into segments with exits between them (see the module glossary).
 
@@ -146,6 +178,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
             f"cannot be cut at {fps:g} fps"
         )
     margins = BodyMargins(side_m=cs.margin_xz)
+    spacing = max(1, int(round(config.exit_spacing_s * fps)))
     clips: list[Clip] = []
     src_clip: list[int] = []
     first: list[int] = []
@@ -232,8 +265,8 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
                     local[a][0][s_frame], local[a][1][s_frame],
                     local[c][0][g_arr], local[c][1][g_arr], config.velocity_weight_s,
                 )
-                i = int(np.argmin(d))
-                if d[i] <= config.exit_threshold_m:
+                for i in _exit_frames(d, g_arr, config.exit_threshold_m,
+                                      config.exits_per_clip, spacing):
                     best.append((float(d[i]), c, int(g_arr[i]), ends[i]))
             best.sort()
             for dist, c, g, k_end in best[: config.max_exits]:
@@ -261,6 +294,11 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     arr = np.array(edges, dtype=np.int64)[order]
     kind_arr = np.array(kinds)[order]
     cost_arr = np.array(costs, dtype=np.float64)[order]
+    cont = np.full(len(clips), -1, dtype=np.int64)
+    for i in range(len(clips)):
+        for j, kind, _ in succ_of[i]:
+            if kind == "continue":
+                cont[i] = j
     seg_graph = MotionGraph.from_edges(
         clipset,
         arr,
@@ -268,6 +306,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         source=f"{graph.source or graph.name}",
         baked=True,
         edge_cost=np.where(kind_arr == "exit", cost_arr + config.exit_cost_m, 0.0),
+        continuation=cont,
     )
     edge_info = {
         (int(i), int(j)): (kinds[int(o)], costs[int(o)])
@@ -292,3 +331,24 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         kind=tuple(k for k, _ in info),
         cost=np.array([c for _, c in info], dtype=np.float64),
     )
+
+
+def with_decision_points(graph: MotionGraph) -> MotionGraph:
+    """``graph`` itself when it has decision points already (a ``continuation``), else it cut
+    into segments with the default configuration: the built-in graphs' own ``-segments``
+    forms, a user's graph once per graph object (a few seconds for 40 clips)."""
+    if graph.continuation is not None:
+        return graph
+    src = graph.source
+    if src.startswith("builtin:") and not src.endswith("-segments"):
+        from motiontree.graph.builtin import builtin_graph
+
+        return builtin_graph(src.removeprefix("builtin:") + "-segments")
+    return _segmented(graph)
+
+
+@lru_cache(maxsize=8)
+def _segmented(graph: MotionGraph) -> MotionGraph:
+    seg = segment_graph(graph).graph
+    return replace(seg, source=f"{graph.source or graph.name} in segments")
+

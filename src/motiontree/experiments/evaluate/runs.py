@@ -89,6 +89,24 @@ def _database(ctx: dict[str, Any]) -> Any:
     return ctx["database"]
 
 
+def _played(ctx: dict[str, Any], planner: str) -> dict[str, Any]:
+    """Facts of the graph a planner plays, built once per process: the context's graph, or
+    for a planner on decision points (strategy 5) that graph's segments (clip set, crouching
+    clip names, foot contacts, slide cache)."""
+    from motiontree.planner import get_strategy
+
+    if not (planner.startswith("fmt") and get_strategy(int(planner[3:])).timed):
+        return {"clipset": ctx["graph"].clipset, "crouch": ctx["crouch"], "feet": ctx["feet"],
+                "slides": ctx["slides"]}
+    if "segments" not in ctx:
+        from motiontree.graph.segments import with_decision_points
+
+        cs = with_decision_points(ctx["graph"]).clipset
+        ctx["segments"] = {"clipset": cs, "crouch": crouch_clip_names(cs),
+                           "feet": foot_contacts(cs), "slides": {}}
+    return dict(ctx["segments"])
+
+
 def init_worker(setup: Setup) -> None:
     """Build a worker process's context (scene, grid, graph) once, before its first job."""
     _context(setup)
@@ -137,11 +155,12 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
     except InputError as exc:
         row.update(reached=False, error=str(exc))
         return row, []
+    played = _played(ctx, job.planner)
     m = problem_metrics(
         result.trajectory, result.commands, goal=scene.goal, boxes=scene.boxes,
         bounds=scene.bounds, optimal_m=optimal_m, walk_speed_mps=ctx["walk_speed"],
-        crouch_clips=ctx["crouch"], config=setup.metrics, clipset=ctx["graph"].clipset,
-        contacts=ctx["feet"], slide_cache=ctx["slides"],
+        crouch_clips=played["crouch"], config=setup.metrics, clipset=played["clipset"],
+        contacts=played["feet"], slide_cache=played["slides"],
     )
     s = result.summary
     row.update(m)
