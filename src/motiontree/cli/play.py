@@ -12,7 +12,7 @@ from rich.table import Table
 
 from motiontree.cli._app import app
 from motiontree.errors import InputError
-from motiontree.planner import ChoiceStats
+from motiontree.planner import DEFAULT_STRATEGY, ChoiceStats
 from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
 from motiontree.viewer.session import CONTROLLERS, Session, check_controller
 
@@ -62,8 +62,9 @@ def play(
                               help="Scene: builtin:maze, builtin:obstacles, builtin:open, a "
                               ".toml, an ASCII maze or a Moving AI .map."),
     graph: str = typer.Option("builtin:default", "--graph", help="Motion graph spec."),
-    strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4 or its name "
-                                 "(keys 0-4 switch while playing)."),
+    strategy: str = typer.Option(str(DEFAULT_STRATEGY), "--strategy",
+                                 help="Exploration strategy 0-5 or its name (default 5, "
+                                 "trajectory; keys 0-5 switch while playing)."),
     fps: float = typer.Option(30.0, "--fps", help="Minimal frame rate (at least 15): the "
                               "planner grows the tree in what is left of each frame."),
     stats: Path | None = typer.Option(None, "--stats", help="Choice statistics (JSON) for "
@@ -102,7 +103,8 @@ def demo(
     out: Path | None = typer.Option(None, "--out", help="Video to write (.mp4; default "
                                     "demo.mp4), or .png for one still of the last frame. "
                                     "Implies rendering offscreen."),
-    strategy: str = typer.Option("1", "--strategy", help="Exploration strategy 0-4."),
+    strategy: str = typer.Option(str(DEFAULT_STRATEGY), "--strategy",
+                                 help="Exploration strategy 0-5 (default 5, trajectory)."),
     controller: str = typer.Option("fmt", "--controller", help="Who steers: "
                                    f"{', '.join(CONTROLLERS)} (the HUD names it)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --out file."),

@@ -16,7 +16,7 @@ from motiontree.cli.options import float_option, run_length_option, seed_option
 from motiontree.control import BudgetSpec, check_output_dir, read_commands, run_headless, write_run
 from motiontree.errors import InputError
 from motiontree.graph import load_graph
-from motiontree.planner import ChoiceStats
+from motiontree.planner import DEFAULT_STRATEGY, ChoiceStats
 from motiontree.scene import load_scene
 
 # Runs shorter than this (wall clock) finish before a progress bar would be worth drawing.
@@ -89,7 +89,7 @@ def _planner_kwargs(planner: str | None, strategy: str | None,
     if planner is not None and strategy is not None:
         raise InputError("choose one: --planner NAME or --strategy N (fmtN is strategy N)")
     if planner is None:
-        text = strategy if strategy is not None else "1"
+        text = strategy if strategy is not None else str(DEFAULT_STRATEGY)
         return {"strategy": int(text) if text.strip().isdigit() else text, "stats": stats}
     from motiontree.experiments.evaluate.planners import planner_run_kwargs
 
@@ -106,9 +106,9 @@ def run(
     graph: str = typer.Option("builtin:default", "--graph", help="Motion graph spec."),
     planner: str | None = typer.Option(None, "--planner", help="Controller: mm, mm-blind, "
                                        "canned, greedy or fmt0 ... fmt4 (the tree with that "
-                                       "strategy; default fmt1)."),
+                                       "strategy; default fmt5)."),
     strategy: str | None = typer.Option(None, "--strategy", help="The tree's exploration "
-                                        "strategy 0-4 or its name (default 1)."),
+                                        "strategy 0-5 or its name (default 5, trajectory)."),
     interval_ms: float = typer.Option(1000.0 / 30.0, "--interval-ms",
                                       help="Frame interval at the minimal frame rate "
                                       "(at most 66.7 ms = 15 fps)."),

@@ -51,7 +51,14 @@ from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
 from motiontree.graph.segments import with_decision_points
 from motiontree.io import check_regular_file, check_target, replacing
-from motiontree.planner import ChoiceStats, MotionPlanner, Planner, PlannerConfig, get_strategy
+from motiontree.planner import (
+    DEFAULT_STRATEGY,
+    ChoiceStats,
+    MotionPlanner,
+    Planner,
+    PlannerConfig,
+    get_strategy,
+)
 from motiontree.scene import Scene, load_scene
 from motiontree.scene.collision import CollisionWorld
 
@@ -124,7 +131,7 @@ def _clip_indices(graph: MotionGraph, names: Sequence[str | int]) -> list[int]:
 def run_headless(
     scene: Scene | str,
     graph: MotionGraph | str = "builtin:default",
-    strategy: int | str = 1,
+    strategy: int | str = DEFAULT_STRATEGY,
     budget: BudgetSpec | None = None,
     *,
     commands: Sequence[CommandRecord] | None = None,

@@ -13,10 +13,16 @@ from motiontree.planner.fmt import (
 )
 from motiontree.planner.protocol import InterruptingPlanner, MotionPlanner
 from motiontree.planner.stats import ChoiceStats
-from motiontree.planner.strategies import STRATEGIES, Strategy, get_strategy
+from motiontree.planner.strategies import (
+    DEFAULT_STRATEGY,
+    STRATEGIES,
+    Strategy,
+    get_strategy,
+)
 
 __all__ = [
     "BYTES_PER_NODE",
+    "DEFAULT_STRATEGY",
     "STRATEGIES",
     "Budget",
     "ChoiceStats",

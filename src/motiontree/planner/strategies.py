@@ -61,6 +61,11 @@ STRATEGIES: tuple[Strategy, ...] = (
 )
 
 
+#: The strategy the avatar steers with unless told otherwise: trajectory matching on the
+#: graph's decision points. The paper's strategies 0-4 stay selectable by number or name.
+DEFAULT_STRATEGY = 5
+
+
 def get_strategy(key: int | str | Strategy) -> Strategy:
     """The strategy with this number or name; ``InputError`` naming the choices otherwise."""
     if isinstance(key, Strategy):

@@ -227,7 +227,7 @@ class ViewerApp(ShowBase):
         for event, key in arrows.items():
             self.accept(event, self._press, [key])
             self.accept(f"{event}-up", self._release, [key])
-        for n in range(5):
+        for n in range(6):
             self.accept(str(n), self._strategy, [n])
         self.accept("t", self._toggle_overlay)
         self.accept("p", lambda: self.session.toggle_pause())

@@ -141,7 +141,7 @@ class ViewerConfig:
     # HUD.
     hud_scale: float = 0.048
     hud_help: str = (
-        "arrows/WASD steer   0-4 strategy   M controller   T tree   P pause   N step   "
+        "arrows/WASD steer   0-5 strategy   M controller   T tree   P pause   N step   "
         "C camera   G autopilot   R record   Q quit"
     )
 

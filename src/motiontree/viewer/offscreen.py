@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.planner import DEFAULT_STRATEGY
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.session import Session
 
@@ -105,7 +106,7 @@ def open_offscreen(session: Session, size: tuple[int, int],
 def demo_session(
     scene: Any = None,
     graph: Any = "builtin:default",
-    strategy: int | str = 1,
+    strategy: int | str = DEFAULT_STRATEGY,
     config: ViewerConfig = VIEWER_DEFAULTS,
     tests_per_frame: int | None = None,
     controller: str = "fmt",

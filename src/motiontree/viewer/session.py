@@ -51,8 +51,10 @@ from motiontree.control import (
 )
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.graph.segments import with_decision_points
 from motiontree.matching import MATCHING_DEFAULTS, MatchingDatabase, MatchingPlanner
 from motiontree.planner import (
+    DEFAULT_STRATEGY,
     Budget,
     ChoiceStats,
     MotionPlanner,
@@ -106,7 +108,7 @@ class FrameStats:
 class Session:
     """The avatar, its planner and controller, the driver, the camera choice and recording.
 
-    ``scene``/``graph``: objects or specs (``builtin:obstacles``, a file). ``strategy`` 0-4 or a
+    ``scene``/``graph``: objects or specs (``builtin:obstacles``, a file). ``strategy`` 0-5 or a
     name. ``min_fps`` (>= 15) sets the frame interval. ``tests_per_frame``: a fixed test budget
     (reproducible) instead of the spare time. ``autopilot``: start with the simulated player
     steering. ``stats``: a ``ChoiceStats`` for strategies 3 and 4 (learnt from an autopilot run
@@ -120,7 +122,7 @@ class Session:
         self,
         scene: Scene | str,
         graph: MotionGraph | str = "builtin:default",
-        strategy: int | str = 1,
+        strategy: int | str = DEFAULT_STRATEGY,
         *,
         min_fps: float = VIEWER_DEFAULTS.min_fps,
         tests_per_frame: int | None = None,
@@ -153,6 +155,10 @@ class Session:
         check_controller(controller)
         self.controller_name = controller
         self._strategy = get_strategy(strategy)
+        if controller == "fmt" and self._strategy.timed:
+            # Trajectory matching decides at the graph's decision points; every controller of
+            # the session then plays that graph.
+            self.graph = with_decision_points(self.graph)
         self._database: MatchingDatabase | None = None
         planner: MotionPlanner
         if controller == "fmt":
