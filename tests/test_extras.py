@@ -1,5 +1,5 @@
-"""The optional extras: the core works without panda3d and matplotlib, and a command that needs
-one of them says which extra to install, in one line with exit code 2."""
+"""The optional extras: the core works without panda3d, matplotlib and dask, and a command that
+needs one of them says which extra to install, in one line with exit code 2."""
 
 from __future__ import annotations
 
@@ -58,12 +58,13 @@ def test_every_heavy_module_belongs_to_one_extra():
     err = ModuleNotFoundError("No module named 'panda3d.core'", name="panda3d.core")
     assert extra_of(err) == "viewer"
     assert extra_of(ModuleNotFoundError("x", name="matplotlib")) == "plots"
+    assert extra_of(ModuleNotFoundError("x", name="distributed.security")) == "cluster"
     assert extra_of(ModuleNotFoundError("x", name="networkx")) is None
 
 
 def test_the_installed_extras_are_found():
     """In the test environment (``.[all,dev]``) every extra is there."""
-    assert has_extra("viewer") and has_extra("plots")
+    assert has_extra("viewer") and has_extra("plots") and has_extra("cluster")
 
 
 @pytest.mark.parametrize(("argv", "name"), [
@@ -83,6 +84,11 @@ def test_command_name_is_the_words_that_name_commands(argv, name):
     (["library", "render", "sheets"], "library render", "plots"),
     (["evaluate-plots", "r.csv", "--prefix", "p"], "evaluate-plots", "plots"),
     (["experiment", "plot", "."], "experiment plot", "plots"),
+    (["sweep", "--maps", "m", "--workers", "2", "--out", "o"], "sweep", "cluster"),
+    (["sweep", "--maps", "m", "--scheduler", "tcp://127.0.0.1:8786", "--out", "o"], "sweep",
+     "cluster"),
+    (["evaluate", "--map", "m", "--scen", "s", "--workers", "2", "--out", "o"], "evaluate",
+     "cluster"),
 ])
 def test_a_command_needing_a_missing_extra_names_it(tmp_path, args, command, extra):
     """Without the extras the command prints exactly one line naming the extra, exit code 2,

@@ -1,6 +1,8 @@
 """``motiontree evaluate``: every planner on Moving AI benchmark problems; ``evaluate-plots``.
 
-The evaluation and its plots (matplotlib) are imported when a command runs, not at start.
+The evaluation, its plots (matplotlib) and Dask (the cluster extra) are imported when a
+command runs, not at start. ``cluster_options`` and ``evaluate_config`` are shared with
+``motiontree sweep``.
 """
 
 from __future__ import annotations
@@ -52,6 +54,97 @@ def _summary_table(summary: list[dict[str, Any]], info: dict[str, Any]) -> Table
     return t
 
 
+SCHEDULER_HELP = ("A Dask scheduler's address (tcp://HOST:8786, tls://...) to run on; it runs "
+                  "whatever its clients send, so use only one you trust. Default: a local "
+                  "cluster of --workers processes on 127.0.0.1.")
+GRAPH_HELP = "Motion graph: builtin:default or a graph spec TOML file (default builtin:default)."
+
+
+def cluster_options(command: str, scheduler: str | None, workers: int, tls_ca_file: Path | None,
+                    tls_cert: Path | None, tls_key: Path | None,
+                    connect_timeout: float | None) -> Any:
+    """The ``ClusterConfig`` of the options, checked; the cluster extra is required unless
+    the runs stay in this process (one worker, no scheduler)."""
+    from motiontree.experiments.evaluate import CLUSTER_DEFAULTS, ClusterConfig
+
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if connect_timeout is not None:
+        float_option(connect_timeout, "--connect-timeout", 0.0, 3600.0, lo_open=True, unit="s")
+    if scheduler is not None or workers > 1:
+        require_extra(command, "cluster")
+    config = ClusterConfig(
+        scheduler=scheduler, workers=workers,
+        tls_ca_file=None if tls_ca_file is None else str(tls_ca_file),
+        tls_cert=None if tls_cert is None else str(tls_cert),
+        tls_key=None if tls_key is None else str(tls_key),
+        connect_timeout_s=(connect_timeout if connect_timeout is not None
+                           else CLUSTER_DEFAULTS.connect_timeout_s),
+    )
+    from motiontree.experiments.evaluate.executors import check_cluster_config
+
+    check_cluster_config(config)
+    return config
+
+
+def check_budget(tests: int | None, budget_ms: float | None, interval_ms: float) -> None:
+    """``InputError`` unless the budget and frame interval make a valid ``BudgetSpec``."""
+    from motiontree.control import BudgetSpec
+
+    try:
+        BudgetSpec(interval_s=interval_ms / 1e3, tests=tests,
+                   budget_s=None if budget_ms is None else budget_ms / 1e3)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+
+
+def evaluate_config(*, cell: float | None, problems: int | None, planners: str | None,
+                    interval_ms: float | None, time_limit: float | None, workers: int,
+                    seed: int, graph: str | None) -> Any:
+    """The ``EvaluateConfig`` of the options both commands share, checked (budget aside)."""
+    from motiontree.experiments.evaluate import EVALUATE_DEFAULTS, parse_planners
+
+    if problems is not None and problems < 1:
+        raise InputError(f"--problems must be at least 1, got {problems}")
+    if cell is not None and not (math.isfinite(cell) and cell > 0):
+        raise InputError(f"--cell must be a positive number of metres, got {cell}")
+    seed_option(seed)
+    if interval_ms is not None:
+        float_option(interval_ms, "--interval-ms", LIMITS.min_interval_ms, 1e3, unit="ms")
+    if time_limit is not None:
+        float_option(time_limit, "--time-limit", 0.0, LIMITS.max_sim_s, lo_open=True, unit="s")
+    if graph is not None and not graph.strip():
+        raise InputError("--graph: empty graph spec")
+    d = EVALUATE_DEFAULTS
+    return replace(
+        d,
+        cell_m=cell if cell is not None else d.cell_m,
+        problems=problems if problems is not None else d.problems,
+        planners=parse_planners(planners) if planners is not None else d.planners,
+        interval_ms=interval_ms if interval_ms is not None else d.interval_ms,
+        time_limit_s=time_limit if time_limit is not None else d.time_limit_s,
+        workers=workers, seed=seed, graph=graph if graph is not None else d.graph,
+    )
+
+
+def progress_bar(console: Console, label: str) -> tuple[Progress, Any]:
+    """A transient progress bar of runs on ``console`` and its ``progress(done, total)``."""
+    bar = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("runs"), TimeRemainingColumn(), console=console, transient=True)
+    task = bar.add_task("runs", total=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(task, completed=done, total=total)
+
+    return bar, progress
+
+
+TLS_CA_HELP = "CA certificate(s) (PEM) for a tls:// scheduler (Dask's Security tls_ca_file)."
+TLS_CERT_HELP = "This client's certificate (PEM) for a tls:// scheduler."
+TLS_KEY_HELP = "This client's private key (PEM), unless --tls-cert holds it."
+CONNECT_HELP = "Seconds to wait for --scheduler before giving up (default 10)."
+
+
 @app.command("evaluate")
 def evaluate_cmd(
     map_path: Path = typer.Option(..., "--map", help="Moving AI .map file."),
@@ -77,19 +170,26 @@ def evaluate_cmd(
     time_limit: float | None = typer.Option(None, "--time-limit", help="Simulated seconds per "
                                             "run (default 90); problems longer than a 2.5th "
                                             "of it at walking speed are skipped."),
-    workers: int = typer.Option(1, "--workers", help="Processes running problems in parallel."),
+    workers: int = typer.Option(1, "--workers", help="Local worker processes running "
+                                "problems in parallel (a Dask LocalCluster on 127.0.0.1 when "
+                                "above 1)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the problem choice and the autopilot."),
+    graph: str | None = typer.Option(None, "--graph", help=GRAPH_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    tls_ca_file: Path | None = typer.Option(None, "--tls-ca-file", help=TLS_CA_HELP),
+    tls_cert: Path | None = typer.Option(None, "--tls-cert", help=TLS_CERT_HELP),
+    tls_key: Path | None = typer.Option(None, "--tls-key", help=TLS_KEY_HELP),
+    connect_timeout: float | None = typer.Option(None, "--connect-timeout", help=CONNECT_HELP),
     out: Path = typer.Option(..., "--out", help="Folder for results.csv, summary.csv, "
                              "evaluation.json and the plots."),
     force: bool = typer.Option(False, "--force", help="Replace earlier results in --out."),
 ) -> None:
     """Compare the canned table, greedy choice, motion matching and the motion tree on
     benchmark maps."""
-    from motiontree.control import BudgetSpec
     from motiontree.experiments.evaluate import (
         EVALUATE_DEFAULTS,
         check_output_dir,
-        parse_planners,
+        open_executor,
         plan_evaluation,
         run_evaluation,
         write_evaluation,
@@ -97,46 +197,21 @@ def evaluate_cmd(
 
     if budget_tests is not None and budget_ms is not None:
         raise InputError("choose one budget: --budget-tests N or --budget-ms MS")
-    if workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
-    if problems is not None and problems < 1:
-        raise InputError(f"--problems must be at least 1, got {problems}")
-    if cell is not None and not (math.isfinite(cell) and cell > 0):
-        raise InputError(f"--cell must be a positive number of metres, got {cell}")
-    seed_option(seed)
-    if interval_ms is not None:
-        float_option(interval_ms, "--interval-ms", LIMITS.min_interval_ms, 1e3, unit="ms")
-    if time_limit is not None:
-        float_option(time_limit, "--time-limit", 0.0, LIMITS.max_sim_s, lo_open=True, unit="s")
-    d = EVALUATE_DEFAULTS
+    base = evaluate_config(cell=cell, problems=problems, planners=planners,
+                           interval_ms=interval_ms, time_limit=time_limit, workers=workers,
+                           seed=seed, graph=graph)
     tests = budget_tests if budget_tests is not None else (
-        None if budget_ms is not None else d.budget_tests)
-    interval = interval_ms if interval_ms is not None else d.interval_ms
-    try:
-        BudgetSpec(interval_s=interval / 1e3, tests=tests,
-                   budget_s=None if budget_ms is None else budget_ms / 1e3)
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
-    config = replace(
-        d,
-        cell_m=cell if cell is not None else d.cell_m,
-        planners=parse_planners(planners) if planners is not None else d.planners,
-        budget_tests=tests, budget_ms=budget_ms, interval_ms=interval,
-        time_limit_s=time_limit if time_limit is not None else d.time_limit_s,
-        workers=workers, seed=seed,
-    )
+        None if budget_ms is not None else EVALUATE_DEFAULTS.budget_tests)
+    check_budget(tests, budget_ms, base.interval_ms)
+    config = replace(base, budget_tests=tests, budget_ms=budget_ms)
+    cluster = cluster_options("evaluate", scheduler, workers, tls_ca_file, tls_cert, tls_key,
+                              connect_timeout)
     check_output_dir(out, force)
     plan = plan_evaluation(str(map_path), str(scen_path), config, bucket=bucket, count=problems)
     console = Console(stderr=True)
-    bar = Progress(TextColumn("evaluating"), BarColumn(), MofNCompleteColumn(),
-                   TextColumn("runs"), TimeRemainingColumn(), console=console, transient=True)
-    task = bar.add_task("runs", total=None)
-
-    def progress(done: int, total: int) -> None:
-        bar.update(task, completed=done, total=total)
-
-    with bar:
-        result = run_evaluation(plan, progress)
+    bar, progress = progress_bar(console, "evaluating")
+    with open_executor(cluster) as executor, bar:
+        result = run_evaluation(plan, progress, executor)
     plots = has_extra("plots")
     paths = write_evaluation(result, out, force=force, plots=plots)
     info = result.info

@@ -3,7 +3,9 @@
 Glossary:
 - extra: a group of optional dependencies installed with ``pip install 'motiontree[NAME]'``:
   ``viewer`` (panda3d, imageio-ffmpeg: the window, offscreen renders and videos) and ``plots``
-  (matplotlib: every PNG figure). ``all`` is both. The core commands need neither.
+  (matplotlib: every PNG figure) and ``cluster`` (dask[distributed]: ``evaluate`` and
+  ``sweep`` on several processes or a Dask scheduler). ``all`` is the three. The core
+  commands need none of them.
 - module: a top-level import name a missing extra leaves unimportable (``panda3d``, and
   ``direct``, the ShowBase package the panda3d wheel also installs).
 """
@@ -17,6 +19,7 @@ from motiontree.errors import InputError
 EXTRA_MODULES: dict[str, tuple[str, ...]] = {
     "viewer": ("panda3d", "direct", "imageio_ffmpeg"),  # direct: panda3d's ShowBase
     "plots": ("matplotlib",),
+    "cluster": ("dask", "distributed"),
 }
 """Each extra and the top-level modules it installs."""
 

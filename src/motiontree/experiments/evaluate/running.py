@@ -21,9 +21,7 @@ Glossary:
 from __future__ import annotations
 
 import math
-import multiprocessing
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -38,6 +36,7 @@ from motiontree.experiments.evaluate.config import (
     STATS_SOURCE,
     EvaluateConfig,
 )
+from motiontree.experiments.evaluate.executors import ClusterConfig, Executor, open_executor
 from motiontree.experiments.evaluate.planners import planner_configs, shared_configs
 from motiontree.experiments.evaluate.problems import (
     check_scen_fits_map,
@@ -45,7 +44,7 @@ from motiontree.experiments.evaluate.problems import (
     parse_planners,
     select_problems,
 )
-from motiontree.experiments.evaluate.runs import Job, Setup, init_worker, run_job
+from motiontree.experiments.evaluate.runs import Job, Result, Setup, run_job
 from motiontree.experiments.evaluate.summary import summarise
 from motiontree.experiments.metrics import (
     walk_speed,
@@ -71,33 +70,20 @@ def _leave_one_out_stats(
     return ChoiceStats.from_choices(records, clip_names, bounds, cell_m=cell_m)
 
 
-def _run_jobs(setup: Setup, jobs: list[Job], workers: int,
-              done: Callable[[], None]) -> list[tuple[dict[str, Any], list[Any]]]:
-    """Results of ``jobs`` in their order, over ``workers`` processes (1: in this process)."""
-    if workers <= 1 or len(jobs) <= 1:
-        out = []
-        for j in jobs:
-            out.append(run_job(setup, j))
-            done()
-        return out
-    results: dict[int, tuple[dict[str, Any], list[Any]]] = {}
-    # Spawned workers start clean (no inherited threads); numba loads its cached kernels.
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker,
-                             initargs=(setup,)) as pool:
-        pending: dict[Future[Any], int] = {pool.submit(run_job, setup, j): k
-                                           for k, j in enumerate(jobs)}
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                results[pending.pop(f)] = f.result()
-                done()
+def _run_jobs(executor: Executor, setup: Setup, shared: Any, jobs: list[Job],
+              done: Callable[[], None]) -> list[Result]:
+    """Results of ``jobs`` in their order, run by ``executor``."""
+    tickets = {executor.submit(setup, shared, j): k for k, j in enumerate(jobs)}
+    results: dict[int, Result] = {}
+    for ticket, result in executor.completed():
+        results[tickets[ticket]] = result
+        done()
     return [results[k] for k in range(len(jobs))]
 
 
-def _warm_up(setup: Setup, job: Job) -> None:
+def warm_up(setup: Setup, job: Job) -> None:
     """One short run per planner kind in this process, so numba's cache is written once
-    before the workers load it."""
+    before local workers load it."""
     short = replace(setup, time_limit_s=0.5)
     for planner in ("canned", "fmt1", "mm"):
         run_job(short, replace(job, planner=planner))
@@ -186,16 +172,28 @@ def plan_evaluation(
     )
 
 
+def plan_setup(plan: EvaluationPlan) -> Setup:
+    """What every run of ``plan`` shares."""
+    c = plan.config
+    return Setup(plan.map_path, c.cell_m, c.graph, c.budget_tests, c.budget_ms, c.interval_ms,
+                 c.time_limit_s, c.metrics)
+
+
 def run_evaluation(plan: EvaluationPlan,
-                   progress: Callable[[int, int], None] | None = None) -> Evaluation:
+                   progress: Callable[[int, int], None] | None = None,
+                   executor: Executor | None = None) -> Evaluation:
     """Run every planner of ``plan`` on its problems; ``progress(done, total)`` after each run.
 
+    ``executor``: where the runs execute (``executors``); by default this process with
+    ``config.workers`` 1, else a local cluster of that many processes, stopped at the end.
     fmt1 runs first (with the other planners) so that fmt3 and fmt4 get their leave-one-out
     statistics from it.
     """
+    if executor is None:
+        with open_executor(ClusterConfig(workers=plan.config.workers)) as ex:
+            return run_evaluation(plan, progress, ex)
     config = plan.config
-    setup = Setup(plan.map_path, config.cell_m, config.graph, config.budget_tests,
-                   config.budget_ms, config.interval_ms, config.time_limit_s, config.metrics)
+    setup = plan_setup(plan)
     first = [n for n in plan.planners if n not in STATS_PLANNERS]
     if plan.stats_needed and STATS_SOURCE not in first:
         first.append(STATS_SOURCE)
@@ -217,12 +215,13 @@ def run_evaluation(plan: EvaluationPlan,
     if progress is not None:
         progress(0, total)
     jobs1 = jobs_for(first, lambda i: None)
-    if config.workers > 1 and len(jobs1) > 1:
-        _warm_up(setup, jobs1[0])
-    out1 = _run_jobs(setup, jobs1, config.workers, done)
+    if executor.warm_cache and len(jobs1) > 1:
+        warm_up(setup, jobs1[0])
+    shared = executor.share(setup)
+    out1 = _run_jobs(executor, setup, shared, jobs1, done)
     choices = {j.index: ch for j, (_, ch) in zip(jobs1, out1, strict=True)
                if j.planner == STATS_SOURCE}
-    out2: list[tuple[dict[str, Any], list[Any]]] = []
+    out2: list[Result] = []
     jobs2: list[Job] = []
     if second:
         from motiontree.scene.formats import read_movingai_map
@@ -230,7 +229,7 @@ def run_evaluation(plan: EvaluationPlan,
         bounds = read_movingai_map(plan.map_path, config.cell_m).bounds.tolist()
         jobs2 = jobs_for(second, lambda i: _leave_one_out_stats(
             choices, i, plan.clip_names, bounds, config.cell_m))
-        out2 = _run_jobs(setup, jobs2, config.workers, done)
+        out2 = _run_jobs(executor, setup, shared, jobs2, done)
     order = {n: k for k, n in enumerate(plan.planners)}
     rows = [r for j, (r, _) in zip(jobs1 + jobs2, out1 + out2, strict=True)
             if j.planner in order]

@@ -4,8 +4,10 @@ Glossary:
 - Job: one problem under one planner with the autopilot's seed (and the choice statistics for
   fmt3/fmt4); with a test-count budget its row of ``results.csv`` is a function of the job and
   the setup alone.
-- Setup: what every job of an evaluation shares (map, cell size, graph, budget, time limit);
-  each process builds the scene, grid and graph from it once (the context).
+- Setup: what every job of an evaluation shares (map, cell size, graph, budget, time limit).
+- Context: the map's scene and grid and the graph with its per-graph facts, built from a
+  setup once (``load_context``) and shared with every worker once (``executors``); a run
+  given no context builds one per process (``_context``).
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ class Job:
 
 @dataclass(frozen=True)
 class Setup:
-    """What every run of one evaluation shares; sent once to each worker."""
+    """What every run of one evaluation shares (small: paths and numbers)."""
 
     map_path: str
     cell_m: float
@@ -54,25 +56,36 @@ class Setup:
 _CONTEXT: dict[str, Any] = {}
 
 
-def _context(setup: Setup) -> dict[str, Any]:
-    """The scene, grid, graph and per-graph facts, built once per process."""
-    key = (setup.map_path, setup.cell_m, setup.graph)
-    if _CONTEXT.get("key") != key:
-        from motiontree.graph import load_graph
-        from motiontree.scene.formats import read_movingai_grid, read_movingai_map
+def load_context(setup: Setup) -> dict[str, Any]:
+    """A new context for ``setup``: the scene and grid of its map at its cell size, its graph,
+    the graph's walking speed and clip and its crouch clips (see the glossary)."""
+    from motiontree.graph import load_graph
+    from motiontree.scene.formats import read_movingai_grid, read_movingai_map
 
-        graph = load_graph(setup.graph)
-        speed, walk_clip = walk_speed(graph.clipset)
+    graph = load_graph(setup.graph)
+    speed, walk_clip = walk_speed(graph.clipset)
+    return {
+        "key": context_key(setup),
+        "scene": read_movingai_map(setup.map_path, setup.cell_m),
+        "grid": read_movingai_grid(setup.map_path),
+        "graph": graph,
+        "walk_speed": speed,
+        "walk_clip": walk_clip,
+        "crouch": crouch_clip_names(graph.clipset),
+    }
+
+
+def context_key(setup: Setup) -> tuple[str, float, str]:
+    """What a context depends on: the map, the cell size and the graph."""
+    return (setup.map_path, setup.cell_m, setup.graph)
+
+
+def _context(setup: Setup) -> dict[str, Any]:
+    """The context of ``setup``, built once per process."""
+    if _CONTEXT.get("key") != context_key(setup):
+        ctx = load_context(setup)
         _CONTEXT.clear()
-        _CONTEXT.update(
-            key=key,
-            scene=read_movingai_map(setup.map_path, setup.cell_m),
-            grid=read_movingai_grid(setup.map_path),
-            graph=graph,
-            walk_speed=speed,
-            walk_clip=walk_clip,
-            crouch=crouch_clip_names(graph.clipset),
-        )
+        _CONTEXT.update(ctx)
     return _CONTEXT
 
 
@@ -86,11 +99,6 @@ def _database(ctx: dict[str, Any]) -> Any:
     return ctx["database"]
 
 
-def init_worker(setup: Setup) -> None:
-    """Build a worker process's context (scene, grid, graph) once, before its first job."""
-    _context(setup)
-
-
 def _budget(setup: Setup) -> Any:
     from motiontree.control import BudgetSpec
 
@@ -101,12 +109,15 @@ def _budget(setup: Setup) -> Any:
     )
 
 
-def run_problem(setup: Setup, job: Job) -> tuple[Any, Any]:
+def run_problem(setup: Setup, job: Job,
+                ctx: dict[str, Any] | None = None) -> tuple[Any, Any]:
     """Run one job headless; returns the problem's scene and the ``RunResult`` (trajectory,
-    commands, summary). ``InputError`` when the start is blocked for this planner."""
+    commands, summary). ``ctx``: the setup's context (``load_context``; built once per process
+    when not given). ``InputError`` when the start is blocked for this planner."""
     from motiontree.control import ControlConfig, run_headless
 
-    ctx = _context(setup)
+    if ctx is None:
+        ctx = _context(setup)
     kwargs = planner_run_kwargs(job.planner, job.stats,
                                 _database(ctx) if job.planner in MATCHING_PLANNERS else None)
     scene = problem_scene(ctx["scene"], job.problem, job.heading_rad, setup.cell_m)
@@ -118,19 +129,38 @@ def run_problem(setup: Setup, job: Job) -> tuple[Any, Any]:
     return scene, result
 
 
-def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, float, str, str]]]:
-    """Run one job; returns its results row and the run's clip choices (for statistics)."""
-    ctx = _context(setup)
+Result = tuple[dict[str, Any], list[tuple[float, float, str, str]]]
+"""A run's results row and its clip choices (for statistics)."""
+
+
+def job_row(setup: Setup, job: Job) -> dict[str, Any]:
+    """The columns of a job's row known before it runs (which problem, planner and seed)."""
     p = job.problem
-    optimal_m = p.optimal_length * setup.cell_m
-    row: dict[str, Any] = {
+    return {
         "map": Path(setup.map_path).name, "cell_m": setup.cell_m, "problem": p.line,
         "bucket": p.bucket, "start_col": p.start_col, "start_row": p.start_row,
         "goal_col": p.goal_col, "goal_row": p.goal_row, "optimal_cells": p.optimal_length,
-        "optimal_m": optimal_m, "planner": job.planner, "seed": job.seed,
+        "optimal_m": p.optimal_length * setup.cell_m, "planner": job.planner, "seed": job.seed,
     }
+
+
+def crash_row(setup: Setup, job: Job, why: str) -> Result:
+    """The result of a job whose run failed unexpectedly: not reached, ``error`` saying
+    ``crash: ...`` (a sweep counts these), no choices."""
+    row = job_row(setup, job)
+    row.update(reached=False, error=f"crash: {why}"[:500])
+    return row, []
+
+
+def run_job(setup: Setup, job: Job, ctx: dict[str, Any] | None = None) -> Result:
+    """Run one job; returns its results row and the run's clip choices (for statistics).
+    ``ctx``: as ``run_problem``."""
+    if ctx is None:
+        ctx = _context(setup)
+    row = job_row(setup, job)
+    optimal_m = row["optimal_m"]
     try:
-        scene, result = run_problem(setup, job)
+        scene, result = run_problem(setup, job, ctx)
     except InputError as exc:
         row.update(reached=False, error=str(exc))
         return row, []
@@ -146,3 +176,20 @@ def run_job(setup: Setup, job: Job) -> tuple[dict[str, Any], list[tuple[float, f
         tests_total=s["tests_total"], wall_s=s["wall_s"], error="",
     )
     return row, list(result.choices)
+
+
+@dataclass
+class SharedContext:
+    """A context as one object: Dask scatters a plain dict value by value, under the dict's
+    keys, so two maps' ``"scene"`` would overwrite each other on the workers."""
+
+    ctx: dict[str, Any]
+
+
+def run_job_guarded(setup: Setup, shared: SharedContext, job: Job) -> Result:
+    """``run_job`` on a worker with a shared context: an unexpected exception becomes a crash
+    row (``crash_row``) instead of failing the whole evaluation."""
+    try:
+        return run_job(setup, job, shared.ctx)
+    except Exception as exc:  # a crash is a result to count, not a reason to stop the others
+        return crash_row(setup, job, f"{type(exc).__name__}: {exc}")
