@@ -18,6 +18,7 @@ from motiontree.cli import library as _library  # noqa: F401
 from motiontree.cli import play as _play  # noqa: F401
 from motiontree.cli import run as _run  # noqa: F401
 from motiontree.cli import scene as _scene  # noqa: F401
+from motiontree.cli import sweep as _sweep  # noqa: F401
 from motiontree.cli._app import app
 from motiontree.cli.extras import MissingExtraError, extra_of
 from motiontree.errors import InputError
