@@ -588,3 +588,21 @@ def timed_box_sets(draw: st.DrawFn, half_extent_m: float = 4.0, max_boxes: int =
         t0.append(a)
         t1.append(a + draw(st.integers(0, 90)) / 30)
     return TimedBoxes(np.array(rows).reshape(-1, 6), np.array(t0), np.array(t1))
+
+
+# sweep
+
+
+def sweep_budgets() -> st.SearchStrategy[tuple[int | None, float | None]]:
+    """A planner budget per frame as ``(tests, None)`` or ``(None, ms)``, over the range
+    ``motiontree sweep --budgets`` accepts."""
+    return st.one_of(
+        st.tuples(st.integers(1, 10**7), st.none()),
+        st.tuples(st.none(), st.floats(1e-3, 1e3, allow_nan=False)),
+    )
+
+
+def table_texts() -> st.SearchStrategy[str]:
+    """CSV field values as a results table may hold them: text with commas, quotes and line
+    breaks included."""
+    return st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=12)

@@ -16,6 +16,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from motiontree.errors import InputError
 from motiontree.experiments.evaluate import (
@@ -27,6 +29,7 @@ from motiontree.experiments.evaluate import (
 from motiontree.experiments.sweep import (
     KEY_COLUMNS,
     SWEEP_COLUMNS,
+    Budget,
     SweepConfig,
     find_maps,
     open_table,
@@ -35,6 +38,7 @@ from motiontree.experiments.sweep import (
     plan_sweep,
     run_sweep,
 )
+from strategies import sweep_budgets, table_texts
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(REPO / "src")}
@@ -412,3 +416,66 @@ def test_evaluate_runs_through_a_local_cluster_and_takes_a_graph(maps, tmp_path,
                        str(maps / "a.map.scen"), "--graph", str(tmp_path / "none.toml"),
                        "--out", str(tmp_path / "g"))
     assert code == 2 and err.startswith("error:"), err
+
+
+# ------------------------------------------------------------------------------ invariants
+
+
+@given(sweep_budgets())
+def test_a_budget_label_reads_back_as_the_same_budget(budget):
+    """Every budget's label, as the table shows it, parses back to that budget (to the
+    printed precision of milliseconds)."""
+    tests, ms = budget
+    label = Budget(tests, ms).label
+    (back,) = parse_budgets(label)
+    assert back.label == label
+    assert back.tests == tests
+    if ms is not None:
+        assert back.ms == pytest.approx(ms, rel=1e-5)
+
+
+@given(st.lists(st.lists(table_texts(), min_size=len(SWEEP_COLUMNS),
+                         max_size=len(SWEEP_COLUMNS)), min_size=1, max_size=4), st.data())
+def test_a_row_cut_off_anywhere_is_dropped_and_the_others_kept(tmp_path_factory, rows, data):
+    """Appended rows (any text: commas, quotes, line breaks) read back exactly, line breaks as
+    spaces; bytes of one more row cut off at any point before its line end are removed from
+    the file."""
+    out = tmp_path_factory.mktemp("table")
+    table = open_table(out)
+    for values in rows:
+        table.append(dict(zip(SWEEP_COLUMNS, values, strict=True)))
+    table.close()
+    whole = (out / "results.csv").read_bytes()
+    extra = _line_of(["a.map", *["x"] * (len(SWEEP_COLUMNS) - 1)])
+    cut = data.draw(st.integers(1, len(extra) - 1))
+    with open(out / "results.csv", "ab") as f:
+        f.write(extra[:cut])
+    back = open_table(out)
+    assert [[r[c] for c in SWEEP_COLUMNS] for r in back.rows] == [
+        [" ".join(v.splitlines()) for v in values] for values in rows]
+    assert (out / "results.csv").read_bytes() == whole
+
+
+def _line_of(values: list[str]) -> bytes:
+    import io
+
+    buf = io.StringIO(newline="")
+    csv.writer(buf).writerow(values)
+    return buf.getvalue().encode()
+
+
+def test_a_run_that_raises_is_a_crash_row_not_the_end(maps):
+    """A run that raises (here: a planner name the registry does not know) gives a row with
+    ``error`` 'crash: ...' and the other runs go on."""
+    from motiontree.experiments.evaluate import Job
+
+    plan = plan_sweep([str(maps / "a.map")], _config())
+    g = plan.groups[0]
+    ex = InlineExecutor()
+    shared = ex.share(g.setup)
+    p = g.plan
+    for name in ("nope", "canned"):
+        ex.submit(g.setup, shared, Job(0, p.problems[0], p.headings_rad[0], name, p.seeds[0]))
+    (_, (bad, _)), (_, (good, _)) = list(ex.completed())
+    assert bad["error"].startswith("crash: ValueError: unknown planner 'nope'")
+    assert bad["reached"] is False and good["error"] == ""

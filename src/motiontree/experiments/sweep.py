@@ -11,7 +11,8 @@ Glossary:
   whose key is in the table already is never run again.
 - Table: ``DIR/results.csv``, a header then one line per finished run in the order runs
   finish. Each line is appended by one ``os.write`` on a descriptor opened with
-  ``O_APPEND`` and then flushed to disk, so a reader (or a resumed sweep) sees whole lines;
+  ``O_APPEND`` and then flushed to disk, so a reader (or a resumed sweep) sees whole lines
+  (a value's line breaks are written as spaces, so one line is one row);
   a crash can at worst leave a last line without its line end, which the next sweep cuts
   off (``open_table``) and runs again. One file keeps the table readable by any CSV tool
   while the sweep runs; a file per row would need a merge and thousands of files.
@@ -229,15 +230,26 @@ def plan_sweep(patterns: Sequence[str], config: SweepConfig = SWEEP_DEFAULTS) ->
     groups = []
     for map_path, scen_path in maps:
         for cell in config.cells:
+            first = config.budgets[0]
+            base = plan_evaluation(map_path, scen_path, replace(
+                config.evaluate, cell_m=cell, budget_tests=first.tests, budget_ms=first.ms))
+            # The problems, seeds and headings do not depend on the budget: planned once.
             for b in config.budgets:
-                c = replace(config.evaluate, cell_m=cell, budget_tests=b.tests, budget_ms=b.ms)
-                groups.append(Group(plan_evaluation(map_path, scen_path, c), b))
+                c = replace(base.config, budget_tests=b.tests, budget_ms=b.ms)
+                groups.append(Group(replace(base, config=c), b))
     return SweepPlan(config, maps, groups)
 
 
+def _one_line(v: Any) -> Any:
+    """``v`` with line breaks as spaces, so that every line of the table is one row and a
+    line cut off is a row cut off (an error message may hold line breaks)."""
+    return " ".join(v.splitlines()) if isinstance(v, str) else v
+
+
 def _line(values: Sequence[Any]) -> bytes:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([_cell(v) for v in values])
+    """One CSV line (``\r\n`` ends, as ``evaluate``'s files) of ``values``."""
+    buf = io.StringIO(newline="")
+    csv.writer(buf).writerow([_one_line(_cell(v)) for v in values])
     return buf.getvalue().encode("utf-8")
 
 
@@ -332,7 +344,7 @@ def open_table(out_dir: str | Path, force: bool = False) -> Table:
     except UnicodeDecodeError:
         raise InputError("not a sweep results table (not UTF-8); use another --out or "
                          "--force", str(path)) from None
-    reader = csv.reader(io.StringIO(text))
+    reader = csv.reader(io.StringIO(text, newline=""))
     header = next(reader, None)
     if header is None:
         return Table(path, [])

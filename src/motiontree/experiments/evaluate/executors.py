@@ -19,6 +19,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+import uuid
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -119,6 +120,8 @@ class DaskExecutor:
         self._running = as_completed()
         self._jobs: dict[Any, tuple[int, Setup, _Shared, Job, int]] = {}
         self._tickets = itertools.count()
+        # Keys are global on a scheduler: another client's runs must never share ours.
+        self._prefix = f"motiontree-run-{uuid.uuid4().hex}"
 
     def share(self, setup: Setup) -> Any:
         return _Shared(setup, self._scatter(setup))
@@ -129,7 +132,7 @@ class DaskExecutor:
 
     def _send(self, ticket: int, setup: Setup, shared: _Shared, job: Job, tries: int) -> None:
         future = self.client.submit(run_job_guarded, setup, shared.future, job, pure=False,
-                                    key=f"motiontree-run-{ticket}-{tries}")
+                                    key=f"{self._prefix}-{ticket}-{tries}")
         self._jobs[future] = (ticket, setup, shared, job, tries)
         self._running.add(future)
 
