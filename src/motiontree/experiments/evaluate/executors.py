@@ -151,6 +151,10 @@ class DaskExecutor:
                 continue
             why = _failure(future)
             future.release()
+            if self.client.status not in ("running", "connecting"):
+                # A sweep keeps the rows written so far; the same command resumes.
+                raise InputError(f"lost the Dask scheduler {self.client.scheduler.address}: "
+                                 f"{why}")
             if tries < self._config.resubmits:
                 # The context dies with the last worker holding it: send it again if so.
                 if shared.future.status != "finished":
