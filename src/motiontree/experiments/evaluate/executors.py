@@ -228,7 +228,7 @@ def open_executor(config: ClusterConfig = CLUSTER_DEFAULTS) -> Iterator[Executor
             # Loopback only, random ports; the scheduler's HTTP server (its dashboard when
             # bokeh is installed) too, so that two sweeps never compete for port 8787.
             host="127.0.0.1", scheduler_port=0, dashboard_address="127.0.0.1:0",
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,
         )
         try:
             with Client(cluster) as client:
