@@ -153,8 +153,8 @@ class DaskExecutor:
             future.release()
             if self.client.status not in ("running", "connecting"):
                 # A sweep keeps the rows written so far; the same command resumes.
-                raise InputError(f"lost the Dask scheduler {self.client.scheduler.address}: "
-                                 f"{why}")
+                where = getattr(self.client.scheduler, "address", "")
+                raise InputError(f"lost the Dask scheduler {where}: {why}")
             if tries < self._config.resubmits:
                 # The context dies with the last worker holding it: send it again if so.
                 if shared.future.status != "finished":
