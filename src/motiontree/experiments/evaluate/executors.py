@@ -183,6 +183,10 @@ def check_cluster_config(config: ClusterConfig) -> None:
         raise InputError("the connect timeout must be a positive number of seconds, got "
                          f"{config.connect_timeout_s}")
     tls = (config.tls_ca_file, config.tls_cert, config.tls_key)
+    if config.scheduler is not None and config.scheduler.startswith("tls://") and \
+            config.tls_ca_file is None:
+        raise InputError("a tls:// scheduler needs --tls-ca-file and --tls-cert (and --tls-key "
+                         "unless the certificate file holds the key)")
     if any(t is not None for t in tls):
         if config.scheduler is None:
             raise InputError("the TLS options need --scheduler tls://HOST:PORT (the local "
@@ -239,7 +243,7 @@ def open_executor(config: ClusterConfig = CLUSTER_DEFAULTS) -> Iterator[Executor
     try:
         client = Client(config.scheduler, security=_security(config),
                         timeout=config.connect_timeout_s)
-    except (OSError, TimeoutError, ValueError) as exc:
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         text = " ".join(str(exc).split())[:200]
         raise InputError(f"cannot reach the Dask scheduler {config.scheduler!r}: "
                          f"{text or type(exc).__name__}") from None
