@@ -376,7 +376,8 @@ def test_canned_and_greedy_drive_the_same_frame_loop_without_collisions():
     canned = run_headless(scene, GRAPH, commands=recs, seconds=6.0, planner_factory=make_canned)
     assert canned.summary["strategy_name"] == "canned" and canned.summary["strategy"] is None
     assert canned.summary["forced_stops"] >= 1
-    greedy = run_headless(scene, GRAPH, commands=recs, seconds=6.0, planner_config=greedy_config())
+    greedy = run_headless(scene, GRAPH, 1, commands=recs, seconds=6.0,
+                          planner_config=greedy_config())
     assert greedy.summary["max_tree_size"] <= 1 + max(
         len(GRAPH.successors(c)) for c in range(GRAPH.clipset.n_clips))
     for r in (canned, greedy):
