@@ -587,11 +587,12 @@ def test_planner_registry_names_every_controller():
     name selects a planner of that name in the frame loop."""
     from motiontree.experiments.evaluate import PLANNERS
 
-    assert PLANNERS == ("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3", "fmt4", "mm",
-                        "mm-blind")
+    assert PLANNERS == ("canned", "greedy", "fmt0", "fmt1", "fmt2", "fmt3", "fmt4", "fmt5",
+                        "mm", "mm-blind")
     assert EvaluateConfig().planners == PLANNERS
     assert parse_planners("mm, mm-blind") == ("mm", "mm-blind")
-    for name, want in (("mm", "mm"), ("mm-blind", "mm-blind"), ("canned", "canned")):
+    for name, want in (("mm", "mm"), ("mm-blind", "mm-blind"), ("canned", "canned"),
+                       ("fmt5", "trajectory"), ("fmt1", "command")):
         kw = planner_run_kwargs(name)
         res = run_headless("builtin:open", GRAPH, autopilot=True, seconds=1.0, **kw)
         assert res.summary["strategy_name"] == want

@@ -98,7 +98,7 @@ def test_cli_run_writes_trajectory_commands_and_summary(tmp_path, monkeypatch, c
     for key in ("reached_goal", "time_to_goal_s", "frames", "mean_tree_size", "forced_stops",
                 "collisions", "strategy", "budget", "clips_used"):
         assert key in s
-    assert s["frames"] == 181 and s["budget"]["tests"] == 200 and s["strategy"] == 1
+    assert s["frames"] == 181 and s["budget"]["tests"] == 200 and s["strategy"] == 5
     assert s["mean_tree_size"] == pytest.approx(float(np.mean(traj["tree_size"])))
     assert "mean tree size" in out
 
