@@ -214,16 +214,17 @@ def test_automatic_tags_follow_root_speed_and_turn():
     assert set(clip_tags(clips["turn_left_90"])) == {"idle", "stay", "turn", "left"}
 
 
-def test_blend_model_draws_what_the_player_draws():
-    """The builder's model of a blended clip change (used to measure foot slide) gives the
-    very joint positions the control layer's playback draws, frame by frame."""
+def test_blend_model_without_foot_locking_draws_what_the_player_draws():
+    """The builder's model of a blended clip change (the baked transition, used to measure
+    foot slide), without foot locking, gives the very joint positions the control layer's
+    playback draws, frame by frame (the playback's own blend does not lock feet)."""
     from motiontree.control.playback import Playback
     from motiontree.motion.clip import ClipSet
 
     cs = ClipSet.from_clips(library.builtin_clips())
     a, b = cs.index("idle"), cs.index("walk")  # a standing end, a mid-stride start
     blend = 6
-    pos = blend_positions(cs.clips[a], cs.clips[b], blend)
+    pos = blend_positions(cs.clips[a], cs.clips[b], blend, footlock=None)
     pb = Playback(cs, blend_frames=blend)
     pb.start(a, np.zeros(3), float(cs.n_frames[a] - 1), blend=False)
     np.testing.assert_allclose(pb.sample().joints, pos[0], atol=1e-6)

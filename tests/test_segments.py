@@ -13,6 +13,7 @@ from motiontree.graph.builtin import builtin_graph
 from motiontree.graph.model import to_local
 from motiontree.graph.segments import SegmentConfig, cut_points, segment_graph
 from motiontree.motion.clip import pose_compose
+from motiontree.motion.footlock import FOOTLOCK_DEFAULTS
 from motiontree.motion.segment import (
     baked_transition,
     pose_inverse,
@@ -162,9 +163,15 @@ def test_baked_transition_fades_into_the_target_motion(graph):
     cs = graph.clipset
     a = cs.clips[graph.names.index("walk")]
     c = cs.clips[graph.names.index("walk_left_30")]
-    t = baked_transition(a, 12, c, 10, 18, "t")
+    t = baked_transition(a, 12, c, 10, 18, "t", footlock=None)
     plain = segment_clip(c, 10, 18, "p")
     np.testing.assert_allclose(t.end_pose, plain.end_pose, atol=1e-6)
+    # Foot locking may move the root across the ground to meet a planted foot, never more
+    # than its bound, and never turns it.
+    locked = baked_transition(a, 12, c, 10, 18, "t")
+    moved = np.hypot(*(locked.end_pose[:2] - plain.end_pose[:2]))
+    assert moved <= FOOTLOCK_DEFAULTS.max_root_shift_m + 1e-9
+    assert abs(locked.end_pose[2] - plain.end_pose[2]) < 1e-9
     gap = np.linalg.norm(t.positions - plain.positions, axis=-1).mean(axis=-1)  # (8,)
     assert gap[0] > 1e-3  # the two poses differ
     assert np.all(np.diff(gap) <= 1e-6)
@@ -200,8 +207,13 @@ def test_a_graph_built_from_takes_segments_into_a_playable_graph(shared_data):
         f0, f1 = int(seg.first_frame[i]), int(seg.stop_frame[i])
         plain = segment_clip(target, f0, f1, "p", margins=None)
         # The offset is gone one frame after the range; in its last frame at most a few
-        # millimetres are left, and the root may turn a hair off the target's.
-        gap = np.linalg.norm(cs.clips[i].positions[-1] - plain.positions[-1], axis=-1).mean()
+        # millimetres are left, and the root may turn a hair off the target's. Foot locking
+        # may have shifted the root across the ground: compare poses about the root.
+        def about_root(clip):
+            p = clip.positions[-1].astype(np.float64)
+            return p - [clip.root_track[-1, 0], 0.0, clip.root_track[-1, 1]]
+
+        gap = np.linalg.norm(about_root(cs.clips[i]) - about_root(plain), axis=-1).mean()
         assert gap < 5e-3
 
 

@@ -13,23 +13,35 @@ Glossary:
   one playback hides every clip change with (``motion.inertialize``: the offset between the
   pose the avatar is leaving and the target's, in root height, root-relative and local joint
   rotations and their rates, decayed by Bollo's quintic), decayed to nothing by the end of the
-  range. The result is a clip whose frames are exactly what the avatar shows, so the collision
-  test checks the blend itself.
+  range, with the feet planted in it held still (``motion.footlock``: contact detection and a
+  two-bone IK fix-up of the legs, the root shifted across the ground to meet a foot that stays
+  planted past the range's end). The result is a clip whose frames are exactly what the avatar
+  shows, so the collision test checks the blend itself.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 
 from motiontree.motion.clip import BodyMargins, Clip, clip_from_motion
+from motiontree.motion.footlock import (
+    FOOTLOCK_DEFAULTS,
+    FootLockConfig,
+    Legs,
+    foot_contacts,
+    leg_chains,
+    lock_feet,
+)
 from motiontree.motion.inertialize import Inertializer, angular_velocity
-from motiontree.motion.quat import quat_about_axis, quat_mul, quat_yaw
+from motiontree.motion.quat import quat_about_axis, quat_conj, quat_mul, quat_normalize, quat_yaw
 from motiontree.motion.skeleton import Motion
 
 __all__ = [
     "baked_transition",
+    "baked_transition_frames",
     "clip_frame_after",
     "pose_inverse",
     "relative_pose",
@@ -154,26 +166,18 @@ def root_relative(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     return rot, trans[:, 0, 1].copy()
 
 
-def baked_transition(
+def baked_transition_frames(
     source: Clip,
     source_frame: int,
     target: Clip,
     f0: int,
     f1: int,
-    name: str,
-    tags: Sequence[str] | None = None,
-    margins: BodyMargins | None = None,
-) -> Clip:
-    """Frames ``[f0, f1)`` of ``target`` entered from ``source``'s frame ``source_frame``.
-
-    The avatar shows ``source`` up to ``source_frame`` (``source.n_frames`` means the frame after
-    its last) and goes on with ``target`` from ``f0``. Frame ``k`` of the result is target frame
-    ``f0 + k`` plus the inertialization offset of that switch ``k / fps`` seconds after it,
-    decayed over the range's ``(f1 - f0) / fps`` seconds: frame 0 is the source's pose at
-    ``source_frame``, moving as the source moved into it, and the offset is zero, with zero
-    rate, where the range ends. The ground track is the target's (the avatar starts where the
-    source left it, as every transition does). Same frame conventions and errors as
-    ``segment_clip``.
+    footlock: FootLockConfig | None = FOOTLOCK_DEFAULTS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Local rotations ``(n + 1, J, 4)`` and translations ``(n + 1, J, 3)`` (metres, the
+    target's clip frame) of ``baked_transition``'s ``n = f1 - f0`` frames and the frame after
+    them (target frame ``f1``, placed where the transition ends). ``footlock`` None leaves
+    the feet to the inertialization alone. Same errors as ``baked_transition``.
     """
     if not 0 <= source_frame <= source.n_frames:
         raise ValueError(
@@ -185,6 +189,13 @@ def baked_transition(
     dt = 1.0 / target.fps
     src_rot, src_y = root_relative(source)
     tgt_rot, tgt_y = root_relative(target)
+    if source.n_frames >= 2:
+        # Leaving at the clip's end, the avatar moves on as playback draws it: the last frame
+        # interval's motion once more, not a repeated frame (``control.playback``).
+        f = source.n_frames
+        src_rot[f] = quat_normalize(quat_mul(src_rot[f - 1], quat_mul(
+            quat_conj(src_rot[f - 2]), src_rot[f - 1])))
+        src_y[f] = 2.0 * src_y[f - 1] - src_y[f - 2]
     # Rates as the avatar arrives at the source frame, and as the target leaves its start.
     a0, a1 = (source_frame - 1, source_frame) if source_frame > 0 else (0, 1)
     inert = Inertializer.transition(
@@ -207,6 +218,55 @@ def baked_transition(
         local[0] = quat_mul(quat_about_axis("Y", heading[k]), local[0])
         rot[k] = local
         trans[k, 0, 1] = tgt_y[f0 + k] + y_off
+    if footlock is not None:
+        legs, tgt_contact, floor = _clip_feet(target, footlock)
+        if legs.n_legs:
+            _, src_contact, _ = _clip_feet(source, footlock)
+            rows = np.minimum(np.arange(f0, f1 + 1), target.n_frames - 1)
+            contact = tgt_contact[rows]
+            # A foot planted as the avatar leaves the source is held from the switch on.
+            contact[0] |= src_contact[min(source_frame, source.n_frames - 1)]
+            rot, trans, _ = lock_feet(
+                target.parents, rot, trans, legs, contact, target.fps, footlock, floor
+            )
+    return rot, trans
+
+
+@lru_cache(maxsize=1024)
+def _clip_feet(clip: Clip, config: FootLockConfig) -> tuple[Legs, np.ndarray, np.ndarray]:
+    """The legs of ``clip``'s skeleton, their contacts ``(F, L)`` over its frames and each
+    joint's lowest height ``(J,)`` metres (a clip is baked into many transitions)."""
+    legs = leg_chains(clip.parents, clip.positions, config)
+    contact = foot_contacts(clip.positions, legs, clip.fps, config)
+    floor = np.asarray(clip.positions[:, :, 1], dtype=np.float64).min(axis=0)
+    return legs, contact, floor
+
+
+def baked_transition(
+    source: Clip,
+    source_frame: int,
+    target: Clip,
+    f0: int,
+    f1: int,
+    name: str,
+    tags: Sequence[str] | None = None,
+    margins: BodyMargins | None = None,
+    footlock: FootLockConfig | None = FOOTLOCK_DEFAULTS,
+) -> Clip:
+    """Frames ``[f0, f1)`` of ``target`` entered from ``source``'s frame ``source_frame``.
+
+    The avatar shows ``source`` up to ``source_frame`` (``source.n_frames`` means the frame after
+    its last) and goes on with ``target`` from ``f0``. Frame ``k`` of the result is target frame
+    ``f0 + k`` plus the inertialization offset of that switch ``k / fps`` seconds after it,
+    decayed over the range's ``(f1 - f0) / fps`` seconds: frame 0 is the source's pose at
+    ``source_frame``, moving as the source moved into it, and the offset is zero, with zero
+    rate, where the range ends. Feet planted in the range are held still (``footlock``, None:
+    not). The ground track is the target's (the avatar starts where the source left it, as
+    every transition does), shifted by at most ``footlock.max_root_shift_m`` to meet a foot
+    still planted where the range ends. Same frame conventions and errors as
+    ``segment_clip``.
+    """
+    rot, trans = baked_transition_frames(source, source_frame, target, f0, f1, footlock)
     return _as_clip(
         target,
         rot,
@@ -217,4 +277,3 @@ def baked_transition(
         f"{source.source or source.name}[{source_frame}]->{target.source or target.name}"
         f"[{f0}:{f1}]",
     )
-

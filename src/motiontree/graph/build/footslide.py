@@ -15,6 +15,7 @@ import numpy as np
 
 from motiontree.graph.build.config import BUILD_DEFAULTS, BuildConfig
 from motiontree.graph.build.takes import BuildTake
+from motiontree.motion.footlock import planted_travel
 
 
 def foot_joints(takes: Sequence[BuildTake], config: BuildConfig = BUILD_DEFAULTS) -> np.ndarray:
@@ -34,11 +35,6 @@ def contact_heights(
 
 def foot_slide(positions: np.ndarray, feet: np.ndarray, contact_y: np.ndarray) -> float:
     """Slide (metres) of the frames ``positions (n, J, 3)``: the horizontal travel of the foot
-    that slides most, between consecutive frames where it is planted in both."""
-    if len(feet) == 0 or len(positions) < 2:
-        return 0.0
-    p = positions[:, feet]
-    planted = p[..., 1] < contact_y[None, :]
-    both = planted[1:] & planted[:-1]
-    step = np.hypot(*(p[1:, :, [0, 2]] - p[:-1, :, [0, 2]]).transpose(2, 0, 1))
-    return float(np.max(np.sum(step * both, axis=0)))
+    that slides most, between consecutive frames where it is planted in both
+    (``motion.footlock.planted_travel``)."""
+    return planted_travel(positions, feet, contact_y)
