@@ -31,10 +31,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from motiontree.graph.model import MotionGraph, to_local
-from motiontree.motion.clip import BodyMargins, Clip, ClipSet
+from motiontree.motion.clip import BodyMargins, Clip, ClipSet, to_world
+from motiontree.motion.footlock import FOOTLOCK_DEFAULTS, planted_travel
 from motiontree.motion.segment import baked_transition, segment_clip
 
-__all__ = ["SEGMENT_DEFAULTS", "SegmentConfig", "SegmentedGraph", "cut_points", "segment_graph"]
+__all__ = [
+    "SEGMENT_DEFAULTS",
+    "SegmentConfig",
+    "SegmentedGraph",
+    "cut_points",
+    "planted_heights",
+    "segment_graph",
+    "transition_slide",
+]
 
 
 @dataclass(frozen=True)
@@ -47,6 +56,9 @@ class SegmentConfig:
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
     max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    # Exits whose planted feet still slide further than this (after foot locking, over the
+    # transition and the frame after it, ``transition_slide``) are left out.
+    max_slide_m: float = 0.02
     # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
     # switch shows, however well the poses match, and a planner should not flip between near
     # equal motions at every decision point.
@@ -101,6 +113,31 @@ class SegmentedGraph:
         for k in ("continue", "clip_end", "exit"):
             out[f"{k}_edges"] = sum(1 for x in self.kind if x == k)
         return out
+
+
+def planted_heights(clipset: ClipSet, contact_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
+    """Foot joints ``(k,)`` int64 of a clip set (median height over all its frames below
+    ``FOOTLOCK_DEFAULTS.foot_height_m``) and the height ``(k,)`` metres below which each counts
+    as planted: its 2nd percentile height plus ``contact_m`` (as ``graph build`` measures)."""
+    y = np.concatenate([c.positions[:, :, 1] for c in clipset.clips]).astype(np.float64)
+    feet = np.flatnonzero(np.median(y, axis=0) < FOOTLOCK_DEFAULTS.foot_height_m)
+    return feet.astype(np.int64), np.percentile(y[:, feet], 2.0, axis=0) + contact_m
+
+
+def transition_slide(
+    baked: Clip, target: Clip, stop: int, feet: np.ndarray, contact_y: np.ndarray
+) -> float:
+    """Foot slide (metres, ``motion.footlock.planted_travel``) of a baked transition into
+    ``target`` that ends at target frame ``stop``: its frames and the one after them (the
+    target's frame ``stop`` placed at its end pose, when the target has one)."""
+    pos = baked.positions.astype(np.float64)
+    if stop < target.n_frames:
+        after = to_world(
+            to_local(target.positions[stop].astype(np.float64), target.root_track[stop]),
+            baked.end_pose,
+        )
+        pos = np.concatenate((pos, after[None]))
+    return planted_travel(pos, feet, contact_y)
 
 
 def _local_frames(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
@@ -173,16 +210,17 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     # of clip c gets the successors of c's regular segment ending there.
     succ_of: dict[int, list[tuple[int, str, float]]] = {int(s): [] for s in range(len(clips))}
 
-    def add_transition(source: Clip, s_frame: int, c: int, g: int, k_end: int) -> int:
+    def bake(source: Clip, s_frame: int, c: int, g: int, k_end: int) -> Clip:
         target = cs.clips[c]
-        idx = len(clips)
         tags = sorted(target.tags - {"stop"}) if g > 0 else sorted(target.tags)
-        clips.append(
-            baked_transition(
-                source, s_frame, target, g, k_end, f"{target.name}@{g}<{source.name}@{s_frame}",
-                tags, margins,
-            )
+        return baked_transition(
+            source, s_frame, target, g, k_end, f"{target.name}@{g}<{source.name}@{s_frame}",
+            tags, margins,
         )
+
+    def add_transition(c: int, g: int, k_end: int, baked: Clip) -> int:
+        idx = len(clips)
+        clips.append(baked)
         src_clip.append(c)
         first.append(g)
         stop.append(k_end)
@@ -200,13 +238,16 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         first_b = int(seg_index[b][0])
         if blend[e] > 0:
             k_end = int(cuts[b][1])
-            t = add_transition(cs.clips[a], int(cs.n_frames[a]), int(b), 0, k_end)
+            t = add_transition(
+                int(b), 0, k_end, bake(cs.clips[a], int(cs.n_frames[a]), int(b), 0, k_end)
+            )
             succ_of[t] = []
             succ_of[last].append((t, "clip_end", 0.0))
         else:
             succ_of[last].append((first_b, "clip_end", 0.0))
 
     # Exits at inner decision points.
+    feet, contact_y = planted_heights(cs)
     local = [_local_frames(clip) for clip in cs.clips]
     for a in range(cs.n_clips):
         for k in range(1, len(cuts[a]) - 1):
@@ -236,10 +277,19 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
                 if d[i] <= config.exit_threshold_m:
                     best.append((float(d[i]), c, int(g_arr[i]), ends[i]))
             best.sort()
-            for dist, c, g, k_end in best[: config.max_exits]:
-                t = add_transition(cs.clips[a], s_frame, c, g, k_end)
+            kept = 0
+            for dist, c, g, k_end in best:
+                if kept == config.max_exits:
+                    break
+                baked = bake(cs.clips[a], s_frame, c, g, k_end)
+                if transition_slide(baked, cs.clips[c], k_end, feet, contact_y) > (
+                    config.max_slide_m
+                ):
+                    continue
+                t = add_transition(c, g, k_end, baked)
                 succ_of[t] = []
                 succ_of[here].append((t, "exit", dist))
+                kept += 1
 
     # Transition segments continue like the regular segment that ends where they end.
     regular_ending: dict[tuple[int, int], int] = {}
