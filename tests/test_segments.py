@@ -251,3 +251,21 @@ def test_segmented_built_in_graphs_load_by_name(segmented):
     assert g.source == "builtin:default-segments" and g.baked
     assert g.names == segmented.graph.names
     np.testing.assert_array_equal(g.succ, segmented.graph.succ)
+
+
+def test_no_exit_of_the_builtin_segments_slides_a_planted_foot_over_the_limit(graph, segmented):
+    """Every exit's baked transition, with the frame after it, moves a planted foot joint at
+    most ``max_slide_m`` (foot locking first, and exits that still slide are left out)."""
+    from motiontree.graph.segments import planted_heights, transition_slide
+
+    feet, contact_y = planted_heights(graph.clipset)
+    cs = segmented.graph.clipset
+    slides = [
+        transition_slide(
+            cs.clips[i], graph.clipset.clips[segmented.source_clip[i]],
+            int(segmented.stop_frame[i]), feet, contact_y,
+        )
+        for i in np.flatnonzero(segmented.transition)
+    ]
+    assert len(slides) > 100
+    assert max(slides) <= segmented.config.max_slide_m + 1e-12
