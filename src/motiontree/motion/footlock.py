@@ -65,7 +65,7 @@ class FootLockConfig:
     # foot 2-5 m/s; landing and lift-off pass through the band between the two thresholds.
     speed_on_mps: float = 0.4
     speed_off_mps: float = 0.8
-    release_s: float = 0.1  # a lock fades out over this long (3 frames at 30 fps)
+    release_s: float = 0.067  # a lock fades out over this long (2 frames at 30 fps)
     max_root_shift_m: float = 0.1  # the root moves at most this far to meet planted feet
 
 
