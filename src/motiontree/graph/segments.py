@@ -16,7 +16,9 @@ Glossary:
   poses match: the mean joint distance, each frame seen from its own root ground pose, plus
   ``velocity_weight_s`` times the mean joint velocity difference, at most ``exit_threshold_m``.
   The target is a *transition segment*, frames ``[g, k)`` of ``c`` up to its next cut ``k``
-  with the pose offset faded out (``motion.segment.baked_transition``); it is followed by what
+  with the pose offset faded out and planted feet held (``motion.segment.baked_transition``);
+  an exit whose transition still slides a planted foot further than ``max_slide_m``
+  (``transition_slide``) is left out and the next best target clip taken. It is followed by what
   follows ``c``'s regular segment ending at ``k``. Every frame the avatar shows is thus a frame
   of some segment, blends included, and the collision test checks exactly those frames.
 - Decision gap: the duration of a segment (regular or transition); the longest is reported

@@ -19,13 +19,14 @@ Glossary:
   held where it is, so nothing jumps. When contact ends the correction fades out over
   ``release_s`` (smoothstep).
 - Transition window: frames ``0 .. n - 1`` of a baked transition and the frame after them
-  (index ``n``), which belongs to the motion that follows and is never changed. A lock still
-  held at the window's end would have to let go while the foot is planted; instead the root
-  is shifted across the ground by ``s(k) = s_end smoothstep(k / n)`` (zero at frame 0, where
-  the transition leaves the source pose), with ``s_end`` the least-squares shift that makes
-  those locks' corrections vanish at frame ``n``: the body catches up with the planted foot,
-  and the transition's end pose moves with it (at most ``max_root_shift_m``). What is left
-  fades out over the last ``release_s``.
+  (index ``n``), which belongs to the motion that follows and is never changed (but for the
+  root shift below). A lock still held in the window's last frame would have to let go while
+  the foot is planted; instead the root is shifted across the ground by
+  ``s(k) = s_end smoothstep(k / n)`` (zero at frame 0, where the transition leaves the source
+  pose), with ``s_end`` the least-squares shift that makes those locks' corrections vanish
+  where they end (frame ``n``, or ``n - 1`` for a foot that lifts in the frame after): the
+  body catches up with the planted foot, and the transition's end pose moves with it (at most
+  ``max_root_shift_m``). What is left fades out over the last ``release_s``.
 """
 
 from __future__ import annotations
