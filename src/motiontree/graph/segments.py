@@ -18,7 +18,8 @@ Glossary:
   The target is a *transition segment*, frames ``[g, k)`` of ``c`` up to its next cut ``k``
   with the pose offset faded out and planted feet held (``motion.segment.baked_transition``);
   an exit whose transition still slides a planted foot further than ``max_slide_m``
-  (``transition_slide``) is left out and the next best target clip taken. It is followed by what
+  (``transition_slide``) is left out for the next closest start frame of that clip (up to
+  ``exit_tries``) or the next best target clip. It is followed by what
   follows ``c``'s regular segment ending at ``k``. Every frame the avatar shows is thus a frame
   of some segment, blends included, and the collision test checks exactly those frames.
 - Decision gap: the duration of a segment (regular or transition); the longest is reported
@@ -61,6 +62,8 @@ class SegmentConfig:
     # Exits whose planted feet still slide further than this (after foot locking, over the
     # transition and the frame after it, ``transition_slide``) are left out.
     max_slide_m: float = 0.02
+    # Start frames tried per target clip, closest first, for an exit within that slide.
+    exit_tries: int = 4
     # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
     # switch shows, however well the poses match, and a planner should not flip between near
     # equal motions at every decision point.
@@ -255,7 +258,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         for k in range(1, len(cuts[a]) - 1):
             s_frame = int(cuts[a][k])
             here = int(seg_index[a][k - 1])
-            best: list[tuple[float, int, int, int]] = []
+            best: list[tuple[float, int, list[tuple[float, int, int]]]] = []
             for c in range(cs.n_clips):
                 if c == a or cs.clips[c].joint_names != cs.clips[a].joint_names:
                     continue
@@ -275,23 +278,29 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
                     local[a][0][s_frame], local[a][1][s_frame],
                     local[c][0][g_arr], local[c][1][g_arr], config.velocity_weight_s,
                 )
-                i = int(np.argmin(d))
-                if d[i] <= config.exit_threshold_m:
-                    best.append((float(d[i]), c, int(g_arr[i]), ends[i]))
-            best.sort()
+                order = np.argsort(d, kind="stable")[: config.exit_tries]
+                tries = [
+                    (float(d[i]), int(g_arr[i]), ends[i])
+                    for i in order
+                    if d[i] <= config.exit_threshold_m
+                ]
+                if tries:
+                    best.append((tries[0][0], c, tries))
+            best.sort(key=lambda b: (b[0], b[1]))
             kept = 0
-            for dist, c, g, k_end in best:
+            for _, c, tries in best:
                 if kept == config.max_exits:
                     break
-                baked = bake(cs.clips[a], s_frame, c, g, k_end)
-                if transition_slide(baked, cs.clips[c], k_end, feet, contact_y) > (
-                    config.max_slide_m
-                ):
-                    continue
-                t = add_transition(c, g, k_end, baked)
-                succ_of[t] = []
-                succ_of[here].append((t, "exit", dist))
-                kept += 1
+                # The closest start frame of this clip whose transition does not slide.
+                for dist, g, k_end in tries:
+                    baked = bake(cs.clips[a], s_frame, c, g, k_end)
+                    slide = transition_slide(baked, cs.clips[c], k_end, feet, contact_y)
+                    if slide <= config.max_slide_m:
+                        t = add_transition(c, g, k_end, baked)
+                        succ_of[t] = []
+                        succ_of[here].append((t, "exit", dist))
+                        kept += 1
+                        break
 
     # Transition segments continue like the regular segment that ends where they end.
     regular_ending: dict[tuple[int, int], int] = {}
