@@ -60,8 +60,10 @@ class SegmentConfig:
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
     max_exits: int = 6  # exits kept per decision point, best first, one per target clip
     # Exits whose planted feet still slide further than this (after foot locking, over the
-    # transition and the frame after it, ``transition_slide``) are left out.
-    max_slide_m: float = 0.02
+    # transition and the frame after it, ``transition_slide``) are left out. At 2 cm the
+    # trajectory tree on builtin:open took 18 s to a goal it reached in 6 s: exits into the
+    # stops and standing turns that settle on a point were gone.
+    max_slide_m: float = 0.03
     # Start frames tried per target clip, closest first, for an exit within that slide.
     exit_tries: int = 4
     # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
