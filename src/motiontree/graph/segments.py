@@ -36,7 +36,8 @@ import numpy as np
 from motiontree.graph.model import MotionGraph, to_local
 from motiontree.motion.clip import BodyMargins, Clip, ClipSet, to_world
 from motiontree.motion.footlock import FOOTLOCK_DEFAULTS, planted_travel
-from motiontree.motion.segment import baked_transition, segment_clip
+from motiontree.motion.segment import baked_transition, baked_transition_frames, segment_clip
+from motiontree.motion.skeleton import forward_kinematics
 
 __all__ = [
     "SEGMENT_DEFAULTS",
@@ -217,12 +218,15 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     # of clip c gets the successors of c's regular segment ending there.
     succ_of: dict[int, list[tuple[int, str, float]]] = {int(s): [] for s in range(len(clips))}
 
-    def bake(source: Clip, s_frame: int, c: int, g: int, k_end: int) -> Clip:
+    def bake(
+        source: Clip, s_frame: int, c: int, g: int, k_end: int,
+        frames: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Clip:
         target = cs.clips[c]
         tags = sorted(target.tags - {"stop"}) if g > 0 else sorted(target.tags)
         return baked_transition(
             source, s_frame, target, g, k_end, f"{target.name}@{g}<{source.name}@{s_frame}",
-            tags, margins,
+            tags, margins, frames=frames,
         )
 
     def add_transition(c: int, g: int, k_end: int, baked: Clip) -> int:
@@ -255,6 +259,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
 
     # Exits at inner decision points.
     feet, contact_y = planted_heights(cs)
+    parents = np.asarray(cs.clips[0].parents, dtype=np.int64)
     local = [_local_frames(clip) for clip in cs.clips]
     for a in range(cs.n_clips):
         for k in range(1, len(cuts[a]) - 1):
@@ -295,9 +300,12 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
                     break
                 # The closest start frame of this clip whose transition does not slide.
                 for dist, g, k_end in tries:
-                    baked = bake(cs.clips[a], s_frame, c, g, k_end)
-                    slide = transition_slide(baked, cs.clips[c], k_end, feet, contact_y)
-                    if slide <= config.max_slide_m:
+                    # The slide from the frames alone: a clip is made only for an exit kept.
+                    frames = baked_transition_frames(cs.clips[a], s_frame, cs.clips[c], g, k_end)
+                    shown = k_end - g + (1 if k_end < cs.n_frames[c] else 0)
+                    pos, _ = forward_kinematics(parents, frames[0][:shown], frames[1][:shown])
+                    if planted_travel(pos, feet, contact_y) <= config.max_slide_m:
+                        baked = bake(cs.clips[a], s_frame, c, g, k_end, frames)
                         t = add_transition(c, g, k_end, baked)
                         succ_of[t] = []
                         succ_of[here].append((t, "exit", dist))

@@ -252,6 +252,7 @@ def baked_transition(
     tags: Sequence[str] | None = None,
     margins: BodyMargins | None = None,
     footlock: FootLockConfig | None = FOOTLOCK_DEFAULTS,
+    frames: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Clip:
     """Frames ``[f0, f1)`` of ``target`` entered from ``source``'s frame ``source_frame``.
 
@@ -264,9 +265,14 @@ def baked_transition(
     not). The ground track is the target's (the avatar starts where the source left it, as
     every transition does), shifted by at most ``footlock.max_root_shift_m`` to meet a foot
     still planted where the range ends. Same frame conventions and errors as
-    ``segment_clip``.
+    ``segment_clip``. ``frames``: what ``baked_transition_frames`` gave for the same
+    arguments, when the caller has it already.
     """
-    rot, trans = baked_transition_frames(source, source_frame, target, f0, f1, footlock)
+    rot, trans = (
+        baked_transition_frames(source, source_frame, target, f0, f1, footlock)
+        if frames is None
+        else frames
+    )
     return _as_clip(
         target,
         rot,
