@@ -16,7 +16,10 @@ Glossary:
   poses match: the mean joint distance, each frame seen from its own root ground pose, plus
   ``velocity_weight_s`` times the mean joint velocity difference, at most ``exit_threshold_m``.
   The target is a *transition segment*, frames ``[g, k)`` of ``c`` up to its next cut ``k``
-  with the pose offset faded out (``motion.segment.baked_transition``); it is followed by what
+  with the pose offset faded out and planted feet held (``motion.segment.baked_transition``);
+  an exit whose transition still slides a planted foot further than ``max_slide_m``
+  (``transition_slide``) is left out for the next closest start frame of that clip (up to
+  ``exit_tries``) or the next best target clip. It is followed by what
   follows ``c``'s regular segment ending at ``k``. Every frame the avatar shows is thus a frame
   of some segment, blends included, and the collision test checks exactly those frames.
 - Decision gap: the duration of a segment (regular or transition); the longest is reported
@@ -32,15 +35,19 @@ from functools import lru_cache
 import numpy as np
 
 from motiontree.graph.model import MotionGraph, to_local
-from motiontree.motion.clip import BodyMargins, Clip, ClipSet
-from motiontree.motion.segment import baked_transition, segment_clip
+from motiontree.motion.clip import BodyMargins, Clip, ClipSet, to_world
+from motiontree.motion.footlock import FOOTLOCK_DEFAULTS, planted_travel
+from motiontree.motion.segment import baked_transition, baked_transition_frames, segment_clip
+from motiontree.motion.skeleton import forward_kinematics
 
 __all__ = [
     "SEGMENT_DEFAULTS",
     "SegmentConfig",
     "SegmentedGraph",
     "cut_points",
+    "planted_heights",
     "segment_graph",
+    "transition_slide",
     "with_decision_points",
 ]
 
@@ -54,11 +61,14 @@ class SegmentConfig:
     min_transition_s: float = 0.1  # a blend shorter than this would pop
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
-    max_exits: int = 10  # exits kept per decision point, best first
-    # Several entries into one clip where its poses match at more than one place (a turn's
-    # straight lead-in and its turning middle), at least this far apart, seconds.
-    exits_per_clip: int = 3
-    exit_spacing_s: float = 0.3
+    max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    # Exits whose planted feet still slide further than this (after foot locking, over the
+    # transition and the frame after it, ``transition_slide``) are left out. At 2 cm the
+    # trajectory tree on builtin:open took 18 s to a goal it reached in 6 s: exits into the
+    # stops and standing turns that settle on a point were gone.
+    max_slide_m: float = 0.03
+    # Start frames tried per target clip, closest first, for an exit within that slide.
+    exit_tries: int = 4
     # What an exit costs on top of its pose distance, metres (``MotionGraph.edge_cost``): a
     # switch shows, however well the poses match, and a planner should not flip between near
     # equal motions at every decision point.
@@ -115,6 +125,31 @@ class SegmentedGraph:
         return out
 
 
+def planted_heights(clipset: ClipSet, contact_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
+    """Foot joints ``(k,)`` int64 of a clip set (median height over all its frames below
+    ``FOOTLOCK_DEFAULTS.foot_height_m``) and the height ``(k,)`` metres below which each counts
+    as planted: its 2nd percentile height plus ``contact_m`` (as ``graph build`` measures)."""
+    y = np.concatenate([c.positions[:, :, 1] for c in clipset.clips]).astype(np.float64)
+    feet = np.flatnonzero(np.median(y, axis=0) < FOOTLOCK_DEFAULTS.foot_height_m)
+    return feet.astype(np.int64), np.percentile(y[:, feet], 2.0, axis=0) + contact_m
+
+
+def transition_slide(
+    baked: Clip, target: Clip, stop: int, feet: np.ndarray, contact_y: np.ndarray
+) -> float:
+    """Foot slide (metres, ``motion.footlock.planted_travel``) of a baked transition into
+    ``target`` that ends at target frame ``stop``: its frames and the one after them (the
+    target's frame ``stop`` placed at its end pose, when the target has one)."""
+    pos = baked.positions.astype(np.float64)
+    if stop < target.n_frames:
+        after = to_world(
+            to_local(target.positions[stop].astype(np.float64), target.root_track[stop]),
+            baked.end_pose,
+        )
+        pos = np.concatenate((pos, after[None]))
+    return planted_travel(pos, feet, contact_y)
+
+
 def _local_frames(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     """Joint positions ``(F, J, 3)`` of every frame seen from its own root ground pose, and
     joint velocities ``(F, J, 3)`` m/s in the same frame (the last one repeats)."""
@@ -141,26 +176,6 @@ def _pose_distance(
     return d
 
 
-def _exit_frames(d: np.ndarray, frames: np.ndarray, threshold: float, most: int,
-                 spacing: int) -> list[int]:
-    """Indices into ``d`` (pose distances ``(N,)`` to candidate frames ``frames (N,)``) of the
-    entries kept into one clip: local minima within ``threshold``, best first, at most
-    ``most``, each ``spacing`` frames or more from those kept before."""
-    n = len(d)
-    minima = [
-        i for i in range(n)
-        if d[i] <= threshold and (i == 0 or d[i] <= d[i - 1]) and (i == n - 1 or d[i] <= d[i + 1])
-    ]
-    minima.sort(key=lambda i: (float(d[i]), i))
-    kept: list[int] = []
-    for i in minima:
-        if len(kept) >= most:
-            break
-        if all(abs(int(frames[i]) - int(frames[j])) >= spacing for j in kept):
-            kept.append(i)
-    return kept
-
-
 def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) -> SegmentedGraph:
     """Cut ``graph`` into segments with exits between them (see the module glossary).
 
@@ -178,7 +193,6 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
             f"cannot be cut at {fps:g} fps"
         )
     margins = BodyMargins(side_m=cs.margin_xz)
-    spacing = max(1, int(round(config.exit_spacing_s * fps)))
     clips: list[Clip] = []
     src_clip: list[int] = []
     first: list[int] = []
@@ -206,16 +220,20 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     # of clip c gets the successors of c's regular segment ending there.
     succ_of: dict[int, list[tuple[int, str, float]]] = {int(s): [] for s in range(len(clips))}
 
-    def add_transition(source: Clip, s_frame: int, c: int, g: int, k_end: int) -> int:
+    def bake(
+        source: Clip, s_frame: int, c: int, g: int, k_end: int,
+        frames: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Clip:
         target = cs.clips[c]
-        idx = len(clips)
         tags = sorted(target.tags - {"stop"}) if g > 0 else sorted(target.tags)
-        clips.append(
-            baked_transition(
-                source, s_frame, target, g, k_end, f"{target.name}@{g}<{source.name}@{s_frame}",
-                tags, margins,
-            )
+        return baked_transition(
+            source, s_frame, target, g, k_end, f"{target.name}@{g}<{source.name}@{s_frame}",
+            tags, margins, frames=frames,
         )
+
+    def add_transition(c: int, g: int, k_end: int, baked: Clip) -> int:
+        idx = len(clips)
+        clips.append(baked)
         src_clip.append(c)
         first.append(g)
         stop.append(k_end)
@@ -233,19 +251,23 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
         first_b = int(seg_index[b][0])
         if blend[e] > 0:
             k_end = int(cuts[b][1])
-            t = add_transition(cs.clips[a], int(cs.n_frames[a]), int(b), 0, k_end)
+            t = add_transition(
+                int(b), 0, k_end, bake(cs.clips[a], int(cs.n_frames[a]), int(b), 0, k_end)
+            )
             succ_of[t] = []
             succ_of[last].append((t, "clip_end", 0.0))
         else:
             succ_of[last].append((first_b, "clip_end", 0.0))
 
     # Exits at inner decision points.
+    feet, contact_y = planted_heights(cs)
+    parents = np.asarray(cs.clips[0].parents, dtype=np.int64)
     local = [_local_frames(clip) for clip in cs.clips]
     for a in range(cs.n_clips):
         for k in range(1, len(cuts[a]) - 1):
             s_frame = int(cuts[a][k])
             here = int(seg_index[a][k - 1])
-            best: list[tuple[float, int, int, int]] = []
+            best: list[tuple[float, int, list[tuple[float, int, int]]]] = []
             for c in range(cs.n_clips):
                 if c == a or cs.clips[c].joint_names != cs.clips[a].joint_names:
                     continue
@@ -265,14 +287,32 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
                     local[a][0][s_frame], local[a][1][s_frame],
                     local[c][0][g_arr], local[c][1][g_arr], config.velocity_weight_s,
                 )
-                for i in _exit_frames(d, g_arr, config.exit_threshold_m,
-                                      config.exits_per_clip, spacing):
-                    best.append((float(d[i]), c, int(g_arr[i]), ends[i]))
-            best.sort()
-            for dist, c, g, k_end in best[: config.max_exits]:
-                t = add_transition(cs.clips[a], s_frame, c, g, k_end)
-                succ_of[t] = []
-                succ_of[here].append((t, "exit", dist))
+                order = np.argsort(d, kind="stable")[: config.exit_tries]
+                tries = [
+                    (float(d[i]), int(g_arr[i]), ends[i])
+                    for i in order
+                    if d[i] <= config.exit_threshold_m
+                ]
+                if tries:
+                    best.append((tries[0][0], c, tries))
+            best.sort(key=lambda b: (b[0], b[1]))
+            kept = 0
+            for _, c, tries in best:
+                if kept == config.max_exits:
+                    break
+                # The closest start frame of this clip whose transition does not slide.
+                for dist, g, k_end in tries:
+                    # The slide from the frames alone: a clip is made only for an exit kept.
+                    frames = baked_transition_frames(cs.clips[a], s_frame, cs.clips[c], g, k_end)
+                    shown = k_end - g + (1 if k_end < cs.n_frames[c] else 0)
+                    pos, _ = forward_kinematics(parents, frames[0][:shown], frames[1][:shown])
+                    if planted_travel(pos, feet, contact_y) <= config.max_slide_m:
+                        baked = bake(cs.clips[a], s_frame, c, g, k_end, frames)
+                        t = add_transition(c, g, k_end, baked)
+                        succ_of[t] = []
+                        succ_of[here].append((t, "exit", dist))
+                        kept += 1
+                        break
 
     # Transition segments continue like the regular segment that ends where they end.
     regular_ending: dict[tuple[int, int], int] = {}
