@@ -16,6 +16,9 @@ Glossary:
 - Forced stop: the planner had no feasible child and put a stop/idle clip on (``FALLBACK``).
   Hold: nothing at all was feasible, the avatar holds its last frame and the planner is asked
   again on the next frame.
+- Planner clock: a ``TimedPlanner`` (one testing against moving boxes or other avatars) is told
+  the simulation time each clip started at (time carried past the old clip's end counted), and
+  while the avatar holds its pose, that the root clip ends now.
 - Avatar box: the collision box ``[minx, miny, minz, maxx, maxy, maxz]`` (metres, world) of the
   clip frame being shown, exactly as the planner tested it.
 """
@@ -33,7 +36,14 @@ from motiontree.control.cameras import CameraRig
 from motiontree.control.config import CONTROL_DEFAULTS, ControlConfig
 from motiontree.control.playback import Playback
 from motiontree.errors import InputError
-from motiontree.planner import Budget, GrowReport, InterruptingPlanner, Selection, SelectStatus
+from motiontree.planner import (
+    Budget,
+    GrowReport,
+    InterruptingPlanner,
+    Selection,
+    SelectStatus,
+    TimedPlanner,
+)
 from motiontree.scene.collision import frame_aabbs_world
 
 if TYPE_CHECKING:
@@ -99,6 +109,7 @@ class Controller:
         self.clipset = graph.clipset
         self.scene = scene
         self.planner = planner
+        self._timed_planner = isinstance(planner, TimedPlanner)
         self.config = config
         self.rig = CameraRig.from_cameras(
             scene.cameras, config.camera_hysteresis_m, config.held_key_tolerance_rad
@@ -150,6 +161,14 @@ class Controller:
         that clip collides in its world."""
         planner.reset(self.playback.clip, self.playback.pose)
         self.planner = planner
+        self._timed_planner = isinstance(planner, TimedPlanner)
+        self._tell_root_time(self.t - (self.playback.tau - self.playback.start_frame)
+                             / self.clipset.fps)
+
+    def _tell_root_time(self, t_start_s: float) -> None:
+        """Tell a ``TimedPlanner`` when its root clip started (simulation seconds)."""
+        if self._timed_planner:
+            self.planner.set_root_time(t_start_s)  # type: ignore[attr-defined]
 
     def _edge_blend(self, old: int, new: int) -> float:
         """Blend length in clip frames for the transition ``old -> new`` (0 for an edge of a
@@ -198,6 +217,7 @@ class Controller:
         over = -1.0 if first else pb.advance(dt_s * self.clipset.fps)
         if pb.held:
             over = 0.0  # ask again every frame while holding
+            self._tell_root_time(self.t - pb.n_frames / self.clipset.fps)
         if over < 0.0 and not first and isinstance(self.planner, InterruptingPlanner):
             # A planner that may leave the clip early is asked once per frame while it plays.
             sel = self.planner.interrupt(pb.clip, pb.tau, pb.sample().ground)
@@ -210,6 +230,7 @@ class Controller:
                     events.append("forced_stop")
                 pb.start(sel.clip, sel.pose, 0.0, blend_frames=self.config.blend_frames,
                          start_frame=sel.frame, leave_at=pb.tau)
+                self._tell_root_time(self.t - (pb.tau - sel.frame) / self.clipset.fps)
                 self._boxes = frame_aabbs_world(self.clipset, sel.clip, pb.pose)
                 changed = True
                 started.append(sel.clip)
@@ -236,6 +257,7 @@ class Controller:
             carry = 0.0 if pb.held else over
             pb.start(sel.clip, sel.pose, carry, blend_frames=self._edge_blend(old, sel.clip),
                      start_frame=sel.frame)
+            self._tell_root_time(self.t - (pb.tau - sel.frame) / self.clipset.fps)
             self._boxes = frame_aabbs_world(self.clipset, sel.clip, pb.pose)
             changed = True
             started.append(sel.clip)

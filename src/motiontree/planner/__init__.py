@@ -11,7 +11,7 @@ from motiontree.planner.fmt import (
     SelectStatus,
     TreeSnapshot,
 )
-from motiontree.planner.protocol import InterruptingPlanner, MotionPlanner
+from motiontree.planner.protocol import InterruptingPlanner, MotionPlanner, TimedPlanner
 from motiontree.planner.stats import ChoiceStats
 from motiontree.planner.strategies import STRATEGIES, Strategy, get_strategy
 
@@ -31,6 +31,7 @@ __all__ = [
     "Selection",
     "Strategy",
     "TestBudget",
+    "TimedPlanner",
     "TreeSnapshot",
     "get_strategy",
 ]

@@ -8,6 +8,10 @@ Glossary:
 - Growth runs in the spare time of each frame (``grow(budget)``); when the root clip has
   played out, ``select_next()`` picks a child of the root, makes it the root and frees the
   other branches.
+- Time (scenes with moving boxes or other avatars' timed boxes, a ``TimedWorld``): every node
+  is tested at the world times its frames would be shown. ``set_root_time`` says when the
+  root clip started; a node's clip starts when its parent's ends (``tend``, seconds along the
+  path). Static worlds test exactly as before and ignore the clock.
 - Memory: every array is allocated once at ``PlannerConfig.max_nodes``; ``BYTES_PER_NODE``
   bytes per node of capacity (node fields, heap entry and cut-off queue together).
 
@@ -17,6 +21,7 @@ The kernels doing the work are in ``kernels``; this class keeps the arrays and t
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -34,6 +39,15 @@ from motiontree.scene.collision import (
     clip_is_free,
     clipset_kernel_args,
 )
+from motiontree.scene.timed import TimedBoxes, TimedWorld, clip_is_free_at
+
+# Root start times closer than this (seconds) are the same time: the tree keeps its nodes
+# (``tend`` is float32: a minute into a run it is exact to a few microseconds).
+ROOT_TIME_TOL_S = 1e-3
+
+#: ``commit_filter(clip, pose, t_start_s)``: whether the crowd lets the avatar commit to
+#: ``clip`` from ground pose ``pose (3,)`` starting at world time ``t_start_s``.
+CommitFilter = Callable[[int, np.ndarray, float], bool]
 
 if TYPE_CHECKING:
     from motiontree.graph import MotionGraph
@@ -125,7 +139,8 @@ class Planner:
     """Grows and reads a feasible motion tree over a motion graph in a scene.
 
     ``graph`` is a ``motiontree.graph.MotionGraph`` (its ``clipset`` and successor lists),
-    ``world`` the scene's ``CollisionWorld``. ``strategy`` is a number 0-4 or a name from
+    ``world`` the scene's ``CollisionWorld``, or a ``TimedWorld`` when boxes move (then nodes
+    are tested at their times, see the module glossary). ``strategy`` is a number 0-4 or a name from
     ``STRATEGIES``; the statistics strategies (3, 4) need ``stats``.
     """
 
@@ -134,7 +149,7 @@ class Planner:
     def __init__(
         self,
         graph: MotionGraph,
-        world: CollisionWorld,
+        world: CollisionWorld | TimedWorld,
         config: PlannerConfig | None = None,
         strategy: int | str | Strategy = 1,
         stats: ChoiceStats | None = None,
@@ -145,7 +160,9 @@ class Planner:
         self._name = name
         self.graph = graph
         self.clipset = graph.clipset
-        self.world = world
+        timed_world = world if isinstance(world, TimedWorld) else TimedWorld(world)
+        self.world = timed_world.world
+        self.timed_world = timed_world
         cs = self.clipset
         if self.strategy.needs_stats and stats is None:
             raise InputError(
@@ -160,8 +177,14 @@ class Planner:
         self._end_pose = np.ascontiguousarray(cs.end_pose, dtype=np.float64)
         self._clip_dur = cs.n_frames.astype(np.float64) / cs.fps
         self._clip_args = clipset_kernel_args(cs)
-        self._world_args = world.kernel_args()
-        self._scratch = world.new_scratch()
+        self._world_args, self._moving_args, self._timed_args = timed_world.kernel_args()
+        self._scratch = timed_world.new_scratch()
+        self._tpar = np.zeros(K.N_TPAR, dtype=np.float64)
+        self._tpar[K.T_FPS] = float(cs.fps)
+        # Timed once given a TimedWorld (even an empty one: a crowd's boxes come and go).
+        self._timed = isinstance(world, TimedWorld)
+        #: Optional crowd rule consulted by ``select_next`` (see ``CommitFilter``).
+        self.commit_filter: CommitFilter | None = None
         n = self.config.max_nodes
         self._a = {
             name: np.zeros((n, *shape), dtype=dt) for name, (shape, dt) in _NODE_FIELDS.items()
@@ -234,7 +257,14 @@ class Planner:
         self._graph = K.GraphArrays(
             self._succ_offset, self._succ, self._end_pose, self._succ_fine
         )
-        self._coll = K.CollisionArrays(self._clip_args, self._world_args, self._scratch)
+        self._coll: K.CollisionArrays | K.TimedCollisionArrays
+        if self._timed:
+            self._coll = K.TimedCollisionArrays(
+                self._clip_args, self._world_args, self._scratch, self._moving_args,
+                self._timed_args, self._tpar,
+            )
+        else:
+            self._coll = K.CollisionArrays(self._clip_args, self._world_args, self._scratch)
         # Where the refresh of all priorities (types 1, 4) stands: [cursor, nodes visited].
         self._walk = np.array([K.WALK_DONE, 0], dtype=np.int64)
         self._rate_visits_per_s = 5e6  # first guess; measured as refreshes run
@@ -278,13 +308,33 @@ class Planner:
 
     # -- commands ------------------------------------------------------------------------
 
-    def reset(self, clip: int, pose: np.ndarray) -> None:
-        """Drop the tree; the root is ``clip`` playing from world ``pose (3,)``.
+    @property
+    def timed(self) -> bool:
+        """Whether nodes are tested at their times (moving or timed boxes exist)."""
+        return self._timed
 
-        ``ValueError`` if that clip collides from that pose.
+    @property
+    def root_start_s(self) -> float:
+        """World time (seconds) at which the root clip started (0 until told otherwise)."""
+        r = self.root
+        return float(self._tpar[K.T_ORIGIN] + self._a["tend"][r]
+                     - self._clip_dur[self._a["clip"][r]])
+
+    @property
+    def root_end_s(self) -> float:
+        """World time (seconds) at which the root clip ends: when its children start."""
+        return float(self._tpar[K.T_ORIGIN] + self._a["tend"][self.root])
+
+    def reset(self, clip: int, pose: np.ndarray, t_s: float | None = None) -> None:
+        """Drop the tree; the root is ``clip`` playing from world ``pose (3,)``, started at world
+        time ``t_s`` seconds (default: where the old root ends, 0 for the first tree).
+
+        ``ValueError`` if that clip collides from that pose (at that time).
         """
         pose = np.asarray(pose, dtype=np.float64)
-        if not self.is_free(clip, pose):
+        if t_s is None:
+            t_s = self.root_end_s if self._started else 0.0
+        if not self.is_free(clip, pose, t_s):
             raise ValueError(
                 f"clip {self.clipset.names[clip]!r} collides from pose "
                 f"({pose[0]:.2f}, {pose[1]:.2f}, {np.degrees(pose[2]):.0f} deg)"
@@ -303,6 +353,7 @@ class Planner:
         a["end"][k] = self._compose(pose, self._end_pose[clip])[:2]
         a["logp"][k] = 0.0
         a["tend"][k] = self._clip_dur[clip]
+        self._tpar[K.T_ORIGIN] = float(t_s) - float(a["tend"][k]) + self._clip_dur[clip]
         self._root_moved()
         K._queue(
             k, self.meta, a["flags"], a["depth"], a["logp"], a["hkey"], a["hnode"], a["defer"],
@@ -322,6 +373,31 @@ class Planner:
             if self._started:
                 self._set_desired()
             self._restart_refresh()
+
+    def set_root_time(self, t_s: float) -> None:
+        """The world time (seconds) at which the root clip started, as the frame loop played
+        it. In a timed world a root that started later than the tree assumed (the avatar held
+        its pose) loses its children: they were tested at times that have passed."""
+        shift = float(t_s) - self.root_start_s
+        self._tpar[K.T_ORIGIN] += shift
+        if self.timed and abs(shift) > ROOT_TIME_TOL_S:
+            self._drop_children()
+
+    def set_timed(self, timed: TimedBoxes) -> None:
+        """Replace the timed boxes (other avatars' commitments). Nodes are not re-checked: call
+        ``repair`` with what changed (``motiontree.crowd`` does). ``ValueError`` for a planner
+        made with a static ``CollisionWorld``."""
+        if not self._timed:
+            raise ValueError("a planner over a static CollisionWorld has no timed boxes; "
+                             "give it a TimedWorld")
+        tw = self.timed_world.with_timed(timed)
+        self.timed_world = tw
+        self._timed_args = timed.kernel_args()
+        need = 1 + 2 * self.world.n_boxes + tw.moving.n_boxes + timed.n_boxes
+        if self._scratch.shape[0] < need:
+            self._scratch = np.zeros(max(need, 2 * self._scratch.shape[0]), dtype=np.int64)
+        assert isinstance(self._coll, K.TimedCollisionArrays)
+        self._coll = self._coll._replace(timed=self._timed_args, scratch=self._scratch)
 
     def grow(self, budget: Budget) -> GrowReport:
         """Grow the tree within ``budget``; see ``budget`` for the two kinds."""
@@ -390,6 +466,8 @@ class Planner:
                 if self.is_free(force_clip, pose):
                     self.reset(force_clip, pose)
                     return Selection(force_clip, pose, SelectStatus.OK, tests)
+        elif self.commit_filter is not None:
+            best = self._best_committable()
         else:
             best = self.best_child()
         if best >= 0:
@@ -399,9 +477,12 @@ class Planner:
             self._root_moved()
             return Selection(clip, pose, SelectStatus.OK, tests)
         pose = self.root_end_pose
+        t_end = self.root_end_s
         for c in self._fallback:
             tests += 1
-            if self.is_free(int(c), pose):
+            if self.is_free(int(c), pose) and (
+                self.commit_filter is None or self.commit_filter(int(c), pose, t_end)
+            ):
                 self.reset(int(c), pose)
                 return Selection(int(c), pose, SelectStatus.FALLBACK, tests)
         return Selection(self.root_clip, self.root_pose, SelectStatus.HOLD, tests)
@@ -479,13 +560,55 @@ class Planner:
             on_best_branch=best_branch,
         )
 
-    def is_free(self, clip: int, pose: np.ndarray) -> bool:
-        """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test)."""
+    def is_free(self, clip: int, pose: np.ndarray, t_s: float | None = None) -> bool:
+        """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test), in a
+        timed world started at ``t_s`` seconds (default: when the root clip ends)."""
         x, z, h = (float(v) for v in pose[:3])
         coll = self._coll
-        return bool(clip_is_free(int(clip), x, z, h, coll.clips, coll.world, coll.scratch))
+        if t_s is None:
+            t_s = self.root_end_s if self._started else 0.0
+        if not isinstance(coll, K.TimedCollisionArrays):
+            return bool(clip_is_free(int(clip), x, z, h, coll.clips, coll.world, coll.scratch))
+        return bool(clip_is_free_at(int(clip), x, z, h, float(t_s), float(self._tpar[K.T_FPS]),
+                                    coll.clips, coll.world, coll.moving, coll.timed,
+                                    coll.scratch))
 
     # -- internals -----------------------------------------------------------------------
+
+    def _best_committable(self) -> int:
+        """The best-scoring child of the root that ``commit_filter`` accepts; -1 when none."""
+        assert self.commit_filter is not None
+        nodes, scores = self.branch_scores()
+        if not len(nodes):
+            return -1
+        a = self._a
+        t_start = self.root_end_s
+        order = np.argsort(-scores, kind="stable") if np.isfinite(scores).any() else range(
+            len(nodes))
+        for i in order:
+            k = int(nodes[i])
+            if self.commit_filter(int(a["clip"][k]), a["pose"][k].astype(np.float64), t_start):
+                return k
+        return -1
+
+    def _drop_children(self) -> None:
+        """Free every branch of the root; the root is a leaf waiting to be expanded again."""
+        a = self._a
+        r = self.root
+        c = int(a["child"][r])
+        while c >= 0:
+            nxt = int(a["sib"][c])
+            K.free_subtree(c, self.meta, a["parent"], a["child"], a["sib"], a["flags"])
+            c = nxt
+        a["child"][r] = -1
+        a["flags"][r] = K.ALIVE
+        self.meta[K.M_HEAP] = 0
+        self.meta[K.M_DEFER] = 0
+        self._restart_refresh()
+        K._queue(
+            r, self.meta, a["flags"], a["depth"], a["logp"], a["hkey"], a["hnode"], a["defer"],
+            a["tend"], self.fpar,
+        )
 
     def _require_started(self) -> None:
         if not self._started:

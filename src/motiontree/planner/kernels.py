@@ -30,7 +30,17 @@ The public kernels take four named bundles (NamedTuples numba compiles field acc
 argument lists stay short and fields are read by name, never by position): ``TreeArrays``
 (the node arrays, heap and cut-off queue), ``PrioArrays`` (what a node's priority is made
 of), ``GraphArrays`` (successor lists and clip end poses) and ``CollisionArrays`` (the
-collision query's ``ClipArrays``, ``WorldArrays`` and scratch buffer).
+collision query's ``ClipArrays``, ``WorldArrays`` and scratch buffer), or in a world where
+things move ``TimedCollisionArrays`` (the same, the time-aware query's ``MovingArrays`` and
+``TimedArrays``, and ``tpar``).
+
+Time: ``tpar (N_TPAR,) float64`` (see ``T_*``). With ``TimedCollisionArrays`` a child of node
+``p`` is tested as started at world time ``tpar[T_ORIGIN] + tend[p]`` seconds: ``T_ORIGIN`` is
+the world time at which ``tend`` is 0, so the root starts at
+``T_ORIGIN + tend[root] - its clip's duration``. ``timed_part`` tells the bundles apart by
+type when the kernels compile (None for ``CollisionArrays``), so in a static world ``expand``
+runs the static query's code alone, as fast as before time mattered, and in a timed one it
+calls ``child_is_free_at``.
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from motiontree.planner.strategies import (
     BASE_DEPTH,
@@ -48,6 +59,7 @@ from motiontree.planner.strategies import (
     BASE_TRAJECTORY,
 )
 from motiontree.scene.collision import ClipArrays, WorldArrays, clip_is_free
+from motiontree.scene.timed import MovingArrays, TimedArrays, clip_is_free_at
 
 ALIVE = np.uint8(1)
 EXPANDED = np.uint8(2)
@@ -127,6 +139,12 @@ FPAR_LAYOUT = (
 )
 N_FPAR = len(FPAR_LAYOUT)
 
+# tpar indices: the tree's clock for the time-aware collision test
+T_ORIGIN = 0  # world time (seconds) at which tend is 0
+T_FPS = 1  # frames per second of the clip set
+TPAR_LAYOUT = (T_ORIGIN, T_FPS)
+N_TPAR = len(TPAR_LAYOUT)
+
 # grow() stop reasons
 R_BUDGET = 0
 R_EMPTY = 1  # nothing left to expand (all leaves at the cut-off or dead ends)
@@ -180,6 +198,62 @@ class CollisionArrays(NamedTuple):
     clips: ClipArrays
     world: WorldArrays
     scratch: np.ndarray  # (1 + 2 B,) int64
+
+
+class TimedCollisionArrays(NamedTuple):
+    """The time-aware query's arguments (see ``clip_is_free_at``) and the tree's clock."""
+
+    clips: ClipArrays
+    world: WorldArrays
+    scratch: np.ndarray  # (1 + 2 B + M + N,) int64 (``TimedWorld.new_scratch``)
+    moving: MovingArrays
+    timed: TimedArrays
+    tpar: np.ndarray  # (N_TPAR,) float64, see T_*
+
+
+def timed_part(coll):  # noqa: ANN001, ANN201
+    """``(moving, timed, tpar)`` of a ``TimedCollisionArrays``, None for a
+    ``CollisionArrays``: what ``child_is_free_at`` needs beyond the static query's arrays."""
+    if isinstance(coll, TimedCollisionArrays):
+        return coll.moving, coll.timed, coll.tpar
+    return None
+
+
+def child_is_free_at(s, px, pz, ph, t_parent_end, timed, clips, world, scratch) -> bool:  # noqa: ANN001
+    """Whether clip ``s`` from ground pose ``(px, pz, ph)`` (metres, radians), started as its
+    parent ends, ``t_parent_end`` (the parent's ``tend``) seconds after ``tpar[T_ORIGIN]``, is
+    free of static, moving and timed boxes: the tree's collision test in a world where things
+    move. ``timed`` is ``timed_part`` of the bundle, ``clips``, ``world`` and ``scratch`` its
+    fields. ``expand`` calls it only when ``timed`` is not None; with None (a static world) it
+    is never called (and would say True), so a static world runs the static query's code as
+    it did before time mattered."""
+    if timed is None:
+        return True
+    moving, tboxes, tpar = timed
+    return bool(clip_is_free_at(s, px, pz, ph, tpar[T_ORIGIN] + t_parent_end, tpar[T_FPS],
+                                clips, world, moving, tboxes, scratch))
+
+
+@overload(timed_part, inline="always")
+def _timed_part_overload(coll):  # noqa: ANN001, ANN202
+    if getattr(coll, "instance_class", None) is TimedCollisionArrays:
+        return lambda coll: (coll.moving, coll.timed, coll.tpar)
+    return lambda coll: None
+
+
+@overload(child_is_free_at)
+def _child_is_free_at_overload(s, px, pz, ph, t_parent_end, timed, clips, world, scratch):  # noqa: ANN001, ANN202
+    from numba.core import types
+
+    if isinstance(timed, types.NoneType):
+        return lambda s, px, pz, ph, t_parent_end, timed, clips, world, scratch: True
+
+    def impl(s, px, pz, ph, t_parent_end, timed, clips, world, scratch):  # noqa: ANN001, ANN202
+        moving, tboxes, tpar = timed
+        return clip_is_free_at(s, px, pz, ph, tpar[T_ORIGIN] + t_parent_end, tpar[T_FPS],
+                               clips, world, moving, tboxes, scratch)
+
+    return impl
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -503,6 +577,8 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     clip_arrays = coll.clips
     world_arrays = coll.world
     scratch = coll.scratch
+    timed = timed_part(coll)  # None in a static world
+    t_leaf = float(tend[leaf])  # the children start as the leaf ends
     c = clip[leaf]
     h0 = float(pose[leaf, 2])
     cs = math.cos(h0)
@@ -535,7 +611,11 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
             continue
         s = succ[e]
         tests += 1
-        if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
+        if timed is None:
+            if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
+                continue
+        elif not child_is_free_at(s, px, pz, ph, t_leaf, timed, clip_arrays, world_arrays,
+                                  scratch):
             continue
         k = alloc_node(meta, sib)
         clip[k] = s

@@ -65,3 +65,14 @@ class InterruptingPlanner(MotionPlanner, Protocol):
         pose shown; a ``Selection`` to switch to now (its ``frame`` says where in its clip to
         start), or ``None`` to play on."""
         ...
+
+
+@runtime_checkable
+class TimedPlanner(MotionPlanner, Protocol):
+    """A planner whose collision tests depend on time (moving boxes, other avatars): the frame
+    loop tells it when its root clip started."""
+
+    def set_root_time(self, t_s: float) -> None:
+        """The world time (seconds) at which the root clip's frame 0 was shown (for a held
+        pose: as if the root clip ends now)."""
+        ...
