@@ -39,7 +39,8 @@ from motiontree.scene.collision import (
     clip_is_free,
     clipset_kernel_args,
 )
-from motiontree.scene.timed import TimedBoxes, TimedWorld, clip_is_free_at
+from motiontree.scene.moving import MovingBoxes, path_boxes
+from motiontree.scene.timed import TimedBoxes, TimedWorld, clip_is_free_at, feasible_at_numpy
 
 # Root start times closer than this (seconds) are the same time: the tree keeps its nodes
 # (``tend`` is float32: a minute into a run it is exact to a few microseconds).
@@ -102,6 +103,16 @@ class GrowReport:
     time_s: float  # by the budget's clock (0 for a test budget's clock-free run)
     overrun_s: float  # past the deadline; 0 for a test budget
     reason: GrowStop
+
+
+@dataclass(frozen=True)
+class RepairReport:
+    """What one ``repair`` did: nodes looked at, tested again, and freed (pruned with their
+    subtrees)."""
+
+    visited: int
+    rechecked: int
+    freed: int
 
 
 @dataclass(frozen=True)
@@ -321,6 +332,12 @@ class Planner:
                      - self._clip_dur[self._a["clip"][r]])
 
     @property
+    def time_origin_s(self) -> float:
+        """World time (seconds) at which ``tend`` is 0: node ``k``'s children start at
+        ``time_origin_s + tend[k]``."""
+        return float(self._tpar[K.T_ORIGIN])
+
+    @property
     def root_end_s(self) -> float:
         """World time (seconds) at which the root clip ends: when its children start."""
         return float(self._tpar[K.T_ORIGIN] + self._a["tend"][self.root])
@@ -398,6 +415,38 @@ class Planner:
             self._scratch = np.zeros(max(need, 2 * self._scratch.shape[0]), dtype=np.int64)
         assert isinstance(self._coll, K.TimedCollisionArrays)
         self._coll = self._coll._replace(timed=self._timed_args, scratch=self._scratch)
+
+    def repair(self, change_boxes: np.ndarray, t_lo_s: float = -np.inf,
+               t_hi_s: float = np.inf) -> RepairReport:
+        """Re-check the nodes that boxes ``change_boxes (K, 6)`` (metres) present over world
+        times ``[t_lo_s, t_hi_s]`` can touch, against the world as it is now, and prune the
+        ones hit with their subtrees (``kernels.repair``). Call after ``set_timed`` or
+        ``set_moving``; boxes that went away need no repair (the tree only misses nodes)."""
+        self._require_started()
+        if not self._timed:
+            raise ValueError("a planner over a static CollisionWorld has nothing to repair")
+        boxes = np.ascontiguousarray(change_boxes, dtype=np.float64).reshape(-1, 6)
+        counts = np.zeros(3, dtype=np.int64)
+        K.repair(self._tree, self._coll, boxes, float(t_lo_s), float(t_hi_s), self._clip_dur,
+                 counts)
+        return RepairReport(int(counts[K.C_VISITED]), int(counts[K.C_RECHECKED]),
+                            int(counts[K.C_FREED]))
+
+    def set_moving(self, moving: MovingBoxes) -> RepairReport:
+        """Replace the moving boxes (a schedule set or changed) and repair the tree against
+        every new path, at all times. ``ValueError`` for invalid paths or a static planner."""
+        if not self._timed:
+            raise ValueError("a planner over a static CollisionWorld has no moving boxes; "
+                             "give it a TimedWorld")
+        tw = TimedWorld(self.world, moving, self.timed_world.timed)
+        self.timed_world = tw
+        self._moving_args = tw.kernel_args()[1]
+        need = 1 + 2 * self.world.n_boxes + moving.n_boxes + tw.timed.n_boxes
+        if self._scratch.shape[0] < need:
+            self._scratch = np.zeros(max(need, 2 * self._scratch.shape[0]), dtype=np.int64)
+        assert isinstance(self._coll, K.TimedCollisionArrays)
+        self._coll = self._coll._replace(moving=self._moving_args, scratch=self._scratch)
+        return self.repair(path_boxes(moving) if moving.n_boxes else np.zeros((0, 6)))
 
     def grow(self, budget: Budget) -> GrowReport:
         """Grow the tree within ``budget``; see ``budget`` for the two kinds."""
@@ -713,3 +762,29 @@ class Planner:
                 if int(c) not in order:
                     order.append(int(c))
         return np.array(order, dtype=np.int64)
+
+
+def surviving_nodes_numpy(
+    planner: Planner, boxes: np.ndarray, bounds: np.ndarray, moving: MovingBoxes,
+    timed: TimedBoxes,
+) -> np.ndarray:
+    """The oracle of ``Planner.repair``: the slots ``(n,)`` of the tree's alive nodes that a
+    tree tested from scratch in the world ``boxes (B, 6)``, ``bounds (4,)``, ``moving``,
+    ``timed`` would keep: the root, and every node whose parent is kept and whose clip is free
+    at its start time by ``feasible_at_numpy`` (no broad phase, no change window)."""
+    snap = planner.snapshot()
+    a = planner.arrays
+    origin = planner.time_origin_s
+    keep = np.zeros(snap.size, dtype=bool)
+    for i in range(snap.size):  # pre-order: parents before children
+        p = int(snap.parent[i])
+        if p < 0:
+            keep[i] = True
+            continue
+        if not keep[p]:
+            continue
+        t0 = origin + float(a["tend"][snap.node[p]])
+        keep[i] = bool(feasible_at_numpy(boxes, bounds, moving, timed, planner.clipset,
+                                         snap.clip[i : i + 1].astype(np.int64),
+                                         snap.pose[i : i + 1], t0)[0])
+    return np.sort(snap.node[keep])

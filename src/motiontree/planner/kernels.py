@@ -58,7 +58,13 @@ from motiontree.planner.strategies import (
     BASE_STATISTICS,
     BASE_TRAJECTORY,
 )
-from motiontree.scene.collision import ClipArrays, WorldArrays, clip_is_free
+from motiontree.scene.collision import (
+    BROAD_PAD_M,
+    ClipArrays,
+    WorldArrays,
+    clip_is_free,
+    placed_extent,
+)
 from motiontree.scene.timed import MovingArrays, TimedArrays, clip_is_free_at
 
 ALIVE = np.uint8(1)
@@ -936,3 +942,91 @@ def branch_reach(tree, out_child, out_score, out_reach) -> int:
         m += 1
         c = sib[c]
     return m
+
+
+# repair() counters
+C_RECHECKED = 0  # nodes tested again
+C_FREED = 1  # nodes freed (the pruned nodes and everything below them)
+C_VISITED = 2  # nodes looked at
+
+
+@njit(cache=True, nogil=True)
+def repair(tree, coll, change_boxes, t_lo, t_hi, clip_dur, counts) -> None:
+    """Re-check the nodes a change can touch and prune those no longer free, with their
+    subtrees: the tree's answer to new timed boxes or a moving box's new schedule.
+
+    ``coll`` is a ``TimedCollisionArrays`` already holding the new boxes. The change is
+    ``change_boxes (K, 6)`` float64 metres over the world-time window ``[t_lo, t_hi]`` seconds.
+    A node other than the root (the committed clip playing) is tested again only when its
+    clip's time window (its start, ``tpar[T_ORIGIN] + tend[parent]``, to its last frame)
+    meets the change's window and its whole-clip box meets one of the change's boxes; the
+    others' answer cannot have changed. A node found hit is unlinked and freed with its
+    subtree. Adds to ``counts`` (``C_*``).
+    """
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    flags = tree.flags
+    pose = tree.pose
+    tend = tree.tend
+    clips = coll.clips
+    world = coll.world
+    scratch = coll.scratch
+    moving = coll.moving
+    timed = coll.timed
+    tpar = coll.tpar
+    origin = tpar[T_ORIGIN]
+    fps = tpar[T_FPS]
+    clip_poly = clips.clip_poly
+    clip_y = clips.clip_y
+    pad = clips.margin + BROAD_PAD_M
+    n_change = change_boxes.shape[0]
+    r = meta[M_ROOT]
+    n = next_preorder(r, r, parent, child, sib)
+    while n >= 0:
+        counts[C_VISITED] += 1
+        c = clip[n]
+        p = parent[n]
+        ts = origin + float(tend[p])
+        te = ts + clip_dur[c] - 1.0 / fps
+        hit = False
+        if ts <= t_hi and t_lo <= te and n_change > 0:
+            x = float(pose[n, 0])
+            z = float(pose[n, 1])
+            h = float(pose[n, 2])
+            cminx, cminz, cmaxx, cmaxz = placed_extent(clip_poly, c, x, z, math.cos(h),
+                                                       math.sin(h), pad)
+            cy0 = clip_y[c, 0]
+            cy1 = clip_y[c, 1]
+            near = False
+            for j in range(n_change):
+                b = change_boxes[j]
+                if (b[0] < cmaxx and cminx < b[3] and b[2] < cmaxz and cminz < b[5]
+                        and b[1] < cy1 and cy0 < b[4]):
+                    near = True
+                    break
+            if near:
+                counts[C_RECHECKED] += 1
+                hit = not clip_is_free_at(c, x, z, h, ts, fps, clips, world, moving, timed,
+                                          scratch)
+        if not hit:
+            n = next_preorder(n, r, parent, child, sib)
+            continue
+        # The walk goes on after n's subtree: its next sibling, or an ancestor's.
+        m = n
+        while m != r and sib[m] < 0:
+            m = parent[m]
+        nxt = -1 if m == r else sib[m]
+        # Unlink n from its parent's child list, then free it and everything below.
+        if child[p] == n:
+            child[p] = sib[n]
+        else:
+            q = child[p]
+            while sib[q] != n:
+                q = sib[q]
+            sib[q] = sib[n]
+        sib[n] = -1
+        counts[C_FREED] += free_subtree(n, meta, parent, child, sib, flags)
+        n = nxt
