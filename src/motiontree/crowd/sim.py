@@ -1,0 +1,297 @@
+"""A crowd: many avatars, each with its own tree, controller and frame driver, in one scene.
+
+Glossary (metres, seconds, radians; +Y up, heading 0 faces +Z):
+- Avatar ``a``: a ``Planner`` over a ``TimedWorld`` (the scene's static and moving boxes, and
+  the commitments of the avatars near it as timed boxes), a ``Controller``, a ``FrameDriver``
+  and an ``Autopilot`` steering it to its own goal (random reachable goals, a new one each
+  time it arrives, or the goals given).
+- Frame ``k`` at ``t = k dt``: the avatars step in urgency order (``scheduler``); before it
+  steps, an avatar's timed boxes are brought up to date with the commitments near its root
+  and its tree repaired against the ones that are new; its clip choices pass the rule of
+  ``commitments`` (its planner's ``commit_filter``); a clip it starts is published at once.
+- Trajectories are the drivers' rows (``TRAJECTORY_COLUMNS``), one per avatar and frame.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from motiontree.control.autopilot import Autopilot, NavGrid, plan_route
+from motiontree.control.config import (
+    AUTOPILOT_DEFAULTS,
+    CONTROL_DEFAULTS,
+    AutopilotConfig,
+    ControlConfig,
+)
+from motiontree.control.controller import Controller
+from motiontree.control.driver import AutopilotCommands, FrameDriver
+from motiontree.control.runner import trajectory_collisions
+from motiontree.crowd.commitments import Board
+from motiontree.crowd.config import CROWD_DEFAULTS, CrowdConfig
+from motiontree.crowd.scheduler import FrameShares, urgency_order
+from motiontree.errors import InputError
+from motiontree.graph import MotionGraph
+from motiontree.planner import Budget, Planner, PlannerConfig, TestBudget
+from motiontree.scene import Scene
+from motiontree.scene.collision import CollisionWorld
+from motiontree.scene.timed import TimedWorld, crowd_collisions
+
+
+@dataclass(eq=False)
+class Avatar:
+    """One member of the crowd (see the module glossary)."""
+
+    index: int
+    scene: Scene  # the crowd's scene with this avatar's start and current goal
+    planner: Planner
+    controller: Controller
+    driver: FrameDriver
+    autopilot: Autopilot
+    budget: Budget = field(default_factory=lambda: TestBudget(0))
+    goals_reached: int = 0
+    synced: dict[int, int] = field(default_factory=dict)  # other avatar -> commitment version
+    repairs: int = 0
+    repair_s: float = 0.0
+    rechecked: int = 0
+    freed: int = 0
+
+
+class Crowd:
+    """``n_avatars`` avatars in ``scene`` over ``graph`` (see the module glossary).
+
+    ``starts (N, 3)`` and ``goals (N, 2)`` (ground poses and points) may be given; otherwise
+    they are drawn with ``rng`` on the autopilot's free floor, starts apart by
+    ``config.start_separation_m``. ``InputError`` when the scene cannot hold that many.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        graph: MotionGraph,
+        n_avatars: int,
+        rng: np.random.Generator,
+        *,
+        starts: np.ndarray | None = None,
+        goals: np.ndarray | None = None,
+        interval_s: float = CONTROL_DEFAULTS.interval_s,
+        strategy: int | str = 1,
+        config: CrowdConfig = CROWD_DEFAULTS,
+        planner_config: PlannerConfig | None = None,
+        control_config: ControlConfig = CONTROL_DEFAULTS,
+        autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+    ) -> None:
+        if n_avatars < 1:
+            raise InputError(f"a crowd needs at least one avatar, got {n_avatars}")
+        self.scene = scene
+        self.graph = graph
+        self.config = config
+        self.rng = rng
+        self.dt = float(interval_s)
+        self.strategy = strategy
+        self.planner_config = planner_config or PlannerConfig(max_nodes=config.max_nodes)
+        self.control_config = control_config
+        self.autopilot_config = autopilot_config
+        self.world = TimedWorld(CollisionWorld(scene.boxes, scene.bounds), scene.moving)
+        self.board = Board(n_avatars, self.world, graph.clipset, config)
+        self.grid = NavGrid.from_scene(scene, autopilot_config)
+        self._free = self.grid.free(autopilot_config.inflate_m)
+        self._free_cells = np.argwhere(self._free)
+        if len(self._free_cells) == 0:
+            raise InputError("the scene has no free floor for an avatar", scene.source or None)
+        self.avatars: list[Avatar] = []
+        for a in range(n_avatars):
+            start = None if starts is None else np.asarray(starts[a], dtype=np.float64)
+            goal = None if goals is None else np.asarray(goals[a], dtype=np.float64)
+            self.avatars.append(self._place(a, start, goal))
+        self.frame = 0
+        self.frame_s: list[float] = []
+
+    # -- placing avatars -----------------------------------------------------------------
+
+    def _draw_point(self) -> np.ndarray:
+        i, j = self._free_cells[int(self.rng.integers(len(self._free_cells)))]
+        x, z = self.grid.centre(int(i), int(j))
+        return np.array([x, z])
+
+    def _draw_goal(self, start: np.ndarray) -> np.ndarray:
+        for _ in range(self.config.draw_attempts):
+            g = self._draw_point()
+            if math.hypot(*(g - start[:2])) < self.config.goal_min_distance_m:
+                continue
+            if len(plan_route(self.grid, (float(start[0]), float(start[1])),
+                              (float(g[0]), float(g[1])), self.autopilot_config)):
+                return g
+        raise InputError("found no reachable goal for an avatar", self.scene.source or None)
+
+    def _place(self, a: int, start: np.ndarray | None, goal: np.ndarray | None) -> Avatar:
+        placed = np.array([av.controller.ground_pose[:2] for av in self.avatars]).reshape(-1, 2)
+        attempts = 1 if start is not None else self.config.draw_attempts
+        for _ in range(attempts):
+            if start is None:
+                p = self._draw_point()
+                if len(placed) and np.min(np.hypot(*(placed - p).T)) < \
+                        self.config.start_separation_m:
+                    continue
+                pose = np.array([p[0], p[1], self.rng.uniform(-math.pi, math.pi)])
+            else:
+                pose = start
+            av = self._make(a, pose, goal)
+            if av is not None:
+                return av
+        raise InputError(f"found no free start for avatar {a} among the others",
+                         self.scene.source or None)
+
+    def _make(self, a: int, pose: np.ndarray, goal: np.ndarray | None) -> Avatar | None:
+        g = goal if goal is not None else self._draw_goal(pose)
+        scene = self.scene.with_start_goal(tuple(pose), (g[0], g[1], self.scene.goal[2]))
+        near = self.board.near(a, self._square(pose, 3.0 * self.config.reach_m))
+        world = self.world.with_timed(self.board.others(near))
+        planner = Planner(self.graph, world, self.planner_config, strategy=self.strategy)
+        try:
+            ctrl = Controller(self.graph, scene, planner, self.control_config)
+        except InputError:
+            return None
+        clip, cpose = ctrl.playback.clip, ctrl.playback.pose
+        if not self.board.may_commit(a, clip, cpose, 0.0):
+            return None
+        self.board.commit(a, clip, cpose, 0.0)
+        planner.commit_filter = lambda c, p, t, a=a: self.board.may_commit(a, c, p, t)
+        ap = Autopilot(scene, self.autopilot_config,
+                       np.random.default_rng(self.rng.integers(2**63)))
+        driver = FrameDriver(ctrl, self._budget_of(a), AutopilotCommands(ap), step_s=self.dt,
+                             clock=None)
+        return Avatar(a, scene, planner, ctrl, driver, ap, synced={int(o): int(
+            self.board.version[o]) for o in near})
+
+    def _budget_of(self, a: int):  # noqa: ANN202
+        return lambda other_work_s: self.avatars[a].budget
+
+    def _square(self, pose: np.ndarray, half_m: float) -> np.ndarray:
+        x, z = float(pose[0]), float(pose[1])
+        return np.array([x - half_m, -np.inf, z - half_m, x + half_m, np.inf, z + half_m])
+
+    # -- the frame -----------------------------------------------------------------------
+
+    def _sync(self, av: Avatar) -> None:
+        """Bring ``av``'s timed boxes up to date with the commitments near its root; repair
+        its tree against the new ones."""
+        board = self.board
+        near = board.near(av.index, self._square(av.planner.root_pose, self.config.reach_m))
+        key = {int(o): int(board.version[o]) for o in near}
+        if key == av.synced:
+            return
+        new = np.array([o for o in key if av.synced.get(o) != key[o]], dtype=np.int64)
+        av.planner.set_timed(board.others(near))
+        av.synced = key
+        if len(new):
+            change = board.others(new)
+            t0 = time.perf_counter()
+            rep = av.planner.repair(change.boxes, float(change.t_start.min()),
+                                    float(change.t_end.max()))
+            av.repair_s += time.perf_counter() - t0
+            av.repairs += 1
+            av.rechecked += rep.rechecked
+            av.freed += rep.freed
+
+    def step(self, shares: FrameShares) -> None:
+        """Run one frame for every avatar, budgets from ``shares`` in urgency order."""
+        t = self.frame * self.dt
+        wall0 = time.perf_counter()
+        order = urgency_order([av.planner.root_end_s - t for av in self.avatars],
+                              [av.planner.size for av in self.avatars])
+        for a in order:
+            av = self.avatars[a]
+            self._sync(av)
+            av.budget = shares.next_budget()
+            st = av.driver.tick(self.dt)
+            if st.started:
+                pb = av.controller.playback
+                self.board.commit(a, pb.clip, pb.pose, av.planner.root_start_s)
+            if av.driver.goal_now and st.root is not None:
+                self._arrived(av, st.root[[0, 2, 3]])
+        self.frame += 1
+        self.frame_s.append(time.perf_counter() - wall0)
+
+    def _arrived(self, av: Avatar, pose: np.ndarray) -> None:
+        av.goals_reached += 1
+        if not self.config.new_goals:
+            return
+        g = self._draw_goal(pose)
+        scene = self.scene.with_start_goal(tuple(pose), (g[0], g[1], self.scene.goal[2]))
+        av.scene = scene
+        av.controller.scene = scene
+        av.autopilot = Autopilot(scene, self.autopilot_config,
+                                 np.random.default_rng(self.rng.integers(2**63)))
+        av.driver.source = AutopilotCommands(av.autopilot)
+        av.driver.goal_now = False
+
+    def run(self, seconds: float, *, tests: int | None = None,
+            seconds_per_frame: float | None = None) -> None:
+        """Run ``seconds`` of simulation with a frame budget of ``tests`` tests or
+        ``seconds_per_frame`` of wall clock (shared by ``scheduler.FrameShares``)."""
+        frames = int(math.floor(seconds / self.dt + 1e-9)) + 1
+        for _ in range(frames):
+            self.step(FrameShares(len(self.avatars), tests=tests, seconds=seconds_per_frame))
+
+    # -- results -------------------------------------------------------------------------
+
+    def trajectories(self) -> list[dict[str, np.ndarray]]:
+        return [av.driver.trajectory() for av in self.avatars]
+
+    def summary(self, trajectories: list[dict[str, np.ndarray]] | None = None) -> dict[str, Any]:
+        """Counts of the run, collisions found from the trajectories alone."""
+        trajs = trajectories if trajectories is not None else self.trajectories()
+        walls = outside = 0
+        for tr in trajs:
+            hit, out = trajectory_collisions(tr, self.scene.boxes, self.scene.bounds)
+            walls += int(hit.sum())
+            outside += int(out.sum())
+        cc = crowd_collisions(trajs, self.scene.moving)
+        jam: Counter[tuple[float, float]] = Counter()
+        cell = 2.0
+        for tr in trajs:
+            stuck = (tr["hold"] > 0) | (tr["forced_stop"] > 0)
+            for x, z in zip(tr["root_x"][stuck], tr["root_z"][stuck], strict=True):
+                jam[(cell * math.floor(x / cell), cell * math.floor(z / cell))] += 1
+        ms = 1e3 * np.asarray(self.frame_s) if self.frame_s else np.zeros(1)
+        avs = self.avatars
+        repairs = sum(av.repairs for av in avs)
+        return {
+            "scene": self.scene.source or self.scene.name,
+            "avatars": len(avs),
+            "frames": self.frame,
+            "sim_seconds": self.frame * self.dt,
+            "collisions": {
+                "walls": walls,
+                "out_of_bounds": outside,
+                "moving": cc.n_moving,
+                "avatars": cc.n_avatars,
+            },
+            "collision_frames": walls + outside + cc.n_moving + cc.n_avatars,
+            "goals_reached": int(sum(av.goals_reached for av in avs)),
+            "goals_reached_per_avatar": [av.goals_reached for av in avs],
+            "forced_stops": int(sum(av.controller.forced_stops for av in avs)),
+            "hold_frames": int(sum(int(np.sum(tr["hold"])) for tr in trajs)),
+            "mean_tree_size": float(np.mean([np.mean(tr["tree_size"]) for tr in trajs])),
+            "path_length_m": float(sum(
+                np.hypot(np.diff(tr["root_x"]), np.diff(tr["root_z"])).sum() for tr in trajs)),
+            "ms_per_frame": {
+                "mean": float(ms.mean()),
+                "p50": float(np.percentile(ms, 50)),
+                "p99": float(np.percentile(ms, 99)),
+                "max": float(ms.max()),
+            },
+            "repairs": repairs,
+            "repair_us_mean": 1e6 * sum(av.repair_s for av in avs) / max(1, repairs),
+            "rechecked_per_repair": sum(av.rechecked for av in avs) / max(1, repairs),
+            "freed_per_repair": sum(av.freed for av in avs) / max(1, repairs),
+            "commit_checks": self.board.checks,
+            "jams": [{"x": x, "z": z, "cell_m": cell, "avatar_frames": n}
+                     for (x, z), n in jam.most_common(5)],
+        }

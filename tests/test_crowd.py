@@ -1,0 +1,158 @@
+"""Tests of the crowd (motiontree.crowd): what avatars publish, the commit rule, avatars walking
+head on never overlapping (checked from the trajectories alone), the scheduler's shares and
+deterministic runs."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from motiontree.crowd import (
+    Board,
+    Crowd,
+    FrameShares,
+    commitment_boxes,
+    hold_meets_moving,
+    split_tests,
+    urgency_order,
+)
+from motiontree.graph import load_graph
+from motiontree.planner import Deadline, TestBudget
+from motiontree.scene import load_scene
+from motiontree.scene.collision import CollisionWorld, frame_aabbs_world
+from motiontree.scene.moving import MovingBoxes
+from motiontree.scene.timed import TimedWorld, crowd_collisions
+
+CORRIDOR = str(Path(__file__).parent / "data" / "corridor.txt")
+GRAPH = load_graph("builtin:default")
+
+
+def walk_clip() -> int:
+    return GRAPH.clipset.index("walk")
+
+
+@given(st.integers(1, 12), st.floats(-5.0, 60.0, allow_nan=False), st.integers(0, 11))
+def test_published_boxes_cover_every_frame_at_its_time(chunk, t0, clip):
+    """Each frame box of the committed clip lies inside a published box valid over the whole
+    time the frame is shown, and the last frame stays reserved long after the clip ends."""
+    from motiontree.crowd import CrowdConfig
+
+    cs = GRAPH.clipset
+    frames = frame_aabbs_world(cs, clip, np.array([1.0, 2.0, 0.3]))
+    pub = commitment_boxes(frames, t0, cs.fps, CrowdConfig(chunk_frames=chunk))
+    for f, fb in enumerate(frames):
+        for t in (t0 + f / cs.fps, t0 + (f + 0.999) / cs.fps):
+            live = (pub.t_start <= t) & (t < pub.t_end)
+            inside = np.all(pub.boxes[:, :3] <= fb[:3], axis=1) & np.all(
+                fb[3:] <= pub.boxes[:, 3:], axis=1)
+            assert np.any(live & inside)
+    t_late = t0 + len(frames) / cs.fps + 1000.0
+    live = (pub.t_start <= t_late) & (t_late < pub.t_end)
+    assert np.any(live & np.all(pub.boxes == frames[-1], axis=1))
+
+
+def board(n: int, moving: MovingBoxes | None = None) -> Board:
+    scene = load_scene(CORRIDOR)
+    world = TimedWorld(CollisionWorld(scene.boxes, scene.bounds),
+                       moving if moving is not None else scene.moving)
+    return Board(n, world, GRAPH.clipset)
+
+
+def test_an_avatar_may_not_walk_into_another_ones_commitment():
+    """Avatar 1 may not commit to a walk through where avatar 0 stands reserved, nor end its
+    clip where avatar 0's committed walk passes later; far apart both may commit."""
+    b = board(2)
+    w = walk_clip()
+    idle = GRAPH.clipset.index("idle")
+    b.commit(0, idle, np.array([10.0, 4.5, 0.0]), 0.0)  # reserved there from 1 s on, for good
+    assert not b.may_commit(1, w, np.array([8.8, 4.5, math.pi / 2]), 5.0)
+    assert b.may_commit(1, w, np.array([3.0, 4.5, math.pi / 2]), 5.0)
+    # Avatar 1 standing in the way of avatar 0's walk, which was committed first.
+    b.commit(0, w, np.array([8.0, 4.5, math.pi / 2]), 0.0)
+    walk_end = frame_aabbs_world(GRAPH.clipset, w, np.array([8.0, 4.5, math.pi / 2]))[-1]
+    x_mid = 0.5 * (walk_end[0] + walk_end[3])
+    assert not b.may_commit(1, idle, np.array([x_mid + 0.2, 4.5, -math.pi / 2]), 0.0)
+    assert b.may_commit(1, idle, np.array([x_mid + 4.0, 4.5, -math.pi / 2]), 0.0)
+
+
+def test_a_reservation_in_a_moving_box_path_is_refused():
+    """A stand-still reservation a cart will run over within the horizon is a collision."""
+    cart = MovingBoxes.from_paths([((0.8, 1.0, 0.8), [0.0, 4.0],
+                                    [(2.0, 0.0, 4.1), (20.0, 0.0, 4.1)], "ping-pong")])
+    box = np.array([9.7, 0.0, 4.2, 10.3, 1.8, 4.8])
+    assert hold_meets_moving(box, 0.0, cart, 30.0, 20.0)
+    assert not hold_meets_moving(box + np.array([0, 0, 2.0, 0, 0, 2.0]), 0.0, cart, 30.0, 20.0)
+
+
+def head_on(offset_m: float, seconds: float) -> Crowd:
+    starts = np.array([[2.5, 4.5, math.pi / 2], [23.5, 4.5 + offset_m, -math.pi / 2]])
+    goals = np.array([[23.5, 4.5], [2.5, 4.5]])
+    crowd = Crowd(load_scene(CORRIDOR), GRAPH, 2, np.random.default_rng(0), starts=starts,
+                  goals=goals)
+    crowd.run(seconds, tests=400)
+    return crowd
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 0.4])
+def test_two_avatars_walking_head_on_never_overlap(offset_m):
+    """Two avatars sent to each other's end of a corridor meet in it and never overlap in any
+    frame (checked from their trajectories alone), nor touch a wall."""
+    crowd = head_on(offset_m, 30.0)
+    trajs = crowd.trajectories()
+    cc = crowd_collisions(trajs)
+    assert cc.n_avatars == 0
+    s = crowd.summary(trajs)
+    assert s["collisions"]["walls"] == 0 and s["collisions"]["out_of_bounds"] == 0
+    a, b = trajs
+    gap = np.hypot(a["root_x"] - b["root_x"], a["root_z"] - b["root_z"])
+    assert gap.min() < 2.5  # they did meet
+    assert a["root_x"].max() > 10.0 and b["root_x"].min() < 16.0  # both walked into it
+
+
+def test_urgency_order_puts_the_soonest_clip_end_first():
+    """Soonest clip end first, then the thinner tree, then the lower index."""
+    assert urgency_order([0.5, 0.1, 0.1, 0.3], [10, 7, 3, 1]) == [2, 1, 3, 0]
+    assert urgency_order([0.2, 0.2], [5, 5]) == [0, 1]
+
+
+@given(st.integers(0, 10_000), st.integers(1, 300))
+def test_test_shares_split_the_frame_budget(total, n):
+    """The shares add up to the frame's budget, differ by at most one, larger first."""
+    s = split_tests(total, n)
+    assert s.sum() == total and s.max() - s.min() <= 1
+    assert np.all(np.diff(s) <= 0)
+
+
+def test_time_shares_pass_unused_time_on():
+    """Each avatar gets an equal share of what is left of the frame; time one leaves unused
+    goes to those after it (a fake clock)."""
+    now = [0.0]
+    shares = FrameShares(4, seconds=0.008, clock=lambda: now[0])
+    first = shares.next_budget()
+    assert isinstance(first, Deadline) and first.seconds == pytest.approx(0.002)
+    now[0] = 0.0005  # the first avatar used only a quarter of its share
+    assert shares.next_budget().seconds == pytest.approx(0.0075 / 3)
+    now[0] = 0.009  # over the frame: nothing left
+    assert shares.next_budget().seconds == 0.0
+    tests = FrameShares(3, tests=10)
+    assert [tests.next_budget() for _ in range(3)] == [TestBudget(4), TestBudget(3),
+                                                      TestBudget(3)]
+    with pytest.raises(IndexError):
+        tests.next_budget()
+
+
+def test_crowd_runs_with_test_budgets_are_deterministic():
+    """The same seed and test budget give the same trajectories to the bit."""
+    runs = []
+    for _ in range(2):
+        c = Crowd(load_scene("builtin:maze"), GRAPH, 4, np.random.default_rng(3))
+        c.run(4.0, tests=600)
+        runs.append(c.trajectories())
+    for ta, tb in zip(*runs, strict=True):
+        for col in ta:
+            np.testing.assert_array_equal(ta[col], tb[col], err_msg=col)
