@@ -11,6 +11,7 @@ import sys
 
 from motiontree.cli import bench as _bench  # noqa: F401  (registers commands)
 from motiontree.cli import bvh as _bvh  # noqa: F401
+from motiontree.cli import crowd as _crowd  # noqa: F401
 from motiontree.cli import evaluate as _evaluate  # noqa: F401
 from motiontree.cli import experiment as _experiment  # noqa: F401
 from motiontree.cli import graph as _graph  # noqa: F401

@@ -1,0 +1,122 @@
+"""A crowd run as files: one trajectory CSV with an avatar column, and a summary JSON.
+
+Glossary: the CSV has ``avatar`` then ``TRAJECTORY_COLUMNS`` (``control.driver``), one row per
+avatar and frame, world space, metres, seconds, radians. Both files are written completely
+before either replaces an earlier one (``motiontree.io.replacing``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motiontree.control.driver import TRAJECTORY_COLUMNS
+from motiontree.crowd.config import CROWD_DEFAULTS, CrowdConfig
+from motiontree.crowd.sim import Crowd
+from motiontree.errors import InputError
+from motiontree.graph import MotionGraph
+from motiontree.io import check_target, replacing
+from motiontree.scene import Scene
+
+CROWD_FILES = ("trajectory.csv", "summary.json")
+
+
+@dataclass(frozen=True, eq=False)
+class CrowdRun:
+    """What ``run_crowd`` produced: per-avatar trajectories and the summary."""
+
+    trajectories: list[dict[str, np.ndarray]]
+    summary: dict[str, Any]
+
+
+def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, *,
+              tests: int | None = None, budget_ms: float | None = None, seed: int = 0,
+              interval_s: float = 1.0 / 30.0, config: CrowdConfig = CROWD_DEFAULTS,
+              progress: Callable[[int, int], None] | None = None) -> CrowdRun:
+    """Place ``n_avatars`` in ``scene`` (random starts and goals from ``seed``) and run them for
+    ``seconds`` with a frame budget of ``tests`` tests or ``budget_ms`` milliseconds (one of
+    them) shared by the scheduler; collisions in the summary come from the trajectories."""
+    if (tests is None) == (budget_ms is None):
+        raise ValueError("give the frame a test budget or a time budget (exactly one)")
+    wall0 = time.perf_counter()
+    crowd = Crowd(scene, graph, n_avatars, np.random.default_rng(seed), interval_s=interval_s,
+                  config=config)
+    place_s = time.perf_counter() - wall0
+    frames = int(math.floor(seconds / interval_s + 1e-9)) + 1
+    from motiontree.crowd.scheduler import FrameShares
+
+    for k in range(frames):
+        crowd.step(FrameShares(n_avatars, tests=tests,
+                               seconds=None if budget_ms is None else budget_ms / 1e3))
+        if progress is not None:
+            progress(k + 1, frames)
+    trajs = crowd.trajectories()
+    summary = crowd.summary(trajs)
+    summary.update({
+        "seed": seed,
+        "budget": ({"kind": "tests", "tests_per_frame": tests} if tests is not None
+                   else {"kind": "fixed_time", "budget_ms": budget_ms}),
+        "interval_ms": 1e3 * interval_s,
+        "place_s": place_s,
+        "wall_s": time.perf_counter() - wall0,
+    })
+    return CrowdRun(trajs, summary)
+
+
+def check_crowd_dir(out_dir: str | Path, force: bool = False) -> list[Path]:
+    """The output paths in ``out_dir`` if a crowd run may write them, else ``InputError``."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("is not a folder", str(out))
+    above = next((p for p in out.absolute().parents if p.exists()), None)
+    if not out.exists() and above is not None and not above.is_dir():
+        raise InputError(f"cannot create the folder: {above} is a file", str(out))
+    targets = [out / name for name in CROWD_FILES]
+    existing = [t.name for t in targets if t.exists() or t.is_symlink()]
+    if existing and not force:
+        raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
+                         str(out))
+    for t in targets:
+        if t.exists() or t.is_symlink():
+            check_target(t, force)
+    return targets
+
+
+def write_crowd(run: CrowdRun, out_dir: str | Path, force: bool = False) -> list[Path]:
+    """Write ``trajectory.csv`` and ``summary.json`` into ``out_dir`` (created if needed)."""
+    targets = check_crowd_dir(out_dir, force)
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
+    with replacing(targets, force) as (traj_path, summary_path):
+        with open(traj_path, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(("avatar", *TRAJECTORY_COLUMNS))
+            for a, tr in enumerate(run.trajectories):
+                cols = [tr[c] for c in TRAJECTORY_COLUMNS]
+                for row in zip(*cols, strict=True):
+                    w.writerow([a] + [repr(float(v)) if isinstance(v, float | np.floating)
+                                      else v for v in row])
+        summary_path.write_text(json.dumps(run.summary, indent=2) + "\n", encoding="utf-8")
+    return targets
+
+
+def read_crowd_trajectories(path: str | Path) -> list[dict[str, np.ndarray]]:
+    """Per-avatar columns of a crowd ``trajectory.csv`` (``InputError`` when malformed)."""
+    from motiontree.control.runner import read_trajectory
+
+    whole = read_trajectory(path)
+    if "avatar" not in whole:
+        raise InputError("missing column: avatar", str(path), 1)
+    ids = whole["avatar"].astype(np.int64)
+    return [{c: v[ids == a] for c, v in whole.items() if c != "avatar"}
+            for a in range(int(ids.max()) + 1 if len(ids) else 0)]
