@@ -109,7 +109,9 @@ class Controller:
         self.clipset = graph.clipset
         self.scene = scene
         self.planner = planner
+        # Protocol checks are slow (a crowd steps hundreds of controllers a frame): once each.
         self._timed_planner = isinstance(planner, TimedPlanner)
+        self._interrupting = isinstance(planner, InterruptingPlanner)
         self.config = config
         self.rig = CameraRig.from_cameras(
             scene.cameras, config.camera_hysteresis_m, config.held_key_tolerance_rad
@@ -162,6 +164,7 @@ class Controller:
         planner.reset(self.playback.clip, self.playback.pose)
         self.planner = planner
         self._timed_planner = isinstance(planner, TimedPlanner)
+        self._interrupting = isinstance(planner, InterruptingPlanner)
         self._tell_root_time(self.t - (self.playback.tau - self.playback.start_frame)
                              / self.clipset.fps)
 
@@ -218,7 +221,7 @@ class Controller:
         if pb.held:
             over = 0.0  # ask again every frame while holding
             self._tell_root_time(self.t - pb.n_frames / self.clipset.fps)
-        if over < 0.0 and not first and isinstance(self.planner, InterruptingPlanner):
+        if over < 0.0 and not first and self._interrupting:
             # A planner that may leave the clip early is asked once per frame while it plays.
             sel = self.planner.interrupt(pb.clip, pb.tau, pb.sample().ground)
             if sel is not None:

@@ -25,7 +25,7 @@ class CrowdConfig:
     # tests against every commitment.
     reach_m: float = 12.0
     # Capacity of each avatar's tree (nodes): a crowd holds many trees.
-    max_nodes: int = 16384
+    max_nodes: int = 8192
     # Random starts and goals: at least this far from other avatars' starts and from the start.
     start_separation_m: float = 1.5
     goal_min_distance_m: float = 4.0

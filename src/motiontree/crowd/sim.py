@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -41,6 +41,10 @@ from motiontree.planner import Budget, Planner, PlannerConfig, TestBudget
 from motiontree.scene import Scene
 from motiontree.scene.collision import CollisionWorld
 from motiontree.scene.timed import TimedWorld, crowd_collisions
+
+
+#: Headless crowds draw no skeletons: the frame loop's defaults without joint positions.
+CROWD_CONTROL = replace(CONTROL_DEFAULTS, draw_joints=False)
 
 
 @dataclass(eq=False)
@@ -83,7 +87,7 @@ class Crowd:
         strategy: int | str = 1,
         config: CrowdConfig = CROWD_DEFAULTS,
         planner_config: PlannerConfig | None = None,
-        control_config: ControlConfig = CONTROL_DEFAULTS,
+        control_config: ControlConfig = CROWD_CONTROL,
         autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
     ) -> None:
         if n_avatars < 1:

@@ -983,42 +983,65 @@ def repair(tree, coll, change_boxes, t_lo, t_hi, clip_dur, counts) -> None:
     clip_y = clips.clip_y
     pad = clips.margin + BROAD_PAD_M
     n_change = change_boxes.shape[0]
+    # The change's bounding box grown by the furthest a clip's box reaches from its start:
+    # a node starting outside it cannot meet the change (four comparisons, no placement).
+    ux0 = math.inf
+    uz0 = math.inf
+    ux1 = -math.inf
+    uz1 = -math.inf
+    for j in range(n_change):
+        ux0 = min(ux0, change_boxes[j, 0])
+        uz0 = min(uz0, change_boxes[j, 2])
+        ux1 = max(ux1, change_boxes[j, 3])
+        uz1 = max(uz1, change_boxes[j, 5])
+    reach = 0.0
+    for c in range(clip_poly.shape[0]):
+        for k in range(clip_poly.shape[1]):
+            reach = max(reach, math.hypot(clip_poly[c, k, 0], clip_poly[c, k, 1]))
+    reach += pad
+    ux0 -= reach
+    uz0 -= reach
+    ux1 += reach
+    uz1 += reach
     r = meta[M_ROOT]
-    n = next_preorder(r, r, parent, child, sib)
-    while n >= 0:
+    # Slots in order (no pointer chasing); the hit ones are freed afterwards, so a node freed
+    # with a hit ancestor may have been tested for nothing, never missed.
+    hits = np.empty(meta[M_HWM], dtype=np.int64)
+    n_hit = 0
+    for n in range(meta[M_HWM]):
+        if flags[n] & ALIVE == 0 or n == r:
+            continue
         counts[C_VISITED] += 1
         c = clip[n]
-        p = parent[n]
-        ts = origin + float(tend[p])
+        ts = origin + float(tend[parent[n]])
         te = ts + clip_dur[c] - 1.0 / fps
-        hit = False
-        if ts <= t_hi and t_lo <= te and n_change > 0:
-            x = float(pose[n, 0])
-            z = float(pose[n, 1])
-            h = float(pose[n, 2])
-            cminx, cminz, cmaxx, cmaxz = placed_extent(clip_poly, c, x, z, math.cos(h),
-                                                       math.sin(h), pad)
-            cy0 = clip_y[c, 0]
-            cy1 = clip_y[c, 1]
-            near = False
-            for j in range(n_change):
-                b = change_boxes[j]
-                if (b[0] < cmaxx and cminx < b[3] and b[2] < cmaxz and cminz < b[5]
-                        and b[1] < cy1 and cy0 < b[4]):
-                    near = True
-                    break
-            if near:
-                counts[C_RECHECKED] += 1
-                hit = not clip_is_free_at(c, x, z, h, ts, fps, clips, world, moving, timed,
-                                          scratch)
-        if not hit:
-            n = next_preorder(n, r, parent, child, sib)
+        x = float(pose[n, 0])
+        z = float(pose[n, 1])
+        if not (ts <= t_hi and t_lo <= te and ux0 < x < ux1 and uz0 < z < uz1):
             continue
-        # The walk goes on after n's subtree: its next sibling, or an ancestor's.
-        m = n
-        while m != r and sib[m] < 0:
-            m = parent[m]
-        nxt = -1 if m == r else sib[m]
+        h = float(pose[n, 2])
+        cminx, cminz, cmaxx, cmaxz = placed_extent(clip_poly, c, x, z, math.cos(h),
+                                                   math.sin(h), pad)
+        cy0 = clip_y[c, 0]
+        cy1 = clip_y[c, 1]
+        near = False
+        for j in range(n_change):
+            if (change_boxes[j, 0] < cmaxx and cminx < change_boxes[j, 3]
+                    and change_boxes[j, 2] < cmaxz and cminz < change_boxes[j, 5]
+                    and change_boxes[j, 1] < cy1 and cy0 < change_boxes[j, 4]):
+                near = True
+                break
+        if not near:
+            continue
+        counts[C_RECHECKED] += 1
+        if not clip_is_free_at(c, x, z, h, ts, fps, clips, world, moving, timed, scratch):
+            hits[n_hit] = n
+            n_hit += 1
+    for i in range(n_hit):
+        n = hits[i]
+        if flags[n] & ALIVE == 0:
+            continue  # freed with an ancestor
+        p = parent[n]
         # Unlink n from its parent's child list, then free it and everything below.
         if child[p] == n:
             child[p] = sib[n]
@@ -1029,4 +1052,3 @@ def repair(tree, coll, change_boxes, t_lo, t_hi, clip_dur, counts) -> None:
             sib[q] = sib[n]
         sib[n] = -1
         counts[C_FREED] += free_subtree(n, meta, parent, child, sib, flags)
-        n = nxt
