@@ -223,7 +223,8 @@ class Controller:
             self._tell_root_time(self.t - pb.n_frames / self.clipset.fps)
         if over < 0.0 and not first and self._interrupting:
             # A planner that may leave the clip early is asked once per frame while it plays.
-            sel = self.planner.interrupt(pb.clip, pb.tau, pb.sample().ground)
+            sel = self.planner.interrupt(  # type: ignore[attr-defined]
+                pb.clip, pb.tau, pb.sample().ground)
             if sel is not None:
                 select_tests += sel.tests
                 selection = sel

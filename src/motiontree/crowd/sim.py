@@ -42,7 +42,6 @@ from motiontree.scene import Scene
 from motiontree.scene.collision import CollisionWorld
 from motiontree.scene.timed import TimedWorld, crowd_collisions
 
-
 #: Headless crowds draw no skeletons: the frame loop's defaults without joint positions.
 CROWD_CONTROL = replace(CONTROL_DEFAULTS, draw_joints=False)
 
