@@ -33,6 +33,11 @@ class CrowdConfig:
     draw_attempts: int = 2000
     # An avatar at its goal gets a new one (False: it stays there).
     new_goals: bool = True
+    # Stalled: asked to move, yet within stall_m of where it was stall_s ago; jams are counted
+    # in squares of jam_cell_m.
+    stall_s: float = 2.0
+    stall_m: float = 0.5
+    jam_cell_m: float = 2.0
 
 
 CROWD_DEFAULTS = CrowdConfig()

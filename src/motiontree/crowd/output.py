@@ -40,15 +40,17 @@ class CrowdRun:
 def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, *,
               tests: int | None = None, budget_ms: float | None = None, seed: int = 0,
               interval_s: float = 1.0 / 30.0, config: CrowdConfig = CROWD_DEFAULTS,
+              starts: np.ndarray | None = None, goals: np.ndarray | None = None,
               progress: Callable[[int, int], None] | None = None) -> CrowdRun:
-    """Place ``n_avatars`` in ``scene`` (random starts and goals from ``seed``) and run them for
+    """Place ``n_avatars`` in ``scene`` (at ``starts (N, 3)`` with first goals ``goals (N, 2)``
+    when given, else random ones from ``seed``) and run them for
     ``seconds`` with a frame budget of ``tests`` tests or ``budget_ms`` milliseconds (one of
     them) shared by the scheduler; collisions in the summary come from the trajectories."""
     if (tests is None) == (budget_ms is None):
         raise ValueError("give the frame a test budget or a time budget (exactly one)")
     wall0 = time.perf_counter()
     crowd = Crowd(scene, graph, n_avatars, np.random.default_rng(seed), interval_s=interval_s,
-                  config=config)
+                  config=config, starts=starts, goals=goals)
     place_s = time.perf_counter() - wall0
     frames = int(math.floor(seconds / interval_s + 1e-9)) + 1
     from motiontree.crowd.scheduler import FrameShares

@@ -10,6 +10,9 @@ Glossary (metres, seconds, radians; +Y up, heading 0 faces +Z):
   and its tree repaired against the ones that are new; its clip choices pass the rule of
   ``commitments`` (its planner's ``commit_filter``); a clip it starts is published at once.
 - Trajectories are the drivers' rows (``TRAJECTORY_COLUMNS``), one per avatar and frame.
+- Stalled: a row where the avatar is asked to move but its root is within ``stall_m`` of where
+  it was ``stall_s`` before (``CrowdConfig``); a jam cell is a ``jam_cell_m`` square where
+  stalled, held and forced-stop rows pile up.
 """
 
 from __future__ import annotations
@@ -257,9 +260,13 @@ class Crowd:
             outside += int(out.sum())
         cc = crowd_collisions(trajs, self.scene.moving)
         jam: Counter[tuple[float, float]] = Counter()
-        cell = 2.0
+        cell = self.config.jam_cell_m
+        lag = max(1, int(round(self.config.stall_s / self.dt)))
+        stalled_frames = 0
         for tr in trajs:
-            stuck = (tr["hold"] > 0) | (tr["forced_stop"] > 0)
+            stuck = stalled(tr, lag, self.config.stall_m)
+            stalled_frames += int(stuck.sum())
+            stuck |= (tr["hold"] > 0) | (tr["forced_stop"] > 0)
             for x, z in zip(tr["root_x"][stuck], tr["root_z"][stuck], strict=True):
                 jam[(cell * math.floor(x / cell), cell * math.floor(z / cell))] += 1
         ms = 1e3 * np.asarray(self.frame_s) if self.frame_s else np.zeros(1)
@@ -281,6 +288,7 @@ class Crowd:
             "goals_reached_per_avatar": [av.goals_reached for av in avs],
             "forced_stops": int(sum(av.controller.forced_stops for av in avs)),
             "hold_frames": int(sum(int(np.sum(tr["hold"])) for tr in trajs)),
+            "stalled_frames": stalled_frames,
             "mean_tree_size": float(np.mean([np.mean(tr["tree_size"]) for tr in trajs])),
             "path_length_m": float(sum(
                 np.hypot(np.diff(tr["root_x"]), np.diff(tr["root_z"])).sum() for tr in trajs)),
@@ -298,3 +306,15 @@ class Crowd:
             "jams": [{"x": x, "z": z, "cell_m": cell, "avatar_frames": n}
                      for (x, z), n in jam.most_common(5)],
         }
+
+
+def stalled(trajectory: dict[str, np.ndarray], lag_frames: int, within_m: float) -> np.ndarray:
+    """``(N,)`` bool: rows where the avatar is asked to move (a nonzero command) but its root
+    is within ``within_m`` metres of where it was ``lag_frames`` rows before: held up."""
+    x, z = trajectory["root_x"], trajectory["root_z"]
+    out = np.zeros(len(x), dtype=bool)
+    if len(x) > lag_frames:
+        moved = np.hypot(x[lag_frames:] - x[:-lag_frames], z[lag_frames:] - z[:-lag_frames])
+        asked = np.hypot(trajectory["command_x"], trajectory["command_z"])[lag_frames:] > 0.0
+        out[lag_frames:] = asked & (moved < within_m)
+    return out
