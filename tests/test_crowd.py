@@ -156,3 +156,19 @@ def test_crowd_runs_with_test_budgets_are_deterministic():
     for ta, tb in zip(*runs, strict=True):
         for col in ta:
             np.testing.assert_array_equal(ta[col], tb[col], err_msg=col)
+
+
+def test_stalled_rows_are_asked_to_move_but_held_up():
+    """A row is stalled when a key is held and the root moved less than the threshold over the
+    lag; standing still with no key, or walking, is not."""
+    from motiontree.crowd.sim import stalled
+
+    n = 12
+    x = np.concatenate([np.zeros(6), np.arange(6) * 0.5])
+    cmd = np.concatenate([np.ones(3), np.zeros(3), np.ones(6)])
+    tr = {"root_x": x, "root_z": np.zeros(n), "command_x": cmd, "command_z": np.zeros(n)}
+    got = stalled(tr, 2, 0.5)
+    want = np.zeros(n, dtype=bool)
+    want[2] = True  # held a key for two rows without moving
+    want[6] = True  # the key pressed again: the root has not moved yet (row 7 moved 0.5 m)
+    np.testing.assert_array_equal(got, want)
