@@ -31,6 +31,9 @@ TINY = replace(
     deadline_frames=3,
     generated_map_cells=64,
     generated_room_cells=16,
+    crowd_avatars=2,
+    crowd_frames=3,
+    crowd_tests=50,
 )
 
 
@@ -127,3 +130,12 @@ def test_run_bench_times_only_the_builtin_database_for_the_builtin_graph():
     """Benchmarking the built-in graph gives one matching entry, its own."""
     out = run_bench(replace(TINY, matching_queries=10))
     assert [m["graph"] for m in out["matching"]] == ["builtin:default"]
+
+
+def test_run_bench_reports_the_crowd_section():
+    """The crowd figures: positive CPU time per frame and per avatar, and no collision."""
+    out = run_bench(TINY)
+    c = out["crowd"]
+    assert c["avatars"] == 2 and c["cpu_ms_per_frame"] > 0.0
+    assert c["avatars_per_core_30fps"] > 0.0
+    assert c["collision_frames"] == 0

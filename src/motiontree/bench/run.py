@@ -17,6 +17,9 @@ Figures per scene:
   virtual machine stolen time alone can stall a process for milliseconds);
 - ``bytes_per_node``: memory per node of capacity.
 
+``crowd`` gives a crowd's CPU milliseconds per frame on the built-in maze, per avatar, and the
+avatars one core steps at 30 fps at that budget (``bench.crowd``).
+
 ``matching`` lists the motion matching search figures (``bench.matching``) of the built-in
 database and, when the graph benchmarked is another, of that graph's.
 """
@@ -33,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from motiontree.bench.collision import benchmark_kernel
+from motiontree.bench.crowd import crowd_section
 from motiontree.bench.growth import growth_rates, spin_overruns
 from motiontree.bench.matching import matching_section
 from motiontree.errors import InputError
@@ -58,12 +62,15 @@ class BenchConfig:
     large_map_cell_m: float = 1.5
     generated_map_cells: int = 512
     generated_room_cells: int = 32
+    crowd_avatars: int = 10  # the crowd figures: avatars on the built-in maze,
+    crowd_frames: int = 150  # frames timed,
+    crowd_tests: int = 100  # and tests per avatar per frame
     seed: int = 0
 
 
 QUICK = BenchConfig(
     kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60,
-    matching_queries=100,
+    matching_queries=100, crowd_frames=30,
 )
 
 
@@ -178,4 +185,8 @@ def run_bench(
     ):
         out[key] = large[key]
     out["matching"] = matching_section(graph_spec, cfg.matching_queries, progress, cfg.seed)
+    if progress:
+        progress("crowd")
+    out["crowd"] = crowd_section(graph, cfg.crowd_avatars, cfg.crowd_frames, cfg.crowd_tests,
+                                 cfg.seed)
     return out

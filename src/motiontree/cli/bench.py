@@ -73,3 +73,9 @@ def bench(
         mm.add_row(m["graph"], f"{m['frames']:,}", str(m["features"]), f"{m['brute_us']:.1f}",
                    f"{m['kdtree_us']:.1f}", f"{m['default_backend']} {m['default_us']:.1f}")
     console.print(mm)
+    c = result["crowd"]
+    console.print(f"crowd: {c['avatars']} avatars on {c['scene']} at {c['tests_per_avatar']} "
+                  f"tests each: {c['cpu_ms_per_frame']:.1f} CPU ms per frame "
+                  f"({c['cpu_ms_per_avatar']:.2f} per avatar, about "
+                  f"{c['avatars_per_core_30fps']:.0f} avatars per core at 30 fps), "
+                  f"repairs {c['repair_us']:.0f} us")
