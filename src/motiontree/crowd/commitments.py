@@ -31,7 +31,7 @@ import numpy as np
 from motiontree.crowd.config import CROWD_DEFAULTS, CrowdConfig
 from motiontree.motion.clip import ClipSet
 from motiontree.scene.collision import clipset_kernel_args, frame_aabbs_world
-from motiontree.scene.moving import NO_MOVING, MovingBoxes, moving_positions
+from motiontree.scene.moving import MovingBoxes, moving_positions
 from motiontree.scene.timed import TimedBoxes, TimedWorld, clip_is_free_at
 
 
@@ -134,8 +134,8 @@ class Board:
                                      self.config.hold_moving_horizon_s)
 
 
-def hold_meets_moving(box: np.ndarray, t0_s: float, moving: MovingBoxes = NO_MOVING,
-                      fps: float = 30.0, horizon_s: float = 20.0) -> bool:
+def hold_meets_moving(box: np.ndarray, t0_s: float, moving: MovingBoxes, fps: float,
+                      horizon_s: float = CROWD_DEFAULTS.hold_moving_horizon_s) -> bool:
     """Whether a box ``(6,)`` held from ``t0_s`` meets a moving box at some frame time within
     ``horizon_s`` seconds (every ``1 / fps``)."""
     if moving.n_boxes == 0:
