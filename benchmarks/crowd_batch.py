@@ -40,6 +40,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", required=True, help="comma-separated scene specs")
     ap.add_argument("--runs", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--avatars", type=int, default=8)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--tests", type=int, default=100, help="tests per avatar per frame")
@@ -54,7 +55,7 @@ def main() -> None:
         for spec in args.scenes.split(","):
             scene = load_scene(spec)
             rows = []
-            for seed in range(args.runs):
+            for seed in range(args.first_seed, args.first_seed + args.runs):
                 starts = goals = None
                 if spec.endswith("corridor.txt"):
                     starts, goals = head_on_groups(args.avatars, np.random.default_rng(seed))
