@@ -39,7 +39,17 @@ The public kernels take four named bundles (NamedTuples numba compiles field acc
 argument lists stay short and fields are read by name, never by position): ``TreeArrays``
 (the node arrays, heap and cut-off queue), ``PrioArrays`` (what a node's priority is made
 of), ``GraphArrays`` (successor lists and clip end poses) and ``CollisionArrays`` (the
-collision query's ``ClipArrays``, ``WorldArrays`` and scratch buffer).
+collision query's ``ClipArrays``, ``WorldArrays`` and scratch buffer), or in a world where
+things move ``TimedCollisionArrays`` (the same, the time-aware query's ``MovingArrays`` and
+``TimedArrays``, and ``tpar``).
+
+Time: ``tpar (N_TPAR,) float64`` (see ``T_*``). With ``TimedCollisionArrays`` a child of node
+``p`` is tested as started at world time ``tpar[T_ORIGIN] + tend[p]`` seconds: ``T_ORIGIN`` is
+the world time at which ``tend`` is 0, so the root starts at
+``T_ORIGIN + tend[root] - its clip's duration``. ``timed_part`` tells the bundles apart by
+type when the kernels compile (None for ``CollisionArrays``), so in a static world ``expand``
+runs the static query's code alone, as fast as before time mattered, and in a timed one it
+calls ``child_is_free_at``.
 """
 
 from __future__ import annotations
@@ -49,6 +59,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from motiontree.planner.strategies import (
     BASE_DEPTH,
@@ -56,7 +67,14 @@ from motiontree.planner.strategies import (
     BASE_STATISTICS,
     BASE_TRAJECTORY,
 )
-from motiontree.scene.collision import ClipArrays, WorldArrays, clip_is_free
+from motiontree.scene.collision import (
+    BROAD_PAD_M,
+    ClipArrays,
+    WorldArrays,
+    clip_is_free,
+    placed_extent,
+)
+from motiontree.scene.timed import MovingArrays, TimedArrays, clip_is_free_at
 
 ALIVE = np.uint8(1)
 EXPANDED = np.uint8(2)
@@ -144,6 +162,12 @@ FPAR_LAYOUT = (
 )
 N_FPAR = len(FPAR_LAYOUT)
 
+# tpar indices: the tree's clock for the time-aware collision test
+T_ORIGIN = 0  # world time (seconds) at which tend is 0
+T_FPS = 1  # frames per second of the clip set
+TPAR_LAYOUT = (T_ORIGIN, T_FPS)
+N_TPAR = len(TPAR_LAYOUT)
+
 # grow() stop reasons
 R_BUDGET = 0
 R_EMPTY = 1  # nothing left to expand (all leaves at the cut-off or dead ends)
@@ -203,6 +227,62 @@ class CollisionArrays(NamedTuple):
     clips: ClipArrays
     world: WorldArrays
     scratch: np.ndarray  # (1 + 2 B,) int64
+
+
+class TimedCollisionArrays(NamedTuple):
+    """The time-aware query's arguments (see ``clip_is_free_at``) and the tree's clock."""
+
+    clips: ClipArrays
+    world: WorldArrays
+    scratch: np.ndarray  # (1 + 2 B + M + N,) int64 (``TimedWorld.new_scratch``)
+    moving: MovingArrays
+    timed: TimedArrays
+    tpar: np.ndarray  # (N_TPAR,) float64, see T_*
+
+
+def timed_part(coll):  # noqa: ANN001, ANN201
+    """``(moving, timed, tpar)`` of a ``TimedCollisionArrays``, None for a
+    ``CollisionArrays``: what ``child_is_free_at`` needs beyond the static query's arrays."""
+    if isinstance(coll, TimedCollisionArrays):
+        return coll.moving, coll.timed, coll.tpar
+    return None
+
+
+def child_is_free_at(s, px, pz, ph, t_parent_end, timed, clips, world, scratch) -> bool:  # noqa: ANN001
+    """Whether clip ``s`` from ground pose ``(px, pz, ph)`` (metres, radians), started as its
+    parent ends, ``t_parent_end`` (the parent's ``tend``) seconds after ``tpar[T_ORIGIN]``, is
+    free of static, moving and timed boxes: the tree's collision test in a world where things
+    move. ``timed`` is ``timed_part`` of the bundle, ``clips``, ``world`` and ``scratch`` its
+    fields. ``expand`` calls it only when ``timed`` is not None; with None (a static world) it
+    is never called (and would say True), so a static world runs the static query's code as
+    it did before time mattered."""
+    if timed is None:
+        return True
+    moving, tboxes, tpar = timed
+    return bool(clip_is_free_at(s, px, pz, ph, tpar[T_ORIGIN] + t_parent_end, tpar[T_FPS],
+                                clips, world, moving, tboxes, scratch))
+
+
+@overload(timed_part, inline="always")
+def _timed_part_overload(coll):  # noqa: ANN001, ANN202
+    if getattr(coll, "instance_class", None) is TimedCollisionArrays:
+        return lambda coll: (coll.moving, coll.timed, coll.tpar)
+    return lambda coll: None
+
+
+@overload(child_is_free_at)
+def _child_is_free_at_overload(s, px, pz, ph, t_parent_end, timed, clips, world, scratch):  # noqa: ANN001, ANN202
+    from numba.core import types
+
+    if isinstance(timed, types.NoneType):
+        return lambda s, px, pz, ph, t_parent_end, timed, clips, world, scratch: True
+
+    def impl(s, px, pz, ph, t_parent_end, timed, clips, world, scratch):  # noqa: ANN001, ANN202
+        moving, tboxes, tpar = timed
+        return clip_is_free_at(s, px, pz, ph, tpar[T_ORIGIN] + t_parent_end, tpar[T_FPS],
+                               clips, world, moving, tboxes, scratch)
+
+    return impl
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -551,18 +631,23 @@ def _run_end(c, x, z, h, cont, end_pose) -> tuple[float, float, float]:
 
 
 @njit(cache=True, nogil=True)
-def _run_is_free(c, x, z, h, cont, end_pose, clip_arrays, world_arrays, scratch
-                 ) -> tuple[bool, int, float, float, float]:
-    """Test the run from clip ``c`` played from ``(x, z, h)`` segment by segment, each from the
-    pose the one before ends at. Returns ``(free, tests, end x, end z, end heading)``."""
+def _run_is_free(c, x, z, h, t, cont, end_pose, clip_dur, timed, clip_arrays, world_arrays,
+                 scratch) -> tuple[bool, int, float, float]:
+    """Test the run from clip ``c`` played from ``(x, z, h)`` from ``t`` (a ``tend`` value)
+    segment by segment, each from the pose and time the one before ends at; ``timed`` as in
+    ``expand`` (None: a static world). Returns ``(free, tests, end x, end z)``."""
     tests = 0
     while c >= 0:
         tests += 1
-        if not clip_is_free(c, x, z, h, clip_arrays, world_arrays, scratch):
-            return False, tests, x, z, h
+        if timed is None:
+            if not clip_is_free(c, x, z, h, clip_arrays, world_arrays, scratch):
+                return False, tests, x, z
+        elif not child_is_free_at(c, x, z, h, t, timed, clip_arrays, world_arrays, scratch):
+            return False, tests, x, z
         x, z, h = _step(x, z, h, c, end_pose)
+        t += clip_dur[c]
         c = cont[c]
-    return True, tests, x, z, h
+    return True, tests, x, z
 
 
 @njit(cache=True, nogil=True)
@@ -607,7 +692,11 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     clip_arrays = coll.clips
     world_arrays = coll.world
     scratch = coll.scratch
+    clip_effort = prio.clip_effort
+    chain_effort = prio.chain_effort
     coarse = meta[M_COARSE] != 0
+    timed = timed_part(coll)  # None in a static world
+    t_leaf = float(tend[leaf])  # the children start as the leaf ends
     c = clip[leaf]
     x0 = float(pose[leaf, 0])
     z0 = float(pose[leaf, 1])
@@ -633,15 +722,20 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
             continue
         s = succ[e]
         if coarse:
-            free, t, ex, ez, _ = _run_is_free(
-                s, px, pz, ph, cont, end_pose, clip_arrays, world_arrays, scratch
+            free, t, ex, ez = _run_is_free(
+                s, px, pz, ph, t_leaf, cont, end_pose, clip_dur, timed, clip_arrays,
+                world_arrays, scratch,
             )
             tests += t
             if not free:
                 continue
         else:
             tests += 1
-            if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
+            if timed is None:
+                if not clip_is_free(s, px, pz, ph, clip_arrays, world_arrays, scratch):
+                    continue
+            elif not child_is_free_at(s, px, pz, ph, t_leaf, timed, clip_arrays, world_arrays,
+                                      scratch):
                 continue
         k = alloc_node(meta, sib)
         clip[k] = s
@@ -665,8 +759,8 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
             tend[k] = tend[leaf] + clip_dur[s]
         b = node_base(
             k, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p, trans_p,
-            clip_dur, traj, clip_turn, clip_cost, chain_dur, chain_turn, prio.clip_effort,
-            prio.chain_effort,
+            clip_dur, traj, clip_turn, clip_cost, chain_dur, chain_turn, clip_effort,
+            chain_effort,
         )
         logp[k] = logp[leaf] + math.log(b)
         _queue(k, meta, flags, depth, logp, hkey, hnode, defer, tend, fpar)
@@ -867,6 +961,10 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
     traj = prio.traj
     clip_turn = prio.clip_turn
     clip_cost = prio.clip_cost
+    chain_dur = prio.chain_dur
+    chain_turn = prio.chain_turn
+    clip_effort = prio.clip_effort
+    chain_effort = prio.chain_effort
     r = meta[M_ROOT]
     n = walk[0]
     if n == WALK_DONE:
@@ -881,8 +979,8 @@ def refresh_step(tree, prio, walk, max_visits) -> bool:
         if n != r:
             b = node_base(
                 n, meta, clip, parent, flags, pose, end, tend, fpar, stat_shape, cell_p,
-                trans_p, clip_dur, traj, clip_turn, clip_cost, prio.chain_dur, prio.chain_turn,
-                prio.clip_effort, prio.chain_effort,
+                trans_p, clip_dur, traj, clip_turn, clip_cost, chain_dur, chain_turn,
+                clip_effort, chain_effort,
             )
             logp[n] = logp[parent[n]] + math.log(b)
         flags[n] &= ~DEFERRED
@@ -1064,3 +1162,113 @@ def branch_reach(tree, out_child, out_score, out_reach) -> int:
         m += 1
         c = sib[c]
     return m
+
+
+# repair() counters
+C_RECHECKED = 0  # nodes tested again
+C_FREED = 1  # nodes freed (the pruned nodes and everything below them)
+C_VISITED = 2  # nodes looked at
+
+
+@njit(cache=True, nogil=True)
+def repair(tree, coll, change_boxes, t_lo, t_hi, clip_dur, counts) -> None:
+    """Re-check the nodes a change can touch and prune those no longer free, with their
+    subtrees: the tree's answer to new timed boxes or a moving box's new schedule.
+
+    ``coll`` is a ``TimedCollisionArrays`` already holding the new boxes. The change is
+    ``change_boxes (K, 6)`` float64 metres over the world-time window ``[t_lo, t_hi]`` seconds.
+    A node other than the root (the committed clip playing) is tested again only when its
+    clip's time window (its start, ``tpar[T_ORIGIN] + tend[parent]``, to its last frame)
+    meets the change's window and its whole-clip box meets one of the change's boxes; the
+    others' answer cannot have changed. A node found hit is unlinked and freed with its
+    subtree. Adds to ``counts`` (``C_*``).
+    """
+    meta = tree.meta
+    clip = tree.clip
+    parent = tree.parent
+    child = tree.child
+    sib = tree.sib
+    flags = tree.flags
+    pose = tree.pose
+    tend = tree.tend
+    clips = coll.clips
+    world = coll.world
+    scratch = coll.scratch
+    moving = coll.moving
+    timed = coll.timed
+    tpar = coll.tpar
+    origin = tpar[T_ORIGIN]
+    fps = tpar[T_FPS]
+    clip_poly = clips.clip_poly
+    clip_y = clips.clip_y
+    pad = clips.margin + BROAD_PAD_M
+    n_change = change_boxes.shape[0]
+    # The change's bounding box grown by the furthest a clip's box reaches from its start:
+    # a node starting outside it cannot meet the change (four comparisons, no placement).
+    ux0 = math.inf
+    uz0 = math.inf
+    ux1 = -math.inf
+    uz1 = -math.inf
+    for j in range(n_change):
+        ux0 = min(ux0, change_boxes[j, 0])
+        uz0 = min(uz0, change_boxes[j, 2])
+        ux1 = max(ux1, change_boxes[j, 3])
+        uz1 = max(uz1, change_boxes[j, 5])
+    reach = 0.0
+    for c in range(clip_poly.shape[0]):
+        for k in range(clip_poly.shape[1]):
+            reach = max(reach, math.hypot(clip_poly[c, k, 0], clip_poly[c, k, 1]))
+    reach += pad
+    ux0 -= reach
+    uz0 -= reach
+    ux1 += reach
+    uz1 += reach
+    r = meta[M_ROOT]
+    # Slots in order (no pointer chasing); the hit ones are freed afterwards, so a node freed
+    # with a hit ancestor may have been tested for nothing, never missed.
+    hits = np.empty(meta[M_HWM], dtype=np.int64)
+    n_hit = 0
+    for n in range(meta[M_HWM]):
+        if flags[n] & ALIVE == 0 or n == r:
+            continue
+        counts[C_VISITED] += 1
+        c = clip[n]
+        ts = origin + float(tend[parent[n]])
+        te = ts + clip_dur[c] - 1.0 / fps
+        x = float(pose[n, 0])
+        z = float(pose[n, 1])
+        if not (ts <= t_hi and t_lo <= te and ux0 < x < ux1 and uz0 < z < uz1):
+            continue
+        h = float(pose[n, 2])
+        cminx, cminz, cmaxx, cmaxz = placed_extent(clip_poly, c, x, z, math.cos(h),
+                                                   math.sin(h), pad)
+        cy0 = clip_y[c, 0]
+        cy1 = clip_y[c, 1]
+        near = False
+        for j in range(n_change):
+            if (change_boxes[j, 0] < cmaxx and cminx < change_boxes[j, 3]
+                    and change_boxes[j, 2] < cmaxz and cminz < change_boxes[j, 5]
+                    and change_boxes[j, 1] < cy1 and cy0 < change_boxes[j, 4]):
+                near = True
+                break
+        if not near:
+            continue
+        counts[C_RECHECKED] += 1
+        if not clip_is_free_at(c, x, z, h, ts, fps, clips, world, moving, timed, scratch):
+            hits[n_hit] = n
+            n_hit += 1
+    for i in range(n_hit):
+        n = hits[i]
+        if flags[n] & ALIVE == 0:
+            continue  # freed with an ancestor
+        p = parent[n]
+        # Unlink n from its parent's child list, then free it and everything below.
+        if child[p] == n:
+            child[p] = sib[n]
+        else:
+            q = child[p]
+            while sib[q] != n:
+                q = sib[q]
+            sib[q] = sib[n]
+        sib[n] = -1
+        counts[C_FREED] += free_subtree(n, meta, parent, child, sib, flags)
