@@ -69,7 +69,7 @@ def test_static_run_is_bit_identical_with_a_timed_planner(graph):
     def timed(g, w):  # noqa: ANN001, ANN202
         return Planner(g, TimedWorld(w), PlannerConfig())
 
-    plain = run_headless("builtin:maze", graph, autopilot=True, seconds=6.0)
+    plain = run_headless("builtin:maze", graph, 1, autopilot=True, seconds=6.0)
     clocked = run_headless("builtin:maze", graph, autopilot=True, seconds=6.0,
                            planner_factory=timed)
     for col, v in plain.trajectory.items():
