@@ -2,19 +2,35 @@
 
 from __future__ import annotations
 
+import csv
+import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from motiontree.cli._app import app
+from motiontree.cli.options import float_option
+from motiontree.control import trajectory_collisions
 from motiontree.errors import InputError
+from motiontree.io import LIMITS, check_target, replacing
 from motiontree.planner import ChoiceStats
 from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
 from motiontree.viewer.session import CONTROLLERS, Session, check_controller
+
+
+def check_record_dir(folder: Path) -> None:
+    """``InputError`` when ``folder`` (for recorded command logs) is not a folder and cannot be
+    one: a file, or below a file."""
+    if folder.exists() and not folder.is_dir():
+        raise InputError("--record-dir is not a folder", str(folder))
+    above = next((p for p in folder.absolute().parents if p.exists()), None)
+    if not folder.exists() and above is not None and not above.is_dir():
+        raise InputError(f"--record-dir cannot be created: {above} is a file", str(folder))
 
 
 def _strategy(text: str) -> int | str:
@@ -42,17 +58,67 @@ def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) 
     return t
 
 
-def _play_window(session: Session, title: str, seconds: float | None = None) -> None:
+FRAME_LOG_COLUMNS = ("frame", "wall_s", "frame_ms", "t", "root_x", "root_z", "collision",
+                     "out_of_bounds", "forced_stop")
+
+
+class _FrameLog:
+    """One CSV row per frame shown (``FRAME_LOG_COLUMNS``): the frame's wall-clock length as
+    the player saw it (milliseconds, start to start) and whether the avatar's box overlaps a
+    scene box or leaves the floor, by the independent checker of headless runs. Written as
+    frames go to the open file ``f``; totals are kept for the summary."""
+
+    def __init__(self, f: TextIO, session: Session) -> None:
+        self.writer = csv.writer(f)
+        self.writer.writerow(FRAME_LOG_COLUMNS)
+        self.session = session
+        self.boxes = np.asarray(session.scene.boxes, dtype=np.float64).reshape(-1, 6)
+        self.bounds = np.asarray(session.scene.bounds, dtype=np.float64)
+        self.t0 = time.perf_counter()
+        self.rows = 0
+        self.collisions = 0
+        self.out_of_bounds = 0
+        self._seen = -1
+
+    def task(self, viewer: Any, task: Any) -> Any:
+        state = self.session.last
+        if state is None or state.frame == self._seen or not viewer.frame_s:
+            return task.cont
+        self._seen = state.frame
+        b = state.aabb
+        cols = {f"aabb_{m}_{a}": np.array([b[i + 3 * (m == "max")]]) for m in ("min", "max")
+                for i, a in enumerate("xyz")}
+        hit, out = trajectory_collisions(cols, self.boxes, self.bounds)
+        self.collisions += int(hit[0])
+        self.out_of_bounds += int(out[0])
+        r = state.root
+        self.writer.writerow((state.frame, repr(time.perf_counter() - self.t0),
+                              repr(1e3 * float(viewer.frame_s[-1])), repr(float(state.t)),
+                              repr(float(r[0])), repr(float(r[2])), int(hit[0]), int(out[0]),
+                              int(state.forced_stop)))
+        self.rows += 1
+        return task.cont
+
+
+def _play_window(session: Session, title: str, seconds: float | None = None,
+                 frame_log: TextIO | None = None) -> None:
     # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import ViewerApp
 
     viewer = ViewerApp(session)
     viewer.stop_after_s = seconds
+    log = _FrameLog(frame_log, session) if frame_log is not None else None
+    if log is not None:
+        # Sorted after the frame task, so it sees the frame just shown.
+        viewer.taskMgr.add(lambda task: log.task(viewer, task), "motiontree-frame-log", sort=1)
     try:
         viewer.run_window()
     finally:
         viewer.close()
     extra = [("renderer", viewer.display_name), ("frame rate", f"{viewer.mean_fps:.1f} fps")]
+    if log is not None:
+        extra.append(("collisions", f"{log.collisions} frames ({log.out_of_bounds} off the "
+                      f"floor) of {log.rows}"))
     Console().print(_summary_table(title, session.summary(), extra))
 
 
@@ -77,12 +143,23 @@ def play(
                                    f"{', '.join(CONTROLLERS)} (the tree, motion matching, "
                                    "motion matching blind to obstacles; M switches while "
                                    "playing)."),
+    seconds: float | None = typer.Option(None, "--seconds", help="Quit by itself after this "
+                                         "much time (default: when the window is closed)."),
+    frame_log: Path | None = typer.Option(None, "--frame-log", help="Write a CSV with one row "
+                                          "per frame: its wall-clock length (ms) and whether "
+                                          "the avatar collided (a soak's record)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --frame-log file."),
 ) -> None:
     """Steer the avatar in a window: arrows/WASD relative to the camera, the tree drawn live."""
     # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import display_available
 
     check_controller(controller)
+    if seconds is not None:
+        float_option(seconds, "--seconds", 0.0, LIMITS.max_sim_s, lo_open=True, unit="s")
+    check_record_dir(record_dir)
+    if frame_log is not None:
+        check_target(frame_log, force)
     if not display_available():
         raise InputError("no display to open a window on (DISPLAY is not set); "
                          "'motiontree demo --headless' renders a video instead")
@@ -90,7 +167,12 @@ def play(
     session = Session(scene, graph, _strategy(strategy), min_fps=fps, stats=the_stats,
                       autopilot=autopilot, record_dir=record_dir, intro=CFG.play_intro,
                       controller=controller)
-    _play_window(session, "motiontree play")
+    if frame_log is None:
+        _play_window(session, "motiontree play", seconds)
+        return
+    with replacing([frame_log], force) as (tmp,), open(tmp, "w", newline="",
+                                                      encoding="utf-8") as f:
+        _play_window(session, "motiontree play", seconds, f)
 
 
 @app.command("demo")

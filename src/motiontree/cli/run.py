@@ -13,10 +13,11 @@ from rich.table import Table
 
 from motiontree.cli._app import app
 from motiontree.cli.options import float_option, run_length_option, seed_option
-from motiontree.control import BudgetSpec, check_output_dir, read_commands, run_headless, write_run
+from motiontree.control import BudgetSpec, check_output_dir, read_commands
+from motiontree.control.runner import FRAME_LOG, OUTPUT_FILES, run_to_files
 from motiontree.errors import InputError
 from motiontree.graph import load_graph
-from motiontree.planner import ChoiceStats
+from motiontree.planner import ChoiceStats, get_strategy
 from motiontree.scene import load_scene
 
 # Runs shorter than this (wall clock) finish before a progress bar would be worth drawing.
@@ -76,11 +77,26 @@ def _summary_table(s: dict[str, Any], out: Path) -> Table:
         ("collisions", str(s["collisions"])),
         ("clip changes", str(s["clip_changes"])),
         ("run speed", f"{s['sim_fps']:.0f} frames/s" if s["sim_fps"] else "-"),
+        *_soak_rows(s),
         ("written to", str(out)),
     ]
     for k, v in rows:
         t.add_row(k, v)
     return t
+
+
+def _soak_rows(s: dict[str, Any]) -> list[tuple[str, str]]:
+    """Rows for a roaming or real-time run: goals, and frame times as a player sees them."""
+    rows = []
+    r = s.get("roam")
+    if r:
+        rows.append(("goals", f"{r['goals_reached']} reached, {r['goals_given_up']} given up"))
+    f = s.get("frame_times") or {}
+    if s.get("realtime") and f.get("frames"):
+        rows.append(("frame time", f"mean {f['mean_ms']:.1f} ms, p99 {f['p99_ms']:.1f} ms, max "
+                     f"{f['max_after_startup_ms']:.1f} ms after start-up; "
+                     f"{f['over_2x_after_startup']} over 2x the interval"))
+    return rows
 
 
 def _planner_kwargs(planner: str | None, strategy: str | None,
@@ -130,8 +146,18 @@ def run(
     out: Path = typer.Option(..., "--out", help="Folder for trajectory.csv, commands.jsonl "
                              "and summary.json."),
     force: bool = typer.Option(False, "--force", help="Replace earlier output files in --out."),
+    roam: bool = typer.Option(False, "--roam", help="With --autopilot: a new random reachable "
+                              "goal on every arrival, until --seconds are up (a soak)."),
+    realtime: bool = typer.Option(False, "--realtime", help="Pace the frames in real time: "
+                                  "each starts one frame interval after the last, so frame "
+                                  "overruns show as a player would see them."),
+    frame_log: bool = typer.Option(False, "--frame-log", help="Also write frames.csv: each "
+                                   "frame's wall-clock length, work and overrun (ms)."),
 ) -> None:
-    """Run the avatar without a window and write its trajectory, commands and summary."""
+    """Run the avatar without a window and write its trajectory, commands and summary.
+
+    The rows go to the files as the run goes (a temporary file beside each, renamed into
+    place at the end), so an hour's run holds no more in memory than a minute's."""
     if autopilot == (commands is not None):
         raise InputError("choose exactly one driver: --autopilot or --commands LOG")
     if budget_tests is not None and budget_ms is not None:
@@ -152,31 +178,36 @@ def run(
         raise InputError(str(exc)) from None
     if not seconds > 0:
         raise InputError(f"--seconds must be positive, got {seconds}")
+    if roam and not autopilot:
+        raise InputError("--roam needs --autopilot (it gives the autopilot its goals)")
     protect = [commands] if commands is not None else []
-    check_output_dir(out, force, protect)
+    names = list(OUTPUT_FILES) + ([FRAME_LOG] if frame_log else [])
+    check_output_dir(out, force, protect, names)
     records = read_commands(commands) if commands is not None else None
     the_scene = load_scene(scene)
     the_graph = load_graph(graph)
     the_stats = ChoiceStats.load(stats) if stats is not None else None
     kwargs = _planner_kwargs(planner, strategy, the_stats)
 
+    if planner is not None:
+        label = planner
+    else:
+        chosen = get_strategy(kwargs["strategy"])
+        label = f"strategy {chosen.number} ({chosen.name})"
     console = Console(stderr=True)
     progress = _LazyProgress(console)
     try:
-        result = run_headless(
-            the_scene, the_graph, budget=spec,
+        summary = run_to_files(
+            the_scene, the_graph, out, budget=spec, force=force, protect=protect,
             commands=records, autopilot=autopilot, seconds=seconds, seed=seed,
+            roam=roam, realtime=realtime, frame_log=frame_log,
+            summary_extra={"scene": scene, "graph": graph, "planner": label},
             progress=progress, **kwargs,
         )
     finally:
         progress.close()
-    result.summary["scene"] = scene
-    result.summary["graph"] = graph
-    result.summary["planner"] = planner if planner is not None else (
-        f"strategy {result.summary['strategy']} ({result.summary['strategy_name']})")
-    write_run(result, out, force=force, protect=protect)
-    Console().print(_summary_table(result.summary, out))
-    if result.summary.get("autopilot_goal_reachable") is False:
+    Console().print(_summary_table(summary, out))
+    if summary.get("autopilot_goal_reachable") is False and not roam:
         console.print("note: the autopilot found no way to the goal (walled in?); it headed "
                       "straight for it until the time was up.")
     if not spec.deterministic:

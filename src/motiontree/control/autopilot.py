@@ -291,6 +291,15 @@ class Autopilot:
         start = np.asarray(scene.start, dtype=np.float64)
         self._replan(float(start[0]), float(start[1]))
 
+    def retarget(self, goal: Sequence[float] | np.ndarray,
+                 position: Sequence[float] | np.ndarray) -> None:
+        """Head for a new ``goal (3,)`` (x, z, radius_m) from ground point ``position (2,)``:
+        the route is planned again at once and the goal counts as reachable until it fails."""
+        self.goal = np.asarray(goal, dtype=np.float64).reshape(3).copy()
+        self.reachable = True
+        self._unstick_until = -1.0
+        self._replan(float(position[0]), float(position[1]))
+
     def _replan(self, x: float, z: float) -> None:
         route = plan_route(self.grid, (x, z), (float(self.goal[0]), float(self.goal[1])),
                            self.config)

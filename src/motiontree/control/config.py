@@ -44,6 +44,8 @@ class ControlConfig:
     start_tags: tuple[str, ...] = ("idle", "stay")
     # Compute the drawn joints (forward kinematics) each frame; headless runs may skip it.
     draw_joints: bool = True
+    # Frame-time statistics leave out this much start-up (compiling the kernels, first tree).
+    startup_s: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,12 @@ class AutopilotConfig:
     unstick_s: float = 1.2
     # Progress below this distance over ``stuck_s`` counts as stuck.
     stuck_progress_m: float = 0.4
+    # Roaming (``run --roam``, soaks): each new goal lies this far from the avatar (metres,
+    # straight line; nearer only when nothing that far is reachable), and a goal not reached
+    # within ``roam_give_up_s`` is given up for the next one.
+    roam_min_m: float = 6.0
+    roam_max_m: float = 25.0
+    roam_give_up_s: float = 90.0
 
 
 CONTROL_DEFAULTS = ControlConfig()

@@ -104,6 +104,17 @@ def columns_to_arrays(cols: dict[str, list[Any]]) -> dict[str, np.ndarray]:
     return out
 
 
+class Drained(NamedTuple):
+    """What ``FrameDriver.drain`` hands over: rows by column, command records, each frame's
+    overrun (seconds), the clips started and the choices made since the last drain."""
+
+    rows: dict[str, list[Any]]
+    records: list[CommandRecord]
+    overruns_s: list[float]
+    clips_started: list[str]
+    choices: list[tuple[float, float, str, str]]
+
+
 class FrameDriver:
     """Steps ``controller`` once per ``tick`` and keeps what the frames did.
 
@@ -139,7 +150,8 @@ class FrameDriver:
         self.keep_rows = keep_rows
         self.rows: dict[str, list[Any]] = {c: [] for c in TRAJECTORY_COLUMNS}
         self.records: list[CommandRecord] | None = [] if record else None
-        self._record_start: tuple[int, float] = (0, 0.0)
+        # (frame, t) recording started at; None until the first recorded frame.
+        self._record_start: tuple[int, float] | None = None
         names = controller.clipset.names
         self.clips_played: list[str] = [names[controller.playback.clip]]
         # (x, z) where a chosen clip started, the clip before, the clip chosen; one per choice.
@@ -164,6 +176,7 @@ class FrameDriver:
     def start_recording(self) -> None:
         """Record commands from the next frame on, counted from it."""
         self.records = []
+        self._record_start = None
 
     def stop_recording(self) -> list[CommandRecord]:
         """The records since recording started (empty if it had not); recording stops."""
@@ -203,7 +216,7 @@ class FrameDriver:
         self.last_budget = budget
         self.last_command = command
         if self.records is not None:
-            if not self.records:
+            if self._record_start is None:
                 self._record_start = (st.frame, t)
             f0, r0 = self._record_start
             self.records.append(CommandRecord(
@@ -277,6 +290,20 @@ class FrameDriver:
     @property
     def mean_tree_size(self) -> float:
         return self.tree_size_sum / self.frames if self.frames else 0.0
+
+    def drain(self) -> Drained:
+        """What the frames since the last drain kept, handed over and forgotten here, so a
+        long run that streams it to files holds a bounded amount. Recording goes on, counted
+        from where it started; the last clip played stays as the one the next choice follows."""
+        out = Drained(self.rows, self.records or [], self.overruns_s, self.clips_played[1:],
+                      self.choices)
+        self.rows = {c: [] for c in TRAJECTORY_COLUMNS}
+        if self.records is not None:
+            self.records = []
+        self.overruns_s = []
+        self.clips_played = self.clips_played[-1:]
+        self.choices = []
+        return out
 
     def trajectory(self) -> dict[str, np.ndarray]:
         """The kept rows as columns (``TRAJECTORY_COLUMNS``, ``(N,)`` arrays)."""

@@ -23,6 +23,7 @@ import math
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,10 +44,13 @@ from motiontree.control.driver import (
     STR_COLUMNS,
     TRAJECTORY_COLUMNS,
     AutopilotCommands,
+    Command,
     FrameDriver,
     LogCommands,
+    columns_to_arrays,
 )
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
+from motiontree.control.roam import Roamer
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
 from motiontree.io import check_regular_file, check_target, replacing
@@ -187,61 +191,328 @@ def run_headless(
 
     traj = driver.trajectory()
     played = driver.clips_played
-    overruns = driver.overruns_s
-    reached_t = driver.reached_t
-    names = ctrl.clipset.names
-    hit, out = trajectory_collisions(traj, scene.boxes, scene.bounds)
-    n = len(traj["frame"])
-    xz = np.stack((traj["root_x"], traj["root_z"]), axis=1)
-    strat = get_strategy(strategy) if planner_factory is None else None
-    summary: dict[str, Any] = {
+    tally = _Tally(scene.boxes, scene.bounds)
+    tally.add(traj)
+    times = _FrameTimes(0)
+    times.overruns_s = np.asarray(driver.overruns_s, dtype=np.float64)
+    summary = _summary(tally, times, driver, ctrl, spec, source, strategy, planner,
+                       planner_factory is None, scene, graph, seed, seconds, played, wall_s)
+    return RunResult(traj, driver.records or [], summary, played, driver.choices)
+
+
+class _Tally:
+    """Running totals over trajectory rows, added chunk by chunk: the summary's figures,
+    with the collisions counted by the independent checker (``trajectory_collisions``)."""
+
+    def __init__(self, boxes: np.ndarray, bounds: np.ndarray) -> None:
+        self.boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
+        self.bounds = np.asarray(bounds, dtype=np.float64)
+        self.frames = 0
+        self.tree_sum = 0
+        self.tree_max = 0
+        self.tests = 0
+        self.hold = 0
+        self.collisions = 0
+        self.out_of_bounds = 0
+        self.path_m = 0.0
+        self.last_t = 0.0
+        self._last_xz: np.ndarray | None = None
+
+    def add(self, traj: dict[str, np.ndarray]) -> None:
+        """Count the rows of ``traj`` (columns of equal length, TRAJECTORY_COLUMNS)."""
+        n = len(traj["frame"])
+        if n == 0:
+            return
+        hit, out = trajectory_collisions(traj, self.boxes, self.bounds)
+        self.collisions += int(hit.sum())
+        self.out_of_bounds += int(out.sum())
+        self.frames += n
+        self.tree_sum += int(np.sum(traj["tree_size"]))
+        self.tree_max = max(self.tree_max, int(np.max(traj["tree_size"])))
+        self.tests += int(np.sum(traj["tests"]))
+        self.hold += int(np.sum(traj["hold"]))
+        xz = np.stack((traj["root_x"], traj["root_z"]), axis=1)
+        if self._last_xz is not None:
+            xz = np.vstack((self._last_xz[None, :], xz))
+        if len(xz) > 1:
+            self.path_m += float(np.hypot(*np.diff(xz, axis=0).T).sum())
+        self._last_xz = xz[-1].copy()
+        self.last_t = float(traj["t"][-1])
+
+
+class _FrameTimes:
+    """Each frame's overrun, and in a streamed run its wall-clock length and work, in arrays
+    sized once for the whole run (seconds), so a long run does not grow while it goes."""
+
+    def __init__(self, frames: int) -> None:
+        # Filled now, so the pages are resident from the start rather than as frames go by.
+        self.overruns_s = np.full(frames, np.nan)
+        self.frame_s = np.full(frames, np.nan)
+        self.work_s = np.full(frames, np.nan)
+        self.n = 0
+
+    def describe(self, interval_s: float, startup_s: float) -> dict[str, Any]:
+        """Frame-time statistics in milliseconds: the wall-clock length of a frame (start to
+        start, as a player sees it), its own work, and how many frames after the first
+        ``startup_s`` seconds took more than twice the frame interval."""
+        n = self.n
+        if n == 0:
+            return {"frames": 0}
+        ft = self.frame_s[:n]
+        work = self.work_s[:n]
+        skip = min(n, int(math.ceil(startup_s / interval_s)))
+        late = ft[skip:]
+        return {
+            "frames": n,
+            "interval_ms": 1e3 * interval_s,
+            "mean_ms": 1e3 * float(np.mean(ft)),
+            "p50_ms": 1e3 * float(np.percentile(ft, 50)),
+            "p99_ms": 1e3 * float(np.percentile(ft, 99)),
+            "max_ms": 1e3 * float(np.max(ft)),
+            "max_after_startup_ms": 1e3 * float(np.max(late)) if len(late) else 0.0,
+            "startup_s": startup_s,
+            "over_2x_after_startup": int(np.sum(late > 2.0 * interval_s)),
+            "work_mean_ms": 1e3 * float(np.mean(work)),
+            "work_p99_ms": 1e3 * float(np.percentile(work, 99)),
+        }
+
+
+def _summary(tally: _Tally, times: _FrameTimes, driver: FrameDriver, ctrl: Controller,
+             spec: BudgetSpec, source: Any, strategy: int | str, planner: MotionPlanner,
+             is_tree: bool, scene: Scene, graph: MotionGraph, seed: int, seconds: float,
+             played: Sequence[str] | Counter[str], wall_s: float) -> dict[str, Any]:
+    n = tally.frames
+    overruns = times.overruns_s[np.isfinite(times.overruns_s)]
+    strat = get_strategy(strategy) if is_tree else None
+    pilot = source.autopilot if isinstance(source, AutopilotCommands) else None
+    used = played if isinstance(played, Counter) else Counter(played)
+    return {
         "scene": getattr(scene, "source", "") or getattr(scene, "name", ""),
         "graph": getattr(graph, "source", "") or getattr(graph, "name", ""),
-        "mode": "autopilot" if autopilot else "replay",
+        "mode": "autopilot" if pilot is not None else "replay",
         "strategy": strat.number if strat is not None else None,
         "strategy_name": strat.name if strat is not None else getattr(planner, "name", ""),
         "budget": spec.describe(),
         "seed": seed,
         "seconds_limit": seconds,
         "frames": n,
-        "sim_seconds": float(traj["t"][-1]) if n else 0.0,
-        "reached_goal": reached_t is not None,
-        "time_to_goal_s": reached_t,
-        "mean_tree_size": float(np.mean(traj["tree_size"])) if n else 0.0,
-        "max_tree_size": int(np.max(traj["tree_size"])) if n else 0,
+        "sim_seconds": tally.last_t if n else 0.0,
+        "reached_goal": driver.reached_t is not None,
+        "time_to_goal_s": driver.reached_t,
+        "mean_tree_size": tally.tree_sum / n if n else 0.0,
+        "max_tree_size": tally.tree_max,
         "forced_stops": int(ctrl.forced_stops),
-        "hold_frames": int(np.sum(traj["hold"])),
-        "collisions": int(hit.sum()),
-        "out_of_bounds": int(out.sum()),
-        "clips_used": dict(sorted(Counter(played).items())),
-        "clip_changes": len(played) - 1,
-        "tests_total": int(np.sum(traj["tests"])),
-        "mean_tests_per_frame": float(np.mean(traj["tests"])) if n else 0.0,
+        "hold_frames": tally.hold,
+        "collisions": tally.collisions,
+        "out_of_bounds": tally.out_of_bounds,
+        "clips_used": dict(sorted(used.items())),
+        "clip_changes": sum(used.values()) - 1,
+        "tests_total": tally.tests,
+        "mean_tests_per_frame": tally.tests / n if n else 0.0,
         "mean_grow_ms": 1e3 * driver.grow_s / max(1, n),
-        "overrun_p99_ms": 1e3 * float(np.percentile(overruns, 99)) if overruns else 0.0,
-        "max_overrun_ms": 1e3 * max(overruns, default=0.0),
+        "overrun_p99_ms": 1e3 * float(np.percentile(overruns, 99)) if len(overruns) else 0.0,
+        "max_overrun_ms": 1e3 * float(np.max(overruns)) if len(overruns) else 0.0,
         "camera_switches": driver.camera_switches,
-        "path_length_m": float(np.hypot(*np.diff(xz, axis=0).T).sum()) if n > 1 else 0.0,
+        "path_length_m": tally.path_m,
         "wall_s": wall_s,
         "sim_fps": n / wall_s if wall_s > 0 else None,
-        "autopilot_replans": (source.autopilot.replans if isinstance(source, AutopilotCommands)
-                              else None),
+        "autopilot_replans": pilot.replans if pilot is not None else None,
         # False when the autopilot found no way to the goal (it is walled in).
-        "autopilot_goal_reachable": (source.autopilot.reachable
-                                     if isinstance(source, AutopilotCommands) else None),
-        "clip_names": list(names),
+        "autopilot_goal_reachable": pilot.reachable if pilot is not None else None,
+        "clip_names": list(ctrl.clipset.names),
     }
-    return RunResult(traj, driver.records or [], summary, played, driver.choices)
+
+
+FRAME_LOG = "frames.csv"
+FRAME_LOG_COLUMNS = ("frame", "wall_s", "frame_ms", "work_ms", "overrun_ms", "source_ms")
+
+
+class _TimedSource:
+    """A command source that times the one it wraps (the simulated player's own thinking,
+    which a person at the keys would not cost the frame): ``last_s`` of the last frame."""
+
+    def __init__(self, inner: AutopilotCommands | LogCommands) -> None:
+        self.inner = inner
+        self.last_s = 0.0
+
+    def command(self, t_s: float, controller: Controller) -> Command:
+        t0 = time.perf_counter()
+        out = self.inner.command(t_s, controller)
+        self.last_s = time.perf_counter() - t0
+        return out
+
+
+def run_to_files(
+    scene: Scene | str,
+    graph: MotionGraph | str,
+    out_dir: str | Path,
+    strategy: int | str = 1,
+    budget: BudgetSpec | None = None,
+    *,
+    force: bool = False,
+    protect: Sequence[str | Path] = (),
+    commands: Sequence[CommandRecord] | None = None,
+    autopilot: bool = False,
+    seconds: float = 60.0,
+    seed: int = 0,
+    stats: ChoiceStats | str | Path | None = None,
+    planner_config: PlannerConfig | None = None,
+    control_config: ControlConfig = CONTROL_DEFAULTS,
+    autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+    planner_factory: Callable[[MotionGraph, CollisionWorld], MotionPlanner] | None = None,
+    roam: bool = False,
+    realtime: bool = False,
+    frame_log: bool = False,
+    summary_extra: dict[str, Any] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    sleep: Callable[[float], None] = time.sleep,
+) -> dict[str, Any]:
+    """A run like ``run_headless`` whose rows go to the files in ``out_dir`` as they are made.
+
+    Writes ``trajectory.csv``, ``commands.jsonl`` and ``summary.json`` (and ``frames.csv``
+    with ``frame_log``: each frame's wall-clock length, work and overrun, milliseconds) to
+    temporary files beside their targets, renamed into place when the run is over (an error
+    or an interrupt leaves the folder as it was). What the run holds in memory does not
+    grow with its length: rows are written every second of frames, and the per-frame times
+    live in arrays sized once. ``roam`` (autopilot only): a new random reachable goal on every
+    arrival, until ``seconds`` are up (``motiontree.control.roam``). ``realtime``: each frame
+    starts one frame interval after the last (``sleep`` waits), so frame times are what a
+    player would see. ``summary_extra`` is merged into the summary. Returns the summary.
+    """
+    if (commands is None) == (not autopilot):
+        raise ValueError("drive the run with the autopilot or with commands (exactly one)")
+    if roam and not autopilot:
+        raise ValueError("roaming needs the autopilot")
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be a positive number, got {seconds}")
+    names = list(OUTPUT_FILES) + ([FRAME_LOG] if frame_log else [])
+    targets = check_output_dir(out_dir, force, protect, names)
+    spec = budget if budget is not None else BudgetSpec(
+        interval_s=control_config.interval_s, tests=control_config.tests_per_frame
+    )
+    scene, graph = _load(scene, graph)
+    if isinstance(stats, str | Path):
+        stats = ChoiceStats.load(stats)
+    world = CollisionWorld(scene.boxes, scene.bounds)
+    planner: MotionPlanner
+    if planner_factory is not None:
+        planner = planner_factory(graph, world)
+    else:
+        planner = Planner(graph, world, planner_config, strategy=strategy, stats=stats)
+    ctrl = Controller(graph, scene, planner, control_config)
+    dt = spec.interval_s
+    max_frames = int(math.floor(seconds / dt + 1e-9)) + 1
+    log = CommandLog(commands) if commands is not None else None
+    if log is not None:
+        max_frames = min(max_frames, int(math.floor(log.end_s / dt + 1e-9)) + 1)
+    pilot = Autopilot(scene, autopilot_config, np.random.default_rng(seed)) if autopilot else None
+    inner = AutopilotCommands(pilot) if pilot is not None else LogCommands(log) \
+        if log is not None else None
+    assert inner is not None
+    source = _TimedSource(inner)
+    roamer = None
+    if roam and pilot is not None:
+        roamer = Roamer(pilot, float(scene.goal[2]), np.random.default_rng([seed, 1]),
+                        autopilot_config)
+        roamer.new_goal(0.0, float(scene.start[0]), float(scene.start[1]))
+    driver = FrameDriver(ctrl, spec.budget, source, step_s=dt, record=True)
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
+    tally = _Tally(scene.boxes, scene.bounds)
+    times = _FrameTimes(max_frames)
+    used: Counter[str] = Counter(driver.clips_played)
+    chunk = max(1, int(round(1.0 / dt)))
+    every = max(1, max_frames // 200)
+    with replacing(targets, force) as temps, ExitStack() as files:
+        traj_f = files.enter_context(open(temps[0], "w", newline="", encoding="utf-8"))
+        cmd_f = files.enter_context(open(temps[1], "w", encoding="utf-8"))
+        frame_f = (files.enter_context(open(temps[3], "w", newline="", encoding="utf-8"))
+                   if frame_log else None)
+        traj_w = csv.writer(traj_f)
+        traj_w.writerow(TRAJECTORY_COLUMNS)
+        frame_w = csv.writer(frame_f) if frame_f is not None else None
+        if frame_w is not None:
+            frame_w.writerow(FRAME_LOG_COLUMNS)
+
+        def flush() -> None:
+            got = driver.drain()
+            rows = columns_to_arrays(got.rows)
+            _write_rows(traj_w, rows)
+            for r in got.records:
+                cmd_f.write(r.to_json() + "\n")
+            tally.add(rows)
+            used.update(got.clips_started)
+
+        wall0 = time.perf_counter()
+        frame_start = wall0
+        due = wall0
+        other = 0.0
+        k = 0
+        for k in range(max_frames):
+            st = driver.tick(dt, other_work_s=other)
+            work_end = time.perf_counter()
+            times.overruns_s[k] = st.report.overrun_s
+            if roamer is not None:
+                roamer.update(float(ctrl.t), float(st.root[0]), float(st.root[2]))
+            if (k + 1) % chunk == 0:
+                flush()
+            if progress is not None and k % every == 0:
+                progress(k, max_frames)
+            done_at_goal = roamer is None and driver.goal_now
+            before_sleep = time.perf_counter()
+            if realtime:
+                # Frames start on a fixed schedule (one interval apart); a frame later than a
+                # whole interval gives up the debt rather than rush the frames after it.
+                due += dt
+                if before_sleep > due + dt:
+                    due = before_sleep
+                if due > before_sleep:
+                    sleep(due - before_sleep)
+            now = time.perf_counter()
+            times.frame_s[k] = now - frame_start
+            times.work_s[k] = work_end - frame_start
+            times.n = k + 1
+            if frame_w is not None:
+                frame_w.writerow((k, repr(frame_start - wall0),
+                                  repr(1e3 * float(times.frame_s[k])),
+                                  repr(1e3 * float(times.work_s[k])),
+                                  repr(1e3 * float(st.report.overrun_s)),
+                                  repr(1e3 * source.last_s)))
+            # The bookkeeping after the frame's growth is the next frame's other work.
+            other = before_sleep - work_end
+            frame_start = now
+            if done_at_goal:
+                break
+        flush()
+        wall_s = time.perf_counter() - wall0
+        if progress is not None:
+            progress(max_frames, max_frames)
+        summary = _summary(tally, times, driver, ctrl, spec, inner, strategy, planner,
+                           planner_factory is None, scene, graph, seed, seconds, used, wall_s)
+        summary["realtime"] = realtime
+        summary["frame_times"] = times.describe(dt, control_config.startup_s)
+        if roamer is not None:
+            summary["roam"] = roamer.describe()
+        summary.update(summary_extra or {})
+        temps[2].write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def _write_rows(writer: Any, rows: dict[str, np.ndarray]) -> None:
+    cols = [rows[c] for c in TRAJECTORY_COLUMNS]
+    for row in zip(*cols, strict=True):
+        writer.writerow([repr(float(v)) if isinstance(v, float | np.floating) else v
+                         for v in row])
 
 
 def write_trajectory(path: str | Path, trajectory: dict[str, np.ndarray]) -> None:
     """Write the trajectory columns as CSV with round-trip float precision."""
-    cols = [trajectory[c] for c in TRAJECTORY_COLUMNS]
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(TRAJECTORY_COLUMNS)
-        for row in zip(*cols, strict=True):
-            w.writerow([repr(float(v)) if isinstance(v, float | np.floating) else v for v in row])
+        _write_rows(w, trajectory)
 
 
 def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
@@ -280,8 +551,10 @@ def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def check_output_dir(out_dir: str | Path, force: bool = False,
-                     protect: Sequence[str | Path] = ()) -> list[Path]:
-    """The three output paths in ``out_dir`` if a run may write them, else ``InputError``.
+                     protect: Sequence[str | Path] = (),
+                     names: Sequence[str] = OUTPUT_FILES) -> list[Path]:
+    """The output paths ``names`` (default: the three of a run) in ``out_dir`` if a run may
+    write them, else ``InputError``.
 
     Refuses a path that is not a folder, output files already there (unless ``force``), and
     any output that would overwrite one of ``protect`` (e.g. the log being replayed).
@@ -293,7 +566,7 @@ def check_output_dir(out_dir: str | Path, force: bool = False,
     above = next((p for p in out.absolute().parents if p.exists()), None)
     if not out.exists() and above is not None and not above.is_dir():
         raise InputError(f"cannot create the folder: {above} is a file", str(out))
-    targets = [out / name for name in OUTPUT_FILES]
+    targets = [out / name for name in names]
     guarded = {Path(p).resolve() for p in protect}
     for t in targets:
         if t.resolve() in guarded:
