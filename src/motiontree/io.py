@@ -303,20 +303,30 @@ def check_target(path: str | Path, force: bool) -> Path:
     return p
 
 
+def check_targets(paths: Sequence[str | Path], force: bool) -> list[Path]:
+    """``check_target`` for each of ``paths`` (before any is written: a command with several
+    outputs refuses at once rather than after writing the first ones)."""
+    return [check_target(p, force) for p in paths]
+
+
 @contextmanager
-def replacing(paths: Sequence[str | Path], force: bool) -> Iterator[list[Path]]:
+def replacing(paths: Sequence[str | Path], force: bool,
+              keep_suffix: bool = False) -> Iterator[list[Path]]:
     """Temporary paths, one beside each of ``paths``, to write in the ``with`` block; when the
     block ends they are all renamed into place, after every one was written completely.
 
     Each target is checked first (``check_target``), so nothing is written when one of them
     may not be replaced. On any failure the temporary files are removed and the targets are
     left as they were; an ``OSError`` becomes ``InputError("cannot write: ...")``.
+    ``keep_suffix``: the temporary names end like their targets (``.png``), for writers that
+    choose the format by the name.
     """
-    targets = [check_target(p, force) for p in paths]
+    targets = check_targets(paths, force)
     temps: list[Path] = []
     try:
         for t in targets:
-            fd, name = tempfile.mkstemp(prefix=f".{t.name}.", suffix=".part", dir=t.parent)
+            suffix = t.suffix if keep_suffix else ".part"
+            fd, name = tempfile.mkstemp(prefix=f".{t.name}.", suffix=suffix, dir=t.parent)
             os.close(fd)
             temps.append(Path(name))
         yield temps
@@ -350,3 +360,9 @@ def write_atomic(path: str | Path, data: str | bytes, force: bool = False) -> Pa
         with open(tmp, "wb") as f:
             f.write(raw)
     return Path(path)
+
+
+def copy_atomic(src: str | Path, dst: str | Path, force: bool = False) -> Path:
+    """Copy the regular file ``src`` to ``dst`` as ``write_atomic`` writes (a figure copied
+    into a documentation folder is complete or absent, and replaces only a regular file)."""
+    return write_atomic(dst, read_bytes(src, "file to copy"), force)

@@ -283,17 +283,17 @@ def record_stats(
     force: bool = _FORCE,
 ) -> None:
     """Choice statistics for strategies 3 and 4 from recorded runs in one scene."""
-    from motiontree.experiments.common import write_config
+    from motiontree.experiments.common import check_outputs, write_config
     from motiontree.experiments.record_stats import build_stats
     from motiontree.graph import load_graph
     from motiontree.scene import load_scene
 
     if autopilot < 0:
         raise InputError(f"--autopilot must be >= 0, got {autopilot}")
-    if out.exists() and not force:
-        raise InputError("already exists; use --force to replace it", str(out))
-    if out.exists() and out.is_dir():
+    if out.is_dir():
         raise InputError("is a folder; give a file name for the statistics", str(out))
+    cfg_path = out.with_name(out.stem + ".config.json")
+    check_outputs(out.parent, [out.name, cfg_path.name], force, create=False)
     trajs = list(trajectories or [])
     the_scene = load_scene(scene)
     the_graph = load_graph(graph)
@@ -304,7 +304,6 @@ def record_stats(
                                   progress=bars.progress)
     out.parent.mkdir(parents=True, exist_ok=True)
     stats.save(out)
-    cfg_path = out.with_name(out.stem + ".config.json")
     write_config(cfg_path, {"experiment": "record-stats", "scene": scene, "graph": graph,
                             "output": str(out), **info})
     t = Table(title=f"choice statistics for {scene}")

@@ -14,6 +14,7 @@ import typer
 from motiontree.cli._app import app
 from motiontree.cli.extras import require_extra
 from motiontree.errors import InputError
+from motiontree.io import check_target, replacing
 
 library_app = typer.Typer(help="The built-in procedural motion library.", no_args_is_help=True)
 app.add_typer(library_app, name="library")
@@ -107,22 +108,32 @@ def show(
     console.print(table)
 
 
+_FORCE = typer.Option(False, "--force", help="Replace files of the same names in the folder.")
+
+
 @library_app.command("export")
 def export(
     directory: Path = typer.Argument(..., help="Folder to write one BVH file per clip into."),
     clip: list[str] = typer.Option(None, "--clip", help="Only these clips (repeatable)."),
+    force: bool = _FORCE,
 ) -> None:
-    """Write each built-in clip as a BVH file (metres, Y up, 30 fps), e.g. to open in Blender."""
-    from motiontree.motion.bvh import write_bvh
+    """Write each built-in clip as a BVH file (metres, Y up, 30 fps), e.g. to open in Blender.
+
+    Every file is written before any is renamed into place; an existing file is replaced only
+    with --force (and never a folder or device of the same name)."""
+    from motiontree.motion.bvh import format_bvh
     from motiontree.motion.library import builtin_motions
 
     clips = _clips_named(clip)
+    targets = _targets(directory, [f"{c.name}.bvh" for c in clips], force)
     motions = builtin_motions(full=True)
     _make_folder(directory)
-    for c in clips:
-        motion = motions[c.name]
-        # The extra last frame belongs to the successor; the file holds the clip's own frames.
-        write_bvh(motion.frames(0, motion.n_frames - 1), directory / f"{c.name}.bvh")
+    with replacing(targets, force) as temps:
+        for c, tmp in zip(clips, temps, strict=True):
+            motion = motions[c.name]
+            # The extra last frame belongs to the successor; the file holds the clip's own
+            # frames.
+            tmp.write_text(format_bvh(motion.frames(0, motion.n_frames - 1)), encoding="utf-8")
     print(f"wrote {len(clips)} BVH files to {directory}")
 
 
@@ -131,14 +142,40 @@ def render(
     directory: Path = typer.Argument(..., help="Folder to write one PNG contact sheet per clip."),
     clip: list[str] = typer.Option(None, "--clip", help="Only these clips (repeatable)."),
     frames: int = typer.Option(6, "--frames", min=2, max=24, help="Poses per sheet."),
+    force: bool = _FORCE,
 ) -> None:
-    """Draw each clip as stick figures from the side, the front and above (PNG per clip)."""
+    """Draw each clip as stick figures from the side, the front and above (PNG per clip).
+
+    Every sheet is drawn before any is renamed into place; an existing file is replaced only
+    with --force."""
     require_extra("library render", "plots")
     clips = _clips_named(clip)
+    targets = _targets(directory, [f"{c.name}.png" for c in clips], force)
     _make_folder(directory)
-    for c in clips:
-        render_contact_sheet(c, directory / f"{c.name}.png", frames)
+    with replacing(targets, force) as temps:
+        for c, tmp in zip(clips, temps, strict=True):
+            render_contact_sheet(c, tmp, frames)
     print(f"wrote {len(clips)} contact sheets to {directory}")
+
+
+
+def _targets(directory: Path, names: list[str], force: bool) -> list[Path]:
+    """The files ``names`` in ``directory`` if they may be written: the folder is a folder or
+    can be made one, and each is absent or (with ``force``) a regular file."""
+    if directory.exists() and not directory.is_dir():
+        raise InputError("is not a folder", str(directory))
+    above = next((p for p in directory.absolute().parents if p.exists()), None)
+    if not directory.exists() and above is not None and not above.is_dir():
+        raise InputError(f"cannot create the folder: {above} is a file", str(directory))
+    paths = [directory / n for n in names]
+    there = [p.name for p in paths if p.exists() or p.is_symlink()]
+    if there and not force:
+        shown = ", ".join(there[:3]) + (f" and {len(there) - 3} more" if len(there) > 3 else "")
+        raise InputError(f"already holds {shown}; use --force to replace them", str(directory))
+    for p in paths:
+        if p.exists() or p.is_symlink():
+            check_target(p, force)
+    return paths
 
 
 def _make_folder(directory: Path) -> None:
@@ -227,5 +264,5 @@ def render_contact_sheet(clip, path: Path, n_poses: int = 6) -> None:  # type: i
         fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=80, format="png")
     plt.close(fig)

@@ -212,8 +212,8 @@ def demo(
             console.print(f"note: {exc}; rendering a video instead")
     if out is None:
         out = _free_name(Path("demo.mp4"))
-    elif out.exists() and not force:
-        raise InputError("exists; pass --force to replace it", path=str(out))
+    else:
+        check_target(out, force)
     _render_demo(out, seconds, _strategy(strategy), controller, console)
 
 
@@ -242,7 +242,9 @@ def _render_demo(out: Path, seconds: float | None, strategy: int | str, controll
         def progress(done: int, n: int) -> None:
             bar.update(task, completed=done, total=n)
 
-        report = render_run(session, out, total_s, progress=progress)
+        # Rendered beside --out under a name with its suffix, renamed into place when done.
+        with replacing([out], force=True, keep_suffix=True) as (tmp,):
+            report = render_run(session, tmp, total_s, progress=progress)
     w, h = report.size
     what = "still" if out.suffix.lower() == ".png" else f"video, {report.frames} frames"
     extra = [

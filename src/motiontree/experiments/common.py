@@ -6,7 +6,12 @@ Glossary:
   into one folder; a default navigation goes to ``navigation/`` in it (``trajectory.csv``,
   ``commands.jsonl``, ``summary.json`` as ``motiontree run`` writes them, and
   ``clip_path.txt``), default statistics to ``choice_stats.json``.
-- Without ``force`` an experiment refuses to replace its own earlier outputs.
+- Without ``force`` an experiment refuses to replace its own earlier outputs, and with it
+  replaces only regular files (never a folder, device or link of the same name); this is
+  checked for all of an experiment's outputs before any is written.
+- Every file is written atomically (``motiontree.io``): a temporary file beside it, renamed
+  into place when complete. A failed experiment leaves the files of the steps it finished,
+  each complete, and no partial file.
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from motiontree.experiments.navigation import (
 )
 from motiontree.experiments.record_stats import build_stats
 from motiontree.graph import MotionGraph
-from motiontree.io import check_regular_file
+from motiontree.io import check_regular_file, check_target, write_atomic
 from motiontree.planner import ChoiceStats, get_strategy
 from motiontree.scene import Scene
 
@@ -81,10 +86,15 @@ def check_outputs(out_dir: str | Path, names: Sequence[str], force: bool,
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError("is not a folder", str(out))
-    there = [n for n in names if (out / n).exists()]
+    above = next((p for p in out.absolute().parents if p.exists()), None)
+    if not out.exists() and above is not None and not above.is_dir():
+        raise InputError(f"cannot create the folder: {above} is a file", str(out))
+    there = [n for n in names if (out / n).exists() or (out / n).is_symlink()]
     if there and not force:
         raise InputError(f"already holds {', '.join(there)}; use --force to replace them",
                          str(out))
+    for n in there:
+        check_target(out / n, force)  # only a regular file is ever replaced
     if create:
         out.mkdir(parents=True, exist_ok=True)
     return out
@@ -105,8 +115,7 @@ def write_config(path: str | Path, doc: dict[str, Any]) -> Path:
     """The resolved configuration as JSON, with the command line and the machine."""
     full = {"command": " ".join(["motiontree", *sys.argv[1:]]) if sys.argv else "",
             **plain(doc), "machine": machine_info()}
-    Path(path).write_text(json.dumps(full, indent=2) + "\n", encoding="utf-8")
-    return Path(path)
+    return write_atomic(path, json.dumps(full, indent=2) + "\n", force=True)
 
 
 def resolve_navigation(
@@ -127,7 +136,7 @@ def resolve_navigation(
                          f"(seed {seed}); record a navigation and give --commands")
     folder = out_dir / "navigation"
     write_run(run, folder, force=True)
-    (folder / "clip_path.txt").write_text("\n".join(run.clip_path) + "\n", encoding="utf-8")
+    write_atomic(folder / "clip_path.txt", "\n".join(run.clip_path) + "\n", force=True)
     nav = navigation_from_run(run, f"autopilot seed {seed}")
     return nav, {
         "source": nav.source, "saved_in": str(folder), "seed": seed,

@@ -29,6 +29,7 @@ from motiontree.control import read_trajectory
 from motiontree.errors import InputError
 from motiontree.experiments.common import read_csv
 from motiontree.experiments.tree_size import read_tree_size_csv
+from motiontree.io import write_atomic
 
 STRATEGY_COLORS = {0: "#7f7f7f", 1: "#1f77b4", 2: "#17becf", 3: "#d62728", 4: "#9467bd"}
 STRATEGY_MARKERS = {0: "o", 1: "s", 2: "D", 3: "^", 4: "v"}
@@ -44,25 +45,28 @@ _DPI = 100
 def _save(fig: Figure, out: str | Path) -> Path:
     """Write ``fig`` as a PNG with a 256-colour palette: plots have few colours, and the
     palette keeps the committed figures small."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
     fig.savefig(buf, dpi=_DPI, format="png")
     buf.seek(0)
     with Image.open(buf) as img:
-        img.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
-            out, format="PNG", optimize=True)
-    return out
+        return _write_palette_png(img, out)
+
+
+def _write_palette_png(img: Image.Image, out: str | Path) -> Path:
+    """``img`` as a 256-colour PNG at ``out``, written atomically (``motiontree.io``): a
+    regular file there is replaced (the experiments check ``--force`` before they start)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    img.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
+        buf, format="PNG", optimize=True)
+    return write_atomic(out, buf.getvalue(), force=True)
 
 
 def shrink_png(src: str | Path, out: str | Path) -> Path:
     """Copy the picture ``src`` to ``out`` as a 256-colour PNG (rendered stills for the docs)."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     with Image.open(src) as img:
-        img.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
-            out, format="PNG", optimize=True)
-    return out
+        return _write_palette_png(img, out)
 
 
 def draw_tree_size(ax: Any, rows: Sequence[dict[str, Any]], title: str | None = None) -> None:

@@ -16,7 +16,6 @@ Glossary:
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -41,6 +40,7 @@ from motiontree.experiments.record_stats import build_stats
 from motiontree.experiments.tree_size import tree_size_experiment
 from motiontree.experiments.versatile import versatile_experiment
 from motiontree.graph import load_graph
+from motiontree.io import copy_atomic
 from motiontree.scene import Scene, load_scene
 
 # A depth cut-off no tree of these runs reaches: growth is limited by budget or capacity only.
@@ -98,6 +98,8 @@ def run_suite(
     if not slow_factor >= 1:
         raise InputError(f"--slow-factor must be at least 1, got {slow_factor}")
     out = check_outputs(out_dir, ("suite.json",), force)
+    if figures_dir is not None:
+        check_outputs(figures_dir, REPORT_FIGURES, force, create=False)
     scene_spec, graph_spec = NAVIGATION_DEFAULTS.scene, NAVIGATION_DEFAULTS.graph
     scene, graph = load_scene(scene_spec), load_graph(graph_spec)
     total = len(REGIMES) + 3 + 3
@@ -161,6 +163,11 @@ def run_suite(
     return {"tests_per_ms": rate, "outputs": {**outputs, "figures": [str(f) for f in figs]}}
 
 
+# The report's figures, in the suite's figures/ and copied into --figures.
+REPORT_FIGURES = ("tree_size_default.png", "tree_size_unsaturated.png", "positions.png",
+                  "positions_default.png", "versatile.png")
+
+
 def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None) -> list[Path]:
     """The report's figures from a suite folder's CSVs, into ``suite_dir/figures`` (and copied
     into ``figures_dir``)."""
@@ -187,8 +194,7 @@ def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None)
         replot(root / sub)
         target = fig_dir / target_name
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(root / sub / src_name, target)
-        written.append(target)
+        written.append(copy_atomic(root / sub / src_name, target, force=True))
     # The viewer's rendered stills of the passes, when it could render here.
     for src in sorted((root / "versatile").glob("render_*.png")):
         written.append(shrink_png(src, fig_dir / f"versatile_{src.name}"))
@@ -196,7 +202,7 @@ def report_figures(suite_dir: str | Path, figures_dir: str | Path | None = None)
         dest = Path(figures_dir)
         dest.mkdir(parents=True, exist_ok=True)
         for f in written:
-            shutil.copyfile(f, dest / f.name)
+            copy_atomic(f, dest / f.name, force=True)
     return written
 
 

@@ -37,6 +37,7 @@ from motiontree.experiments.common import (
 from motiontree.experiments.config import TreeSizeConfig
 from motiontree.experiments.navigation import FrameBudget, Navigation, replay
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.io import replacing
 from motiontree.planner import ChoiceStats, PlannerConfig, get_strategy
 from motiontree.scene import Scene, load_scene
 
@@ -154,8 +155,10 @@ def run_tree_size(
 
 def write_rows(path: str | Path, rows: Sequence[dict[str, Any]],
                columns: Sequence[str] = COLUMNS) -> None:
-    """Write ``rows`` as CSV with ``columns`` in that order (floats at full precision)."""
-    with open(path, "w", newline="", encoding="utf-8") as f:
+    """Write ``rows`` as CSV with ``columns`` in that order (floats at full precision),
+    atomically, replacing a regular file (the experiment checked ``--force`` before)."""
+    with replacing([path], force=True) as (tmp,), open(tmp, "w", newline="",
+                                                      encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(columns)
         for r in rows:

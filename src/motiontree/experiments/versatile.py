@@ -33,6 +33,7 @@ from motiontree.experiments.config import VersatileConfig
 from motiontree.experiments.navigation import FrameBudget, navigation_from_run, replay
 from motiontree.experiments.tree_size import write_rows
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.io import replacing
 from motiontree.motion.clip import ClipSet
 from motiontree.scene import Scene, load_scene
 
@@ -207,8 +208,10 @@ def render_offscreen(cfg: VersatileConfig, passes: list[dict[str, Any]],
             if app is None:
                 app = offscreen.open_offscreen(session, (w * k, h * k), vcfg)
             target = out_dir / f"render_{p['obstacle']}.png"
-            offscreen.render_run(session, target, seconds=(p["frame"] + 1) / vcfg.video_fps,
-                                 config=vcfg, size=(w, h), app=app)
+            # Rendered beside the target under a name ending in .png, renamed when complete.
+            with replacing([target], force=True, keep_suffix=True) as (tmp,):
+                offscreen.render_run(session, tmp, seconds=(p["frame"] + 1) / vcfg.video_fps,
+                                     config=vcfg, size=(w, h), app=app)
             written.append(target)
     finally:
         if app is not None:

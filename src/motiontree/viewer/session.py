@@ -47,8 +47,8 @@ from motiontree.control import (
     keys_to_command,
     run_headless,
     stick_to_command,
-    write_commands,
 )
+from motiontree.control.recording import save_commands
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
 from motiontree.matching import MATCHING_DEFAULTS, MatchingDatabase, MatchingPlanner
@@ -419,7 +419,8 @@ class Session:
         if path is None:
             return None
         records = self.driver.stop_recording()
-        write_commands(path, records)
+        # Written beside the file reserved when recording started, renamed over it when done.
+        save_commands(path, records, force=True)
         self.recording_path = None
         self.say(f"wrote {len(records)} frames of commands to {path.name}")
         return path
