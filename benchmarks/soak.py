@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 import os
@@ -167,6 +168,12 @@ def plot(out: Path, rss: list[tuple[float, float, float]], wall_s: np.ndarray,
     fig, (a, b) = plt.subplots(2, 1, figsize=(7.0, 4.6), sharex=True, dpi=90)
     t = np.array([r[0] for r in rss]) / 60.0
     a.plot(t, [r[1] for r in rss], "o-", ms=3, color="tab:blue")
+    after = [r[1] for r in rss if r[0] >= SOAK.reference_after_s - 1e-6]
+    if after:
+        ref = after[0]
+        a.axhspan(ref * (1 - SOAK.rss_tolerance), ref * (1 + SOAK.rss_tolerance),
+                  color="tab:blue", alpha=0.12, label="within 5 % of the value after 1 min")
+        a.legend(fontsize=7, loc="lower right")
     a.set_ylabel("RSS (MB)", color="tab:blue")
     a2 = a.twinx()
     a2.plot(t, [r[2] for r in rss], color="tab:gray", lw=0.8)
@@ -188,8 +195,15 @@ def plot(out: Path, rss: list[tuple[float, float, float]], wall_s: np.ndarray,
     b.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     path = out / "soak.png"
-    fig.savefig(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
     plt.close(fig)
+    buf.seek(0)
+    from PIL import Image
+
+    # A 256-colour palette keeps the picture small enough to commit.
+    with Image.open(buf) as img:
+        img.convert("RGB").quantize(colors=256).save(path, format="PNG", optimize=True)
     return path
 
 

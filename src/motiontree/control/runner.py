@@ -13,6 +13,14 @@ Glossary:
   bounds (touching is free), independently of the planner's bookkeeping.
 - A run with a test-count budget is deterministic: replaying its command log gives the same
   trajectory to the bit. With a time budget the tree, and so the clips, depend on the machine.
+- Streamed run (``run_to_files``, what ``motiontree run`` does): the rows and command records
+  go to temporary files beside the outputs every second of frames and are renamed into place
+  at the end; per-frame times live in arrays sized once. Memory does not grow with the run.
+- Frame time (streamed runs): the wall-clock time from one frame's start to the next's, in
+  seconds (milliseconds in files); with real-time pacing a frame starts one interval after
+  the one before, unless it is late. A frame's work is the part spent stepping the
+  controller; the command source's own share (the simulated player's route planning, which a
+  person at the keys would not cost) is logged beside it.
 """
 
 from __future__ import annotations
