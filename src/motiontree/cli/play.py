@@ -101,12 +101,23 @@ class _FrameLog:
 
 
 def _play_window(session: Session, title: str, seconds: float | None = None,
-                 frame_log: TextIO | None = None) -> None:
+                 frame_log: TextIO | None = None, wall_seconds: float | None = None) -> None:
+    """Open the window on ``session`` until it is closed, ``seconds`` of the session's clock
+    have passed or ``wall_seconds`` of wall-clock time; ``frame_log``: see ``_FrameLog``."""
     # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import ViewerApp
 
     viewer = ViewerApp(session)
     viewer.stop_after_s = seconds
+    if wall_seconds is not None:
+        end = time.perf_counter() + wall_seconds
+
+        def stop_at_end(task: Any) -> Any:
+            if time.perf_counter() >= end:
+                viewer.request_quit()
+            return task.cont
+
+        viewer.taskMgr.add(stop_at_end, "motiontree-wall-clock", sort=2)
     log = _FrameLog(frame_log, session) if frame_log is not None else None
     if log is not None:
         # Sorted after the frame task, so it sees the frame just shown.
@@ -144,7 +155,8 @@ def play(
                                    "motion matching blind to obstacles; M switches while "
                                    "playing)."),
     seconds: float | None = typer.Option(None, "--seconds", help="Quit by itself after this "
-                                         "much time (default: when the window is closed)."),
+                                         "many seconds of wall-clock time (default: when the "
+                                         "window is closed)."),
     frame_log: Path | None = typer.Option(None, "--frame-log", help="Write a CSV with one row "
                                           "per frame: its wall-clock length (ms) and whether "
                                           "the avatar collided (a soak's record)."),
@@ -168,11 +180,11 @@ def play(
                       autopilot=autopilot, record_dir=record_dir, intro=CFG.play_intro,
                       controller=controller)
     if frame_log is None:
-        _play_window(session, "motiontree play", seconds)
+        _play_window(session, "motiontree play", wall_seconds=seconds)
         return
     with replacing([frame_log], force) as (tmp,), open(tmp, "w", newline="",
                                                       encoding="utf-8") as f:
-        _play_window(session, "motiontree play", seconds, f)
+        _play_window(session, "motiontree play", frame_log=f, wall_seconds=seconds)
 
 
 @app.command("demo")
