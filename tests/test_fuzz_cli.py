@@ -193,15 +193,17 @@ def _full_disk(limit_bytes: int) -> None:
         ("run", "--scene", "builtin:open", "--autopilot", "--seconds", "0.5", "--budget-tests",
          "10", "--out", "{d}/out", "--force"),
         ("graph", "export", "builtin:default", "--dot", "--out", "{d}/g.dot", "--force"),
+        ("library", "export", "{d}/lib", "--clip", "idle", "--clip", "walk", "--force"),
     ],
-    ids=["scene-export", "run", "graph-export"],
+    ids=["scene-export", "run", "graph-export", "library-export"],
 )
 def test_full_disk_is_one_error_and_keeps_the_old_files(argv: tuple[str, ...],
                                                         tmp_path: Path) -> None:
     """When the disk fills up while writing, the command says so in one line (exit 2) and
     the files that were there before are untouched; no partial file is left."""
     (tmp_path / "out").mkdir()
-    for rel in ("s.toml", "g.dot", "out/trajectory.csv", "out/summary.json"):
+    (tmp_path / "lib").mkdir()
+    for rel in ("s.toml", "g.dot", "out/trajectory.csv", "out/summary.json", "lib/walk.bvh"):
         (tmp_path / rel).write_bytes(b"the earlier file\n")
     before = _snapshot(tmp_path)
     args = [a.replace("{d}", str(tmp_path)) for a in argv]
