@@ -122,9 +122,11 @@ def read_frames(path: Path) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarra
     return cols.get("wall_s", np.zeros(0)), cols.get("frame_ms", np.zeros(0)), cols
 
 
-def verdict(rss: list[tuple[float, float, float]], wall_s: np.ndarray, frame_ms: np.ndarray,
+def verdict(rss: list[tuple[float, float, float]], clock_s: np.ndarray, frame_ms: np.ndarray,
             collisions: int, interval_ms: float, cfg: SoakConfig = SOAK) -> dict[str, object]:
-    """The soak's criteria with their numbers (see the module docstring)."""
+    """The soak's criteria with their numbers (see the module docstring). ``clock_s``: each
+    frame's time on the program's own clock (simulated or session time), which says which
+    frames are start-up whatever the wall-clock time they took."""
     t = np.array([r[0] for r in rss])
     m = np.array([r[1] for r in rss])
     load = np.array([r[2] for r in rss])
@@ -139,11 +141,12 @@ def verdict(rss: list[tuple[float, float, float]], wall_s: np.ndarray, frame_ms:
                    rss_ok=bool(np.all(np.abs(dev) <= cfg.rss_tolerance)))
     else:
         out.update(rss_ok=None, rss_note="the command ended before the first minute")
-    late = frame_ms[wall_s >= cfg.startup_s]
+    late = frame_ms[clock_s >= cfg.startup_s]
     limit = cfg.overrun_factor * interval_ms
     over = int(np.sum(late > limit))
     out.update(
-        frames=int(len(frame_ms)), interval_ms=interval_ms, startup_s=cfg.startup_s,
+        frames=int(len(frame_ms)), frames_after_startup=int(len(late)),
+        interval_ms=interval_ms, startup_s=cfg.startup_s,
         frame_mean_ms=float(np.mean(late)) if len(late) else None,
         frame_p50_ms=float(np.percentile(late, 50)) if len(late) else None,
         frame_p99_ms=float(np.percentile(late, 99)) if len(late) else None,
@@ -317,6 +320,9 @@ def run_soak(args: argparse.Namespace) -> int:
 def finish(out: Path, kind: str, rss: list[tuple[float, float, float]], frame_log: Path,
            interval_ms: float, cfg: SoakConfig, wall: float, command: str) -> int:
     wall_s, frame_ms, cols = read_frames(frame_log)
+    # The program's clock: simulated time of a run (frame k at k intervals), session time of
+    # play; the first cfg.startup_s of it are start-up.
+    clock_s = cols["t"] if "t" in cols else cols.get("frame", np.zeros(0)) * interval_ms / 1e3
     if kind == "run":
         summary = json.loads((frame_log.parent / "summary.json").read_text(encoding="utf-8"))
         collisions = int(summary["collisions"]) + int(summary["out_of_bounds"])
@@ -326,14 +332,22 @@ def finish(out: Path, kind: str, rss: list[tuple[float, float, float]], frame_lo
         collisions = int(cols["collision"].sum() + cols["out_of_bounds"].sum()) if len(
             wall_s) else 0
         extra = {"forced_stops": int(cols["forced_stop"].sum()) if len(wall_s) else 0}
-    v = verdict(rss, wall_s, frame_ms, collisions, interval_ms, cfg)
+    v = verdict(rss, clock_s, frame_ms, collisions, interval_ms, cfg)
     if "source_ms" in cols and len(wall_s):
-        # The simulated player's own thinking (route planning), which a person at the keys
-        # would not cost the frame.
-        late = (wall_s >= cfg.startup_s)
+        # Why the late frames were late: the frame's own work took too long (and of that, how
+        # often the simulated player's route planning, which a person at the keys would not
+        # cost the frame), or the work was done in time and the process woke up late (the
+        # machine busy with other work).
+        after = clock_s >= cfg.startup_s
+        limit = float(v["frame_limit_ms"])  # type: ignore[arg-type]
+        late = after & (frame_ms > limit)
+        work = cols["work_ms"]
         own = frame_ms - cols["source_ms"]
-        v["frames_over_limit_without_player"] = int(np.sum(own[late] > v["frame_limit_ms"]))
+        v["late_work_over_limit"] = int(np.sum(late & (work > limit)))
+        v["late_woke_late"] = int(np.sum(late & (work <= limit)))
+        v["frames_over_limit_without_player"] = int(np.sum(after & (own > limit)))
         v["player_max_ms"] = float(np.max(cols["source_ms"]))
+        v["planner_overrun_max_ms"] = float(np.max(cols["overrun_ms"][after]))
     v.update(kind=kind, wall_s=wall, command=command, config=asdict(cfg), **extra)
     (out / "verdict.json").write_text(json.dumps(v, indent=2) + "\n", encoding="utf-8")
     title = (f"{kind}: RSS {v.get('rss_reference_mb', float('nan')):.0f} MB after 1 min, "
@@ -352,10 +366,16 @@ def print_verdict(v: dict[str, object]) -> None:
           f"at {v.get('rss_reference_t_s', 0):.0f} s, max {v.get('rss_max_mb', 0):.1f} MB, "
           f"last {v.get('rss_last_mb', 0):.1f} MB, max deviation "
           f"{v.get('rss_max_deviation_pct', 0):.2f} % (limit 5 %)")
-    print(f"frames:     {ok(v['frames_ok'])}  {v['frames_over_limit']} of {v['frames']} over "
-          f"{v['frame_limit_ms']:.1f} ms after {v['startup_s']:.0f} s "
+    print(f"frames:     {ok(v['frames_ok'])}  {v['frames_over_limit']} of "
+          f"{v['frames_after_startup']} over {v['frame_limit_ms']:.1f} ms after "
+          f"{v['startup_s']:.0f} s of start-up "
           f"({v['frames_over_limit_pct']:.3f} %); p50 {v['frame_p50_ms']:.1f} ms, p99 "
           f"{v['frame_p99_ms']:.1f} ms, max {v['frame_max_ms']:.1f} ms")
+    if "late_work_over_limit" in v:
+        print(f"            late: {v['late_work_over_limit']} by the frame's own work, "
+              f"{v['late_woke_late']} woke up late (a busy machine); "
+              f"{v['frames_over_limit_without_player']} remain without the simulated "
+              f"player's route planning")
     print(f"collisions: {ok(v['collisions_ok'])}  {v['collisions']}")
     print(f"load:       mean {v['load1_mean']:.2f}, max {v['load1_max']:.2f} (2 cores)")
 
