@@ -145,10 +145,11 @@ def _step32(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
     return np.array([px, pz, ph], dtype=np.float32).astype(np.float64)
 
 
-def _run(graph, clip: int, coarse: bool) -> list[int]:
-    """The segments a node plays: its clip, and for a coarse node the rest of its motion."""
+def _run(graph, clip: int, coarse: bool, last: np.ndarray) -> list[int]:
+    """The segments a node plays: its clip, and for a coarse node the rest of its run (to the
+    run's last segment ``last[clip]``, following the continuations)."""
     out = [int(clip)]
-    while coarse and graph.continuation[out[-1]] >= 0:
+    while coarse and out[-1] != last[int(clip)]:
         out.append(int(graph.continuation[out[-1]]))
     return out
 
@@ -157,7 +158,7 @@ def check_coarse_tree(p: Planner, graph, world: CollisionWorld) -> None:
     """Every node of a tree with coarse nodes: each segment it stands for is free from the pose
     the segment before it ends at; its children start where its run ends, are successors of
     the run's last segment, and add its run's time; a fine node (the root and refined nodes
-    only) is never below a coarse one."""
+    only) is never below a coarse one; no run is longer than ``coarse_max_s``."""
     a = p.arrays
     cs = graph.clipset
     dur = cs.n_frames / cs.fps
@@ -167,12 +168,13 @@ def check_coarse_tree(p: Planner, graph, world: CollisionWorld) -> None:
     for k in nodes:
         coarse = bool(a["flags"][k] & K.COARSE)
         pose = a["pose"][k].astype(np.float64)
-        run = _run(graph, a["clip"][k], coarse)
+        run = _run(graph, a["clip"][k], coarse, p._graph.chain_last)
         for c in run:
             clips.append(c)
             poses.append(pose)
             pose = _step32(pose, cs.end_pose[c])
         run_end[int(k)] = (pose, run[-1], float(dur[run].sum()))
+        assert dur[run].sum() <= max(p.config.coarse_max_s, dur[run[0]]) + 1e-9
         np.testing.assert_allclose(a["end"][k], pose[:2], atol=1e-4)
     free = feasible_batch_numpy(
         world.boxes, world.bounds, cs, np.array(clips, dtype=np.int64), np.array(poses)

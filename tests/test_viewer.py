@@ -102,7 +102,7 @@ def test_occluders_find_every_box_a_sight_line_passes_through(case):
     """A box holding any point strictly inside the segment is reported as an occluder; a box
     reported has the point halfway through its stretch of the segment inside (or touching)."""
     box, eye, point = case
-    t = np.linspace(0.0, 1.0, 401)[:, None]
+    t = np.linspace(0.0, 1.0, 401)[1:-1, None]  # strictly inside: the ends are not
     samples = eye + t * (point - eye)
     inside = np.all((samples > box[:3]) & (samples < box[3:]), axis=1)
     hit = bool(occluders(box[None], eye, point[None])[0])

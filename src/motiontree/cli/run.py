@@ -25,7 +25,8 @@ _PROGRESS_AFTER_S = 2.0
 
 
 class _LazyProgress:
-    """A rich progress bar that only appears once the run has taken a few seconds."""
+    """A rich progress bar that only appears once the run has taken a few seconds, and only on
+    a terminal."""
 
     def __init__(self, console: Console) -> None:
         self.console = console
@@ -35,6 +36,10 @@ class _LazyProgress:
 
     def __call__(self, frame: int, total: int) -> None:
         if self.bar is None:
+            # Not into a pipe or a log: a bar there is noise, and its last line would break
+            # the one-line error of a run that fails.
+            if not self.console.is_terminal:
+                return
             if time.perf_counter() - self.t0 < _PROGRESS_AFTER_S or frame >= total:
                 return
             self.bar = Progress(

@@ -60,7 +60,7 @@ class PlannerConfig:
     min_command: float = 1e-6  # a command shorter than this means "stay"
     # Trajectory matching (strategy 5; see the module docstring).
     horizon_s: float = 8.0  # timed strategies grow no node ending later than this
-    safe_s: float = 1.5  # a choice must be proven free this far ahead, where any choice is
+    safe_s: float = 3.0  # a choice must be proven free this far ahead, where any choice is
     time_reward_per_s: float = 4.0
     trajectory_sigma_m: float = 0.5
     trajectory_heading_weight: float = 1.0
@@ -79,4 +79,7 @@ class PlannerConfig:
     # whole run of segments as one node, split into segments with exits only near the root:
     # the motion playing is refined this far beyond the root's end, seconds.
     coarse: bool = True
+    # A coarse node stands for at most this much of one motion: runs end at fixed points
+    # this far apart counted back from the motion's end (a long take is several nodes).
+    coarse_max_s: float = 2.5
     refine_s: float = 0.0

@@ -262,14 +262,14 @@ class Planner:
         )
         self._cont = cont
         self._chain_last, self._chain_dur, self._chain_turn = _runs(
-            cont, self._clip_dur, self._clip_turn
+            cont, self._clip_dur, self._clip_turn, c.coarse_max_s
         )
         # Crouching costs where standing would do as well (a player who lets go of the keys
         # expects the avatar to stand, not to squat).
         crouch = np.zeros(n_clips, dtype=np.float64)
         crouch[cs.tagged("crouch")] = 1.0
         self._clip_effort = crouch * c.crouch_cost_per_s * self._clip_dur
-        _, _, self._chain_effort = _runs(cont, self._clip_dur, self._clip_effort)
+        _, _, self._chain_effort = _runs(cont, self._clip_dur, self._clip_effort, c.coarse_max_s)
         self.meta[K.M_COARSE] = 1 if self._coarse else 0
         if self._coarse:
             # Exits grow from every fine node: fine nodes exist only near the root.
@@ -801,38 +801,38 @@ class Planner:
 
 
 def _runs(
-    cont: np.ndarray, clip_dur: np.ndarray, clip_turn: np.ndarray
+    cont: np.ndarray, clip_dur: np.ndarray, values: np.ndarray, max_s: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For every clip, the last clip, duration (s) and heading change (rad) of its run
-    ``c, cont[c], ...`` (``cont`` (C,) int64, -1 where a motion ends; it must not loop)."""
+    """For every clip ``c``: the last clip of its run ``c, cont[c], ...`` (``cont`` (C,) int64,
+    -1 where a motion ends; it must not loop), and the sums of ``clip_dur`` (s) and ``values``
+    over the run. A run ends where its motion ends, or earlier at a fixed point of that
+    motion: every ``max_s`` seconds counted back from its end, so that a long take is not one
+    node, and the rest of a run is a run of its own with the same last clip."""
     n = len(cont)
+    # Seconds from each clip's end to its motion's end, continuations first.
+    after = np.full(n, -1.0)
+    for c in range(n):
+        path = []
+        k = c
+        while k >= 0 and after[k] < 0.0:
+            path.append(k)
+            k = int(cont[k])
+        rest = 0.0 if k < 0 else after[k] + float(clip_dur[k])
+        for j in reversed(path):
+            after[j] = rest if cont[j] >= 0 else 0.0
+            rest = after[j] + float(clip_dur[j])
+    block = np.floor(after / max_s + 1e-9)
     last = np.arange(n, dtype=np.int64)
     dur = np.asarray(clip_dur, dtype=np.float64).copy()
-    turn = np.asarray(clip_turn, dtype=np.float64).copy()
-    done = cont < 0
-    # Ends first: each clip's run is itself plus its continuation's.
-    order: list[int] = []
-    state = np.zeros(n, dtype=np.int8)
+    total = np.asarray(values, dtype=np.float64).copy()
     for c in range(n):
-        stack = [c]
-        while stack:
-            k = stack[-1]
-            if state[k] == 2:
-                stack.pop()
-            elif done[k] or state[int(cont[k])] == 2:
-                state[k] = 2
-                order.append(k)
-                stack.pop()
-            else:
-                state[k] = 1
-                stack.append(int(cont[k]))
-    for k in order:
-        if cont[k] >= 0:
-            j = int(cont[k])
-            last[k] = last[j]
-            dur[k] = clip_dur[k] + dur[j]
-            turn[k] = clip_turn[k] + turn[j]
-    return last, dur, turn
+        k = c
+        while cont[k] >= 0 and block[int(cont[k])] == block[c]:
+            k = int(cont[k])
+            dur[c] += clip_dur[k]
+            total[c] += values[k]
+        last[c] = k
+    return last, dur, total
 
 
 def surviving_nodes_numpy(

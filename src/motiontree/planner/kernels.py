@@ -19,10 +19,11 @@ Glossary of the arrays the kernels share (``N`` = capacity):
   from the tree's reset to where the node's clip ends (the root's end is when the next
   decision falls).
 - Coarse nodes (``M_COARSE``, graphs with a ``continuation``, e.g. a segmented graph): a
-  coarse node of clip ``c`` stands for the whole run ``c, cont[c], cont[cont[c]], ...`` to
-  where that motion ends, tested segment by segment in one go (each segment counts as one
-  test), with ``end`` and ``tend`` where the run ends and the successors of its last
-  segment as children. Near the root (``refine``) a coarse node is split into its first
+  coarse node of clip ``c`` stands for the run ``c, cont[c], cont[cont[c]], ...`` to where
+  that motion ends, or to its next fixed point (every ``PlannerConfig.coarse_max_s`` counted
+  back from the end: ``chain_last``), tested segment by segment in one go (each segment
+  counts as one test), with ``end`` and ``tend`` where the run ends and the successors of
+  its last segment as children. Near the root (``refine``) a coarse node is split into its first
   segment, now a fine node whose exits are still to grow (PARTIAL), and a coarse node for the
   rest that takes over its children; every pose is the one the run was tested at, so the
   split costs no test. Look-ahead thus costs one node per motion, and decision points (exits)
@@ -622,22 +623,24 @@ def _step(x, z, h, c, end_pose) -> tuple[float, float, float]:
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _run_end(c, x, z, h, cont, end_pose) -> tuple[float, float, float]:
-    """Where the run from clip ``c`` (``c, cont[c], ...``) played from ``(x, z, h)`` ends."""
-    while c >= 0:
+def _run_end(c, last, x, z, h, cont, end_pose) -> tuple[float, float, float]:
+    """Where the run from clip ``c`` to clip ``last`` (``c, cont[c], ..., last``) played from
+    ``(x, z, h)`` ends."""
+    while True:
         x, z, h = _step(x, z, h, c, end_pose)
+        if c == last:
+            return x, z, h
         c = cont[c]
-    return x, z, h
 
 
 @njit(cache=True, nogil=True)
-def _run_is_free(c, x, z, h, t, cont, end_pose, clip_dur, timed, clip_arrays, world_arrays,
-                 scratch) -> tuple[bool, int, float, float]:
-    """Test the run from clip ``c`` played from ``(x, z, h)`` from ``t`` (a ``tend`` value)
-    segment by segment, each from the pose and time the one before ends at; ``timed`` as in
-    ``expand`` (None: a static world). Returns ``(free, tests, end x, end z)``."""
+def _run_is_free(c, last, x, z, h, t, cont, end_pose, clip_dur, timed, clip_arrays,
+                 world_arrays, scratch) -> tuple[bool, int, float, float]:
+    """Test the run from clip ``c`` to clip ``last`` played from ``(x, z, h)`` from ``t`` (a
+    ``tend`` value) segment by segment, each from the pose and time the one before ends at;
+    ``timed`` as in ``expand`` (None: a static world). Returns ``(free, tests, end x, end z)``."""
     tests = 0
-    while c >= 0:
+    while True:
         tests += 1
         if timed is None:
             if not clip_is_free(c, x, z, h, clip_arrays, world_arrays, scratch):
@@ -645,9 +648,10 @@ def _run_is_free(c, x, z, h, t, cont, end_pose, clip_dur, timed, clip_arrays, wo
         elif not child_is_free_at(c, x, z, h, t, timed, clip_arrays, world_arrays, scratch):
             return False, tests, x, z
         x, z, h = _step(x, z, h, c, end_pose)
+        if c == last:
+            return True, tests, x, z
         t += clip_dur[c]
         c = cont[c]
-    return True, tests, x, z
 
 
 @njit(cache=True, nogil=True)
@@ -689,6 +693,7 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     end_pose = graph.end_pose
     succ_fine = graph.succ_fine
     cont = graph.cont
+    chain_last = graph.chain_last
     clip_arrays = coll.clips
     world_arrays = coll.world
     scratch = coll.scratch
@@ -702,8 +707,8 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
     z0 = float(pose[leaf, 1])
     h0 = float(pose[leaf, 2])
     if flags[leaf] & COARSE:
-        px, pz, ph = _run_end(c, x0, z0, h0, cont, end_pose)
-        c = graph.chain_last[c]
+        px, pz, ph = _run_end(c, chain_last[c], x0, z0, h0, cont, end_pose)
+        c = chain_last[c]
     else:
         px, pz, ph = _step(x0, z0, h0, c, end_pose)
     cs2 = math.cos(ph)
@@ -723,8 +728,8 @@ def expand(leaf, tree, prio, graph, coll) -> tuple[int, int]:
         s = succ[e]
         if coarse:
             free, t, ex, ez = _run_is_free(
-                s, px, pz, ph, t_leaf, cont, end_pose, clip_dur, timed, clip_arrays,
-                world_arrays, scratch,
+                s, chain_last[s], px, pz, ph, t_leaf, cont, end_pose, clip_dur, timed,
+                clip_arrays, world_arrays, scratch,
             )
             tests += t
             if not free:
@@ -778,7 +783,7 @@ def refine(k, tree, prio, graph) -> int:
     """Split coarse node ``k`` (see the glossary) into its first segment, a fine node whose
     exits are still to grow, and a coarse node for the rest of its run, which takes over its
     children, flags and end. Returns the new node (-1 when ``k`` is one segment: it only turns
-    fine, partial if expanded). No test is needed: every pose is where the run was tested.
+    fine). No test is needed: every pose is where the run was tested.
     Priorities of the subtree are left as they were: a refresh recomputes them."""
     meta = tree.meta
     clip = tree.clip
@@ -795,10 +800,9 @@ def refine(k, tree, prio, graph) -> int:
     c = clip[k]
     nxt = cont[c]
     f = flags[k]
-    if nxt < 0:
+    if graph.chain_last[c] == c:
+        # One segment: its children already are its successors, exits included.
         flags[k] = f & ~COARSE
-        if f & EXPANDED:
-            flags[k] |= PARTIAL  # its exits, if its segment has any, are untried
         return -1
     k2 = alloc_node(meta, sib)
     x, z, h = _step(float(pose[k, 0]), float(pose[k, 1]), float(pose[k, 2]), c, graph.end_pose)
