@@ -158,7 +158,7 @@ def evaluate_cmd(
     bucket: int | None = typer.Option(None, "--bucket", help="Only the problems of this bucket "
                                       "(all of them unless --problems)."),
     planners: str | None = typer.Option(None, "--planners", help="Comma-separated, from "
-                                        "canned, greedy, fmt0 ... fmt4, mm, mm-blind "
+                                        "canned, greedy, fmt0 ... fmt5, mm, mm-blind "
                                         "(default all)."),
     budget_tests: int | None = typer.Option(None, "--budget-tests", help="Planner budget: "
                                             "feasibility tests per frame (default "

@@ -126,7 +126,7 @@ def run(
                               "a .toml, an ASCII maze or a Moving AI .map."),
     graph: str = typer.Option("builtin:default", "--graph", help="Motion graph spec."),
     planner: str | None = typer.Option(None, "--planner", help="Controller: mm, mm-blind, "
-                                       "canned, greedy or fmt0 ... fmt4 (the tree with that "
+                                       "canned, greedy or fmt0 ... fmt5 (the tree with that "
                                        "strategy; default fmt5)."),
     strategy: str | None = typer.Option(None, "--strategy", help="The tree's exploration "
                                         "strategy 0-5 or its name (default 5, trajectory)."),

@@ -52,7 +52,7 @@ def sweep_cmd(
                                    "Each map's scenario is NAME.map.scen or the one "
                                    "STEM*.scen beside it."),
     planners: str | None = typer.Option(None, "--planners", help="Comma-separated, from "
-                                        "canned, greedy, fmt0 ... fmt4, mm, mm-blind "
+                                        "canned, greedy, fmt0 ... fmt5, mm, mm-blind "
                                         "(default all)."),
     budgets: str = typer.Option(str(CONTROL_DEFAULTS.tests_per_frame), "--budgets",
                                 help="Comma-separated planner budgets per frame: feasibility "
