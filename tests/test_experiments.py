@@ -136,6 +136,22 @@ def test_path_replay_travels_the_recorded_path_under_every_strategy(recording, s
     assert len(tracks[0]) == int(math.floor(run.commands[-1].t / 0.03 + 1e-9)) + 1
 
 
+def test_a_run_of_the_default_strategy_replays_on_its_decision_points():
+    """A run steered by strategy 5 plays the graph's segments; replaying its recorded clips
+    with strategy 5 finds those segments (the replay cuts the graph as the run did) and
+    travels the same root track."""
+    from motiontree.control import BudgetSpec, run_headless
+
+    run = run_headless(MAZE, GRAPH, 5, BudgetSpec(interval_s=0.03, tests=60), autopilot=True,
+                       seconds=4.0)
+    assert any("@" in c for c in run.trajectory["clip"])  # segments were played
+    nav = navigation_from_run(run, "test")
+    res = replay(MAZE, GRAPH, nav, strategy=5, budget=FrameBudget("tests", 30.0, 0.0, 2.0))
+    assert res.path_kept and res.frames > 0
+    n = min(len(res.root), len(run.trajectory["root_x"]))
+    np.testing.assert_allclose(res.root[:n, 0], run.trajectory["root_x"][:n], atol=1e-9)
+
+
 def test_a_bigger_budget_never_keeps_a_smaller_breadth_first_tree(recording):
     """Breadth-first growth with more tests per frame holds at least as many nodes each frame
     (same path, same re-rooting)."""

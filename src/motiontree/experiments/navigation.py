@@ -52,6 +52,7 @@ from motiontree.experiments.config import (
     NavigationConfig,
 )
 from motiontree.graph import MotionGraph
+from motiontree.graph.segments import with_decision_points
 from motiontree.motion.clip import ClipSet
 from motiontree.planner import (
     ChoiceStats,
@@ -60,6 +61,7 @@ from motiontree.planner import (
     Planner,
     PlannerConfig,
     TestBudget,
+    get_strategy,
 )
 from motiontree.scene import Scene
 from motiontree.scene.collision import CollisionWorld
@@ -297,6 +299,8 @@ def replay(
         raise InputError(f"unknown timing {timing!r}; choose real or frame-locked")
     if mode == "path" and navigation.clip_path is None:
         raise InputError("path replay needs the recorded clip sequence", navigation.source)
+    if get_strategy(strategy).timed:
+        graph = with_decision_points(graph)  # as run_headless plays a timed strategy
     world = CollisionWorld(scene.boxes, scene.bounds)
     planner = Planner(graph, world, planner_config, strategy=strategy, stats=stats)
     cs = graph.clipset

@@ -33,8 +33,10 @@ from motiontree.experiments.config import VersatileConfig
 from motiontree.experiments.navigation import FrameBudget, navigation_from_run, replay
 from motiontree.experiments.tree_size import write_rows
 from motiontree.graph import MotionGraph, load_graph
+from motiontree.graph.segments import with_decision_points
 from motiontree.io import replacing
 from motiontree.motion.clip import ClipSet
+from motiontree.planner import get_strategy
 from motiontree.scene import Scene, load_scene
 
 COLUMNS: tuple[str, ...] = (
@@ -145,6 +147,9 @@ def run_versatile(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], Any]:
     """The autopilot run, its passes (``COLUMNS`` rows) and the poses at those moments
     (``POSE_COLUMNS`` rows); also returns the run (``RunResult``)."""
+    if get_strategy(cfg.strategy).timed:
+        # The run plays the graph's decision points; the passes and the replay read those.
+        graph = with_decision_points(graph)
     spec = BudgetSpec(interval_s=cfg.interval_ms / 1e3, tests=cfg.tests)
     run = run_headless(scene, graph, cfg.strategy, spec, autopilot=True, seconds=cfg.seconds,
                        seed=cfg.seed, progress=progress)
