@@ -261,15 +261,19 @@ class Planner:
             and not self._timed
         )
         self._cont = cont
-        self._chain_last, self._chain_dur, self._chain_turn = _runs(
-            cont, self._clip_dur, self._clip_turn, c.coarse_max_s
-        )
         # Crouching costs where standing would do as well (a player who lets go of the keys
         # expects the avatar to stand, not to squat).
         crouch = np.zeros(n_clips, dtype=np.float64)
         crouch[cs.tagged("crouch")] = 1.0
         self._clip_effort = crouch * c.crouch_cost_per_s * self._clip_dur
-        _, _, self._chain_effort = _runs(cont, self._clip_dur, self._clip_effort, c.coarse_max_s)
+        self._chain_last, sums = _runs(
+            cont, self._clip_dur,
+            np.stack((self._clip_dur, self._clip_turn, self._clip_effort), axis=1),
+            c.coarse_max_s,
+        )
+        self._chain_dur, self._chain_turn, self._chain_effort = (
+            np.ascontiguousarray(sums[:, i]) for i in range(3)
+        )
         self.meta[K.M_COARSE] = 1 if self._coarse else 0
         if self._coarse:
             # Exits grow from every fine node: fine nodes exist only near the root.
@@ -802,12 +806,13 @@ class Planner:
 
 def _runs(
     cont: np.ndarray, clip_dur: np.ndarray, values: np.ndarray, max_s: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For every clip ``c``: the last clip of its run ``c, cont[c], ...`` (``cont`` (C,) int64,
-    -1 where a motion ends; it must not loop), and the sums of ``clip_dur`` (s) and ``values``
-    over the run. A run ends where its motion ends, or earlier at a fixed point of that
-    motion: every ``max_s`` seconds counted back from its end, so that a long take is not one
-    node, and the rest of a run is a run of its own with the same last clip."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """For every clip ``c``: the last clip ``(C,)`` of its run ``c, cont[c], ...`` (``cont``
+    (C,) int64, -1 where a motion ends; it must not loop; ``clip_dur`` (C,) seconds), and the
+    sums ``(C, V)`` of ``values (C, V)`` over the run. A run ends where its motion ends, or
+    earlier at a fixed point of that motion: every ``max_s`` seconds counted back from its end,
+    so that a long take is not one node, and the rest of a run is a run of its own with the
+    same last clip."""
     n = len(cont)
     # Seconds from each clip's end to its motion's end, continuations first.
     after = np.full(n, -1.0)
@@ -823,16 +828,14 @@ def _runs(
             rest = after[j] + float(clip_dur[j])
     block = np.floor(after / max_s + 1e-9)
     last = np.arange(n, dtype=np.int64)
-    dur = np.asarray(clip_dur, dtype=np.float64).copy()
     total = np.asarray(values, dtype=np.float64).copy()
     for c in range(n):
         k = c
         while cont[k] >= 0 and block[int(cont[k])] == block[c]:
             k = int(cont[k])
-            dur[c] += clip_dur[k]
             total[c] += values[k]
         last[c] = k
-    return last, dur, total
+    return last, total
 
 
 def surviving_nodes_numpy(
