@@ -483,3 +483,45 @@ def test_a_run_that_raises_is_a_crash_row_not_the_end(maps):
     (_, (bad, _)), (_, (good, _)) = list(ex.completed())
     assert bad["error"].startswith("crash: ValueError: unknown planner 'nope'")
     assert bad["reached"] is False and good["error"] == ""
+
+
+def test_a_run_past_its_wall_clock_limit_is_a_hang_row_and_counted(maps):
+    """A run that passes its wall-clock limit is stopped there: its row says 'timeout: ...'
+    with the limit as its wall time, and the sweep's summary counts it under ``hangs`` (not
+    as a crash). The limit here is a microsecond, so the first check stops it."""
+    from dataclasses import replace
+
+    from motiontree.experiments.evaluate import Job
+    from motiontree.experiments.sweep import sweep_summary
+
+    plan = plan_sweep([str(maps / "a.map")], _config())
+    g = plan.groups[0]
+    p = g.plan
+    assert g.setup.wall_limit_s == p.config.time_limit_s + p.config.timeout_margin_s
+    setup = replace(g.setup, wall_limit_s=1e-6)
+    ex = InlineExecutor()
+    shared = ex.share(setup)
+    ex.submit(setup, shared, Job(0, p.problems[0], p.headings_rad[0], "fmt1", p.seeds[0]))
+    ex.submit(g.setup, ex.share(g.setup),
+              Job(0, p.problems[0], p.headings_rad[0], "canned", p.seeds[0]))
+    (_, (hung, _)), (_, (fine, _)) = list(ex.completed())
+    assert hung["error"].startswith("timeout: the run passed its wall-clock limit of 1e-06 s")
+    assert hung["reached"] is False and hung["wall_s"] == 1e-6
+    assert fine["error"] == "" and fine["reached"] is True
+    rows = [{c: str({**r, "budget": g.budget.label}.get(c, "")) for c in SWEEP_COLUMNS}
+            for r in (hung, fine)]
+    s = {x["planner"]: x for x in sweep_summary(rows, plan) if x["budget"] == g.budget.label}
+    assert (s["fmt1"]["hangs"], s["fmt1"]["crashes"], s["fmt1"]["errors"]) == (1, 0, 1)
+    assert s["canned"]["hangs"] == 0
+
+
+def test_run_headless_stops_at_its_wall_clock_limit():
+    from motiontree.control import RunTimedOut, run_headless
+
+    with pytest.raises(RunTimedOut, match="wall-clock limit of 1e-06 s at frame 0"):
+        run_headless("builtin:open", autopilot=True, seconds=20, wall_limit_s=1e-6)
+    with pytest.raises(ValueError, match="wall_limit_s must be a positive number"):
+        run_headless("builtin:open", autopilot=True, seconds=20, wall_limit_s=0.0)
+    done = run_headless("builtin:open", strategy=1, autopilot=True, seconds=2,
+                        wall_limit_s=600.0)
+    assert done.summary["frames"] > 0

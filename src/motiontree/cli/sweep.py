@@ -35,13 +35,14 @@ def _summary_table(summary: list[dict[str, Any]], title: str) -> Table:
     t = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
     for col in ("budget", "planner"):
         t.add_column(col, no_wrap=True)
-    for col in ("runs", "goal", "t/opt", "stops\n/min", "coll", "oob", "errors", "crashes"):
+    for col in ("runs", "goal", "t/opt", "stops\n/min", "coll", "oob", "errors", "crashes",
+                "hangs"):
         t.add_column(col, justify="right", no_wrap=True)
     for s in summary:
         t.add_row(s["budget"], s["planner"], str(s["problems"]), f"{s['reached']}",
                   _num(s["median_time_ratio"], ".2f"), _num(s["stops_per_min"], ".2f"),
                   str(s["collision_frames"]), str(s["out_of_bounds_frames"]),
-                  str(s["errors"]), str(s["crashes"]))
+                  str(s["errors"]), str(s["crashes"]), str(s["hangs"]))
     return t
 
 
@@ -122,5 +123,6 @@ def sweep_cmd(
     console.print(f"ran {outcome.ran} runs, kept {outcome.kept} rows from before; "
                   f"{outcome.missing} rows still to run")
     console.print("coll / oob: collision / out-of-bounds frames; errors include crashes "
-                  "(a run that raised)")
+                  "(a run that raised) and hangs (a run stopped at its wall-clock limit: the "
+                  f"time limit plus {plan.config.evaluate.timeout_margin_s:g} s)")
     console.print(f"written: results.csv, {', '.join(p.name for p in paths)} in {out}")

@@ -37,6 +37,7 @@ from motiontree.control.recording import CommandLog, CommandRecord, read_command
 from motiontree.control.runner import (
     OUTPUT_FILES,
     RunResult,
+    RunTimedOut,
     check_output_dir,
     read_trajectory,
     run_headless,
@@ -70,6 +71,7 @@ __all__ = [
     "Playback",
     "PoseSample",
     "RunResult",
+    "RunTimedOut",
     "astar",
     "best_direction",
     "camera_to_world",

@@ -179,6 +179,7 @@ def run_headless(
     stop_at_goal: bool = True,
     progress: Callable[[int, int], None] | None = None,
     planner_factory: Callable[[MotionGraph, CollisionWorld], MotionPlanner] | None = None,
+    wall_limit_s: float | None = None,
 ) -> RunResult:
     """Run the frame loop without a window and return the trajectory, commands and summary.
 
@@ -191,8 +192,9 @@ def run_headless(
     indices) forced at successive clip ends (path replay). ``progress(frame, max_frames)`` is
     called now and then. ``planner_factory(graph, world)``, when given, makes the planner
     instead (any ``MotionPlanner``); ``strategy``, ``stats`` and
-    ``planner_config`` are then unused and the summary names the object's ``name``. Nothing is
-    printed or written.
+    ``planner_config`` are then unused and the summary names the object's ``name``.
+    ``wall_limit_s``: the run's wall-clock limit; ``RunTimedOut`` once it is passed (checked
+    about 200 times per run, between frames). Nothing is printed or written.
     """
     if (commands is None) == (not autopilot):
         raise ValueError("drive the run with the autopilot or with commands (exactly one)")
@@ -215,7 +217,8 @@ def run_headless(
     )
     driver = FrameDriver(ctrl, spec.budget, source, step_s=dt, record=True)
     wall0 = time.perf_counter()
-    driver.run(max_frames, stop_at_goal=stop_at_goal, progress=progress)
+    driver.run(max_frames, stop_at_goal=stop_at_goal,
+               progress=_watched(progress, wall0, wall_limit_s))
     wall_s = time.perf_counter() - wall0
 
     traj = driver.trajectory()
@@ -227,6 +230,33 @@ def run_headless(
     summary = _summary(tally, times, driver, ctrl, spec, source, strategy, planner,
                        planner_factory is None, scene, graph, seed, seconds, played, wall_s)
     return RunResult(traj, driver.records or [], summary, played, driver.choices)
+
+
+class RunTimedOut(RuntimeError):
+    """A headless run passed its wall-clock limit (``run_headless(wall_limit_s=...)``)."""
+
+    def __init__(self, limit_s: float, frame: int) -> None:
+        super().__init__(f"the run passed its wall-clock limit of {limit_s:g} s at frame {frame}")
+        self.limit_s = limit_s
+        self.frame = frame
+
+
+def _watched(progress: Callable[[int, int], None] | None, wall0: float,
+             limit_s: float | None) -> Callable[[int, int], None] | None:
+    """``progress`` that also raises ``RunTimedOut`` once ``limit_s`` seconds have passed
+    since ``wall0`` (``progress`` itself when there is no limit)."""
+    if limit_s is None:
+        return progress
+    if not (math.isfinite(limit_s) and limit_s > 0):
+        raise ValueError(f"wall_limit_s must be a positive number, got {limit_s}")
+
+    def check(k: int, n: int) -> None:
+        if time.perf_counter() - wall0 > limit_s:
+            raise RunTimedOut(limit_s, k)
+        if progress is not None:
+            progress(k, n)
+
+    return check
 
 
 class _Tally:

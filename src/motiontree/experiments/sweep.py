@@ -63,7 +63,8 @@ SWEEP_COLUMNS: tuple[str, ...] = (
     *(c for c in RESULT_COLUMNS if c not in ("map", "cell_m")),
 )
 KEY_COLUMNS: tuple[str, ...] = ("map", "problem", "planner", "budget", "cell_m", "graph", "seed")
-SWEEP_SUMMARY_COLUMNS: tuple[str, ...] = ("budget", *SUMMARY_COLUMNS, "errors", "crashes")
+SWEEP_SUMMARY_COLUMNS: tuple[str, ...] = ("budget", *SUMMARY_COLUMNS, "errors", "crashes",
+                                           "hangs")
 SWEEP_OUTPUTS = ("results.csv", "summary.csv", "sweep.json")
 
 
@@ -493,7 +494,8 @@ def sweep_summary(rows: Sequence[dict[str, str]], plan: SweepPlan) -> list[dict[
         for s in summarise(mine, [n for n in planners if any(r["planner"] == n for r in mine)]):
             errors = [r["error"] for r in mine if r["planner"] == s["planner"] and r["error"]]
             out.append({"budget": b, **s, "errors": len(errors),
-                        "crashes": sum(e.startswith("crash:") for e in errors)})
+                        "crashes": sum(e.startswith("crash:") for e in errors),
+                        "hangs": sum(e.startswith("timeout:") for e in errors)})
     return out
 
 

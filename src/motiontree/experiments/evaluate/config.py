@@ -52,6 +52,9 @@ class EvaluateConfig:
     budget_ms: float | None = None
     interval_ms: float = CONTROL_DEFAULTS.interval_s * 1e3
     time_limit_s: float = 90.0
+    # Wall-clock seconds a run may take beyond its simulated time limit before it is stopped
+    # and counted as a hang (a run at these budgets runs faster than real time).
+    timeout_margin_s: float = 30.0
     # Problems whose optimal time exceeds time_limit_s / time_slack are skipped.
     time_slack: float = 2.5
     workers: int = 1

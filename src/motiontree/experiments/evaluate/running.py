@@ -176,7 +176,7 @@ def plan_setup(plan: EvaluationPlan) -> Setup:
     """What every run of ``plan`` shares."""
     c = plan.config
     return Setup(plan.map_path, c.cell_m, c.graph, c.budget_tests, c.budget_ms, c.interval_ms,
-                 c.time_limit_s, c.metrics)
+                 c.time_limit_s, c.metrics, c.time_limit_s + c.timeout_margin_s)
 
 
 def run_evaluation(plan: EvaluationPlan,

@@ -52,6 +52,8 @@ class Setup:
     interval_ms: float
     time_limit_s: float
     metrics: MetricsConfig
+    # Wall-clock limit of one run (None: none); a run past it becomes a ``timeout:`` row.
+    wall_limit_s: float | None = None
 
 
 _CONTEXT: dict[str, Any] = {}
@@ -145,7 +147,8 @@ def run_problem(setup: Setup, job: Job,
     result = run_headless(
         scene, ctx["graph"], budget=_budget(setup), autopilot=True,
         seconds=setup.time_limit_s, seed=job.seed,
-        control_config=ControlConfig(draw_joints=False), **kwargs,
+        control_config=ControlConfig(draw_joints=False), wall_limit_s=setup.wall_limit_s,
+        **kwargs,
     )
     return scene, result
 
@@ -175,7 +178,10 @@ def crash_row(setup: Setup, job: Job, why: str) -> Result:
 
 def run_job(setup: Setup, job: Job, ctx: dict[str, Any] | None = None) -> Result:
     """Run one job; returns its results row and the run's clip choices (for statistics).
-    ``ctx``: as ``run_problem``."""
+    ``ctx``: as ``run_problem``. A run past ``setup.wall_limit_s`` gives a ``timeout:`` row
+    (a hang, as a sweep counts it)."""
+    from motiontree.control import RunTimedOut
+
     if ctx is None:
         ctx = _context(setup)
     row = job_row(setup, job)
@@ -184,6 +190,9 @@ def run_job(setup: Setup, job: Job, ctx: dict[str, Any] | None = None) -> Result
         scene, result = run_problem(setup, job, ctx)
     except InputError as exc:
         row.update(reached=False, error=str(exc))
+        return row, []
+    except RunTimedOut as exc:
+        row.update(reached=False, wall_s=exc.limit_s, error=f"timeout: {exc}")
         return row, []
     played = _played(ctx, job.planner)
     m = problem_metrics(
