@@ -227,6 +227,38 @@ def test_keys_are_released_inside_the_goal():
     assert seq[-1][1].keys == ()
 
 
+def test_circling_the_goal_without_closing_in_releases_the_keys_then_steers_again():
+    """An avatar that circles the goal 1.5 m from its centre (outside its 1.25 m circle) gets
+    the keys released after ``circling_s`` and a reaction time, for ``settle_s``; then it is
+    steered again. One that walks straight in at 0.9 m/s (slower than the library's walk) is
+    never released: it crosses the 2.5 m before the rim in 2.8 s."""
+    cfg = AutopilotConfig()
+    goal = (5.0, 5.0, 1.25)
+    pilot = Autopilot(_open_scene(start=(5.0, 3.5, 0.0), goal=goal), cfg,
+                      np.random.default_rng(6))
+    dt = 1 / 30
+    circle = [(5.0 + 1.5 * math.sin(k * dt), 5.0 - 1.5 * math.cos(k * dt)) for k in range(240)]
+    seq = _drive(pilot, circle, yaw=0.0, dt=dt)
+    held = [t for t, d in seq if d.keys]
+    released = [t for t, d in seq if not d.keys and t > held[0]]
+    assert released, "the keys were never released while circling"
+    first = released[0]
+    lo, hi = cfg.reaction_s
+    # The clock starts at the first frame near the goal (t = 0 here).
+    assert cfg.circling_s + lo - 1e-9 <= first <= cfg.circling_s + hi + dt
+    # 8 s of circling: released at about 3 s, steered from about 4 s, released again at 7 s.
+    assert pilot.settles == 2
+    again = [t for t in held if t > first]
+    assert again and again[0] >= first + cfg.settle_s - hi - 1e-9
+
+    straight = Autopilot(_open_scene(start=(5.0, 0.5, 0.0), goal=goal), cfg,
+                         np.random.default_rng(6))
+    walk = [(5.0, 0.5 + 0.9 * k * dt) for k in range(150)]  # near from 0.8 s, rim at 3.6 s
+    seq = _drive(straight, walk, yaw=0.0, dt=dt)
+    assert straight.settles == 0
+    assert all(d.keys for t, d in seq if 0.4 < t < 3.6)
+
+
 def test_same_key_in_a_new_camera_is_pressed_again():
     """After a camera switch the held key keeps the old frame (the held-key rule); when the
     same key is right for the new camera but wrong in the old frame, it is released and

@@ -288,6 +288,11 @@ class Autopilot:
         self._unstick_until = -1.0
         self._unstick_dir = 0
         self._unstick_turn = 1
+        # Circling the goal (see ``AutopilotConfig.circling_s``): since when the avatar is
+        # near the goal, and until when the keys stay released.
+        self._near_since: float | None = None
+        self._settle_until = -1.0
+        self.settles = 0
         start = np.asarray(scene.start, dtype=np.float64)
         self._replan(float(start[0]), float(start[1]))
 
@@ -298,6 +303,8 @@ class Autopilot:
         self.goal = np.asarray(goal, dtype=np.float64).reshape(3).copy()
         self.reachable = True
         self._unstick_until = -1.0
+        self._near_since = None
+        self._settle_until = -1.0
         self._replan(float(position[0]), float(position[1]))
 
     def _replan(self, x: float, z: float) -> None:
@@ -352,7 +359,7 @@ class Autopilot:
         gd = math.hypot(p[0] - self.goal[0], p[1] - self.goal[1])
         at_goal = gd <= cfg.goal_release_frac * self.goal[2]
         target: tuple[float, float] | None = None
-        if at_goal:
+        if at_goal or self._circling(t, gd):
             intent: int | None = None
         else:
             tgt = self._target(p)
@@ -365,6 +372,24 @@ class Autopilot:
         self._react(t, intent, camera_yaw)
         keys = () if self.pressed is None else direction_keys(self.pressed)
         return AutopilotDecision(keys, self.pressed, target, at_goal)
+
+    def _circling(self, t: float, gd: float) -> bool:
+        """True while the keys stay released because the avatar spent ``circling_s`` near the
+        goal (``gd`` metres from its centre) without arriving (see ``AutopilotConfig``)."""
+        cfg = self.config
+        if t < self._settle_until:
+            return True
+        if gd > self.goal[2] + cfg.circling_near_m or gd <= self.goal[2]:
+            self._near_since = None  # far off, or arrived
+            return False
+        if self._near_since is None:
+            self._near_since = t
+        elif t - self._near_since >= cfg.circling_s:
+            self._settle_until = t + cfg.settle_s
+            self._near_since = self._settle_until
+            self.settles += 1
+            return True
+        return False
 
     def _choose(self, want: np.ndarray, camera_yaw: float) -> int | None:
         """The key direction to hold for world direction ``want (2,)``."""

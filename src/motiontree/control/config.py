@@ -82,6 +82,13 @@ class AutopilotConfig:
     unstick_s: float = 1.2
     # Progress below this distance over ``stuck_s`` counts as stuck.
     stuck_progress_m: float = 0.4
+    # A person who sees the avatar circle the goal lets go of the keys so that it stops, then
+    # steers in again from rest: after ``circling_s`` within ``circling_near_m`` of the goal's
+    # rim without arriving (walking in from that far takes about 2 s), the keys are released
+    # for ``settle_s``, and the count starts again.
+    circling_near_m: float = 2.5
+    circling_s: float = 3.0
+    settle_s: float = 1.0
     # Roaming (``run --roam``, soaks): each new goal lies this far from the avatar (metres,
     # straight line; nearer only when nothing that far is reachable), and a goal not reached
     # within ``roam_give_up_s`` is given up for the next one.
