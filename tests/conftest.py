@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -12,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from motiontree.cli import main
+from motiontree.graph.cache import CACHE_ENV
 
 settings.register_profile(
     "motiontree",
@@ -20,6 +23,16 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("motiontree")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Built graphs are cached in a folder of this test session (shared with the commands
+    the tests start), never in the user's own cache."""
+    os.environ[CACHE_ENV] = tempfile.mkdtemp(prefix="motiontree-test-cache-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    shutil.rmtree(os.environ.get(CACHE_ENV, ""), ignore_errors=True)
 
 
 

@@ -11,6 +11,8 @@ Glossary:
   first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
 - ``builtin:default-segments`` and ``builtin:full-segments``: those graphs cut into decision
   points at most 0.25 s apart (``graph.segments``; built on first use, 4 and 11 s here).
+- Every built-in graph is built once per version of the code and kept on disk
+  (``graph.cache``); later processes read it in a fraction of a second.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from functools import cache
 import numpy as np
 
 from motiontree.errors import InputError
+from motiontree.graph.cache import cached_graph
 from motiontree.graph.model import Boundary, MotionGraph, boundary_distances, boundary_from_motion
 from motiontree.graph.segments import segment_graph
 from motiontree.graph.spec import DEFAULTS
@@ -50,6 +53,11 @@ def builtin_graph(name: str = "default") -> MotionGraph:
             f"unknown built-in graph {name!r}; built-in graphs are: "
             + ", ".join(f"builtin:{g}" for g in BUILTIN_GRAPHS)
         )
+    return cached_graph(name, lambda: _build(name))
+
+
+def _build(name: str) -> MotionGraph:
+    """Build the built-in graph ``name`` (a known one)."""
     if name.endswith("-segments"):
         base = name.removesuffix("-segments")
         seg = segment_graph(builtin_graph(base)).graph
