@@ -34,6 +34,8 @@ TINY = replace(
     crowd_avatars=2,
     crowd_frames=3,
     crowd_tests=50,
+    tree_budgets_ms=(2.0,),
+    tree_seconds=1.0,
 )
 
 
@@ -139,3 +141,18 @@ def test_run_bench_reports_the_crowd_section():
     assert c["avatars"] == 2 and c["cpu_ms_per_frame"] > 0.0
     assert c["avatars_per_core_30fps"] > 0.0
     assert c["collision_frames"] == 0
+
+
+def test_the_default_tree_section_counts_why_growth_stopped_every_frame():
+    """One run per budget; every frame's growth stopped for one of the three reasons, the tree
+    has nodes, and nothing collided."""
+    from motiontree.bench.tree import tree_budget_section
+    from motiontree.graph import load_graph
+
+    d = tree_budget_section(load_graph("builtin:default"), "builtin:open", (1.0, 4.0), 1.0, 0)
+    assert d["strategy"] == 5 and [r["budget_ms"] for r in d["budgets"]] == [1.0, 4.0]
+    for r in d["budgets"]:
+        assert r["frames"] == 31
+        assert r["budget_frac"] + r["cutoff_frac"] + r["full_frac"] == pytest.approx(1.0)
+        assert r["tree_nodes_max"] >= r["tree_nodes_p90"] >= r["tree_nodes_median"] > 1
+        assert r["tests_per_frame_median"] > 0 and r["collisions"] == 0

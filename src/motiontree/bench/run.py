@@ -20,6 +20,10 @@ Figures per scene:
 ``crowd`` gives a crowd's CPU milliseconds per frame on the built-in maze, per avatar, and the
 avatars one core steps at 30 fps at that budget (``bench.crowd``).
 
+``default_tree`` runs the default planner (strategy 5 on decision points) in the frame loop on
+``tree_scene`` under wall-clock budgets of 5, 10 and 20 ms per frame: why each frame's growth
+stopped (budget or horizon), the tree's size and the tests per frame (``bench.tree``).
+
 ``matching`` lists the motion matching search figures (``bench.matching``) of the built-in
 database and, when the graph benchmarked is another, of that graph's.
 """
@@ -39,6 +43,7 @@ from motiontree.bench.collision import benchmark_kernel
 from motiontree.bench.crowd import crowd_section
 from motiontree.bench.growth import growth_rates, spin_overruns
 from motiontree.bench.matching import matching_section
+from motiontree.bench.tree import tree_budget_section
 from motiontree.errors import InputError
 from motiontree.planner.fmt import BYTES_PER_NODE
 from motiontree.scene.collision import CollisionWorld
@@ -65,12 +70,16 @@ class BenchConfig:
     crowd_avatars: int = 10  # the crowd figures: avatars on the built-in maze,
     crowd_frames: int = 150  # frames timed,
     crowd_tests: int = 100  # and tests per avatar per frame
+    # The default tree in the frame loop (``bench.tree``): scene, budgets, simulated seconds.
+    tree_scene: str = "builtin:obstacles"
+    tree_budgets_ms: tuple[float, ...] = (5.0, 10.0, 20.0)
+    tree_seconds: float = 20.0
     seed: int = 0
 
 
 QUICK = BenchConfig(
     kernel_candidates=20_000, growth_trees=3, growth_tests=10_000, deadline_frames=60,
-    matching_queries=100, crowd_frames=30,
+    matching_queries=100, crowd_frames=30, tree_seconds=3.0,
 )
 
 
@@ -189,4 +198,8 @@ def run_bench(
         progress("crowd")
     out["crowd"] = crowd_section(graph, cfg.crowd_avatars, cfg.crowd_frames, cfg.crowd_tests,
                                  cfg.seed)
+    if progress:
+        progress("default tree under wall-clock budgets")
+    out["default_tree"] = tree_budget_section(graph, cfg.tree_scene, cfg.tree_budgets_ms,
+                                              cfg.tree_seconds, cfg.seed)
     return out

@@ -79,3 +79,15 @@ def bench(
                   f"({c['cpu_ms_per_avatar']:.2f} per avatar, about "
                   f"{c['avatars_per_core_30fps']:.0f} avatars per core at 30 fps), "
                   f"repairs {c['repair_us']:.0f} us")
+    d = result["default_tree"]
+    tt = Table(title=f"default tree (strategy {d['strategy']}) in the frame loop on "
+               f"{d['scene']}, {d['seconds']:g} s per budget")
+    for col in ("budget ms", "stopped by budget", "by horizon", "nodes median", "p90", "max",
+                "tests", "overrun p99 ms"):
+        tt.add_column(col, justify="right")
+    for r in d["budgets"]:
+        tt.add_row(f"{r['budget_ms']:g}", f"{r['budget_frac']:.0%}", f"{r['cutoff_frac']:.0%}",
+                   f"{r['tree_nodes_median']:,.0f}", f"{r['tree_nodes_p90']:,.0f}",
+                   f"{r['tree_nodes_max']:,}", f"{r['tests_per_frame_median']:,.0f}",
+                   f"{r['overrun_p99_ms']:.2f}")
+    console.print(tt)

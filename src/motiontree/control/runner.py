@@ -46,7 +46,7 @@ from motiontree.control.config import (
     AutopilotConfig,
     ControlConfig,
 )
-from motiontree.control.controller import Controller
+from motiontree.control.controller import Controller, FrameState
 from motiontree.control.driver import (
     INT_COLUMNS,
     STR_COLUMNS,
@@ -180,6 +180,7 @@ def run_headless(
     progress: Callable[[int, int], None] | None = None,
     planner_factory: Callable[[MotionGraph, CollisionWorld], MotionPlanner] | None = None,
     wall_limit_s: float | None = None,
+    on_frame: Callable[[int, FrameState], None] | None = None,
 ) -> RunResult:
     """Run the frame loop without a window and return the trajectory, commands and summary.
 
@@ -194,7 +195,8 @@ def run_headless(
     instead (any ``MotionPlanner``); ``strategy``, ``stats`` and
     ``planner_config`` are then unused and the summary names the object's ``name``.
     ``wall_limit_s``: the run's wall-clock limit; ``RunTimedOut`` once it is passed (checked
-    about 200 times per run, between frames). Nothing is printed or written.
+    about 200 times per run, between frames). ``on_frame(k, state)`` sees every frame's
+    ``FrameState`` (its growth report, tree size, clip). Nothing is printed or written.
     """
     if (commands is None) == (not autopilot):
         raise ValueError("drive the run with the autopilot or with commands (exactly one)")
@@ -217,7 +219,7 @@ def run_headless(
     )
     driver = FrameDriver(ctrl, spec.budget, source, step_s=dt, record=True)
     wall0 = time.perf_counter()
-    driver.run(max_frames, stop_at_goal=stop_at_goal,
+    driver.run(max_frames, stop_at_goal=stop_at_goal, on_frame=on_frame,
                progress=_watched(progress, wall0, wall_limit_s))
     wall_s = time.perf_counter() - wall0
 
