@@ -176,6 +176,35 @@ def test_clip_slides_recompute_each_clip_end_switch_and_skip_early_ones():
     assert np.isnan(got[2:]).all()  # walk_stop and walk_start left after 10 and 5 frames
 
 
+def test_on_a_baked_graph_the_recomputed_slide_is_the_slide_of_the_frames_shown():
+    """A run of the default tree on a graph in segments: the slide ``clip_slides`` recomputes
+    per transition (``baked``: the transition segments played as they are) equals, within a
+    few millimetres, the slide of the joint positions the run showed around it; re-blending
+    the baked segments as whole clips (``baked=False``) would add slide the player never
+    shows."""
+    from motiontree.control import ControlConfig, run_headless
+    from motiontree.experiments.metrics import shown_slides, transition_frames
+    from motiontree.graph import load_graph
+
+    seg = load_graph("builtin:default-segments")
+    assert seg.baked
+    joints: list[np.ndarray] = []
+    res = run_headless("builtin:obstacles", seg, 5, autopilot=True, seconds=12,
+                       control_config=ControlConfig(draw_joints=True),
+                       on_frame=lambda _k, st: joints.append(st.joints.copy()))
+    traj = res.trajectory
+    feet = foot_contacts(seg.clipset)
+    frames = transition_frames([str(c) for c in traj["clip"]])
+    assert len(frames) >= 5
+    shown = shown_slides(np.array(joints), frames, feet)
+    baked = clip_slides(traj, seg.clipset, feet, baked=True)
+    ok = np.isfinite(baked)
+    assert ok.sum() >= 5
+    assert np.abs(baked[ok] - shown[ok]).max() < 0.005
+    reblended = clip_slides(traj, seg.clipset, feet, baked=False)
+    assert np.nanmean(reblended) > np.mean(baked[ok])
+
+
 def test_summary_weights_the_slide_by_transitions_and_takes_medians_of_the_rest():
     rows = [{"planner": "p", "problem": i, "reached": True, "sim_s": 10.0, "forced_stops": 0,
              "adherence_deg": 10.0, "adherence_frames": 5, "command_changes": 1,

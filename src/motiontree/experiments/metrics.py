@@ -55,10 +55,11 @@ Glossary:
   the foot that slides most, between consecutive planted frames, over frames ``k - 1`` to
   ``k + slide_frames`` as shown (joint positions of the run), or recomputed from the clip frames
   as the player draws a clip change (``graph.build.blending``: the old clip's last frame, the
-  new clip's first ``slide_frames + 1`` with the boundary offset fading out). The recomputation
-  holds for a switch at the old clip's end into the new clip's frame 0, what every clip-level
-  planner does; a switch after the old clip played less than its length (motion matching's
-  jumps, interrupts) is not measured that way.
+  new clip's first ``slide_frames + 1`` with the boundary offset fading out; in a baked graph,
+  a graph in segments, the new clip's frames as they are, its blend being in them). The
+  recomputation holds for a switch at the old clip's end into the new clip's frame 0, what
+  every clip-level planner does; a switch after the old clip played less than its length
+  (motion matching's jumps, interrupts) is not measured that way.
 - Crouch use: the fraction of frames playing a clip tagged ``crouch``.
 - Time ratio: time to the goal over the optimal time, the ``.scen`` optimal path length in
   metres divided by the walking speed (``walk_speed``).
@@ -353,12 +354,16 @@ def shown_slides(joints: np.ndarray, frames: np.ndarray, contacts: FootContacts,
 
 def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: FootContacts,
                 cache: dict[tuple[str, str], float] | None = None,
-                config: MetricsConfig = METRICS_DEFAULTS) -> np.ndarray:
+                config: MetricsConfig = METRICS_DEFAULTS, baked: bool = False) -> np.ndarray:
     """Foot slide ``(M,)`` metres of every transition of ``transition_frames``, recomputed from
     the clip frames (see the glossary); nan for a switch after the old clip played less than
-    its length. ``cache`` keeps the slide of each (old, new) clip pair between calls."""
+    its length. ``cache`` keeps the slide of each (old, new) clip pair between calls.
+    ``baked``: the clips are a baked graph's (``MotionGraph.baked``, a graph in segments), whose
+    transition segments hold the blend already and are played as they are: the new clip's
+    frames follow the old one's last frame unchanged, with nothing blended again."""
     from motiontree.graph.build.blending import blend_positions
     from motiontree.graph.build.footslide import foot_slide
+    from motiontree.motion.clip import to_world
 
     clips = [str(c) for c in trajectory["clip"]]
     frames = transition_frames(clips)
@@ -379,7 +384,15 @@ def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: F
         if (k - start) * played < int(clipset.n_frames[ia]) - 1.5:
             continue
         if (a, b) not in cache:
-            p = blend_positions(clipset.clips[ia], clipset.clips[ib], config.slide_frames)
+            ca, cb = clipset.clips[ia], clipset.clips[ib]
+            if baked:
+                p = np.concatenate((
+                    ca.positions[-1:].astype(np.float64),
+                    to_world(cb.positions[: config.slide_frames + 1].astype(np.float64),
+                             ca.end_pose),
+                ))
+            else:
+                p = blend_positions(ca, cb, config.slide_frames)
             cache[(a, b)] = foot_slide(p, contacts.feet, contacts.contact_y)
         out[i] = cache[(a, b)]
     return out
@@ -485,12 +498,14 @@ def problem_metrics(
     clipset: ClipSet | None = None,
     contacts: FootContacts | None = None,
     slide_cache: dict[tuple[str, str], float] | None = None,
+    baked: bool = False,
 ) -> dict[str, Any]:
     """Every metric of one run as a flat dict (keys as the columns of ``results.csv``).
 
     ``goal``: ``(x, z, radius)``; ``optimal_m``: the optimal path length in metres.
     ``clipset`` (with its ``contacts``, found when not given, and a ``slide_cache`` kept
-    between runs): the run's clips, for the foot slide per transition (nan without).
+    between runs): the run's clips, for the foot slide per transition (nan without);
+    ``baked``: they are a baked graph's (``clip_slides``).
     """
     n = len(trajectory["t"])
     sim_s = float(trajectory["t"][-1]) if n else 0.0
@@ -505,7 +520,7 @@ def problem_metrics(
     slides = np.zeros(0)
     if clipset is not None:
         feet = contacts if contacts is not None else foot_contacts(clipset)
-        slides = clip_slides(trajectory, clipset, feet, slide_cache, config)
+        slides = clip_slides(trajectory, clipset, feet, slide_cache, config, baked)
         slides = 100.0 * slides[np.isfinite(slides)]
     return {
         "reached": reached_t is not None,

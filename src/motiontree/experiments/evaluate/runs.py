@@ -112,13 +112,14 @@ def _played(ctx: dict[str, Any], planner: str) -> dict[str, Any]:
 
     if not (planner.startswith("fmt") and get_strategy(int(planner[3:])).timed):
         return {"clipset": ctx["graph"].clipset, "crouch": ctx["crouch"], "feet": ctx["feet"],
-                "slides": ctx["slides"]}
+                "slides": ctx["slides"], "baked": ctx["graph"].baked}
     if "segments" not in ctx:
         from motiontree.graph.segments import with_decision_points
 
-        cs = with_decision_points(ctx["graph"]).clipset
+        seg = with_decision_points(ctx["graph"])
+        cs = seg.clipset
         ctx["segments"] = {"clipset": cs, "crouch": crouch_clip_names(cs),
-                           "feet": foot_contacts(cs), "slides": {}}
+                           "feet": foot_contacts(cs), "slides": {}, "baked": seg.baked}
     return dict(ctx["segments"])
 
 
@@ -199,7 +200,7 @@ def run_job(setup: Setup, job: Job, ctx: dict[str, Any] | None = None) -> Result
         result.trajectory, result.commands, goal=scene.goal, boxes=scene.boxes,
         bounds=scene.bounds, optimal_m=optimal_m, walk_speed_mps=ctx["walk_speed"],
         crouch_clips=played["crouch"], config=setup.metrics, clipset=played["clipset"],
-        contacts=played["feet"], slide_cache=played["slides"],
+        contacts=played["feet"], slide_cache=played["slides"], baked=played["baked"],
     )
     s = result.summary
     row.update(m)
