@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -77,7 +78,7 @@ def display_available() -> bool:
     return bool(os.environ.get("DISPLAY"))
 
 
-def _prc(offscreen: bool, size: tuple[int, int], title: str) -> str:
+def _prc(offscreen: bool, size: tuple[int, int], title: str, multisamples: int = 0) -> str:
     quiet = "fatal" if offscreen else "error"
     lines = [
         f"window-type {'offscreen' if offscreen else 'onscreen'}",
@@ -97,8 +98,10 @@ def _prc(offscreen: bool, size: tuple[int, int], title: str) -> str:
         f"notify-level-egldisplay {quiet}",
         f"notify-level-display {quiet}",
     ]
-    if not offscreen:
-        lines += ["framebuffer-multisample #t", "multisamples 4"]
+    if not offscreen and multisamples > 0:
+        lines += ["framebuffer-multisample #t", f"multisamples {int(multisamples)}"]
+    else:
+        lines += ["framebuffer-multisample #f", "multisamples 0"]
     return "\n".join(lines) + "\n"
 
 
@@ -141,7 +144,8 @@ class ViewerApp(ShowBase):
         self.offscreen = offscreen
         self.size = size or config.window_size
         title = f"motiontree - {getattr(session.scene, 'source', '') or session.scene.name}"
-        loadPrcFileData("motiontree-viewer", _prc(offscreen, self.size, title))
+        loadPrcFileData("motiontree-viewer", _prc(offscreen, self.size, title,
+                                                      config.multisamples))
         displays = config.offscreen_displays if offscreen else config.onscreen_displays
         self.display_name, self._chosen_pipe = _pick_pipe(offscreen, displays)
         try:
@@ -164,8 +168,9 @@ class ViewerApp(ShowBase):
         bins = CullBinManager.getGlobalPtr()
         bins.setBinType(bins.findBin("opaque"), CullBinManager.BT_unsorted)
         self.setBackgroundColor(*config.background)
-        if not offscreen:
+        if not offscreen and config.multisamples > 0:
             self.render.setAntialias(AntialiasAttrib.MMultisample)
+        if not offscreen:
             if self.buttonThrowers:
                 # Shift or control held must not turn "w" into "shift-w".
                 self.buttonThrowers[0].node().setModifierButtons(ModifierButtons())
@@ -175,8 +180,12 @@ class ViewerApp(ShowBase):
         self.lights = add_lights(self.render, config)
         self.world = self.render.attachNewNode("world")
         self.fps = 0.0
-        self.render_ms: list[float] = []
-        self.frame_s: list[float] = []  # on screen: wall-clock time of each frame
+        self.render_ms: deque[float] = deque(maxlen=max(1, config.frame_history))
+        # On screen: wall-clock time of each recent frame (the last ``frame_history``), and
+        # the count and sum over all frames for the mean frame rate.
+        self.frame_s: deque[float] = deque(maxlen=max(1, config.frame_history))
+        self.frames_shown = 0
+        self.frame_total_s = 0.0
         self.quit_requested = False
         # On screen: quit by itself after this much simulation time (None: run until quit).
         self.stop_after_s: float | None = None
@@ -428,6 +437,8 @@ class ViewerApp(ShowBase):
         self._last_start = now
         if dt > 0:
             self.frame_s.append(dt)
+            self.frames_shown += 1
+            self.frame_total_s += dt
             inst = 1.0 / dt
             self.fps = inst if self.fps == 0.0 else 0.9 * self.fps + 0.1 * inst
         if self._gamepad is not None:
@@ -451,7 +462,7 @@ class ViewerApp(ShowBase):
     @property
     def mean_fps(self) -> float:
         """Frames per second on screen so far (0 before the second frame)."""
-        return len(self.frame_s) / sum(self.frame_s) if self.frame_s else 0.0
+        return self.frames_shown / self.frame_total_s if self.frame_total_s > 0.0 else 0.0
 
     def run_window(self) -> None:
         """Run the on-screen loop until the player quits."""

@@ -1,4 +1,4 @@
-"""The avatar as a solid figure: one capsule per bone, posed from the joint positions.
+"""Avatars as solid figures: one capsule per bone, posed from the joint positions.
 
 Glossary:
 - Input each frame: world joint positions ``(J, 3)`` float64, metres, core axes (+Y up), as
@@ -7,8 +7,10 @@ Glossary:
   the child joint's name (the usual BVH names: ``Spine``, ``LeftUpLeg``, ``RightForeArm``, ...),
   and sets the capsule's radii and colour. The torso is an elliptic capsule, wider across the
   shoulders (or hips) than front to back; limbs are round.
-- Capsule: a unit cylinder along its local +Y and two spheres capping its ends, all placed by
-  one matrix per piece (Panda's row-vector convention: a point times the matrix).
+- Capsule: a unit cylinder along its local +Y and two spheres capping its ends, each piece
+  placed by a scale along its local axes, a rotation and an origin (Panda's row-vector
+  convention: a point times the matrix). Every figure of a ``Figures`` lives in one mesh whose
+  vertices are rewritten each frame.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from panda3d.core import LMatrix4f, NodePath
+from panda3d.core import NodePath, OmniBoundingVolume
 
 from motiontree.viewer.config import RGBA, VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
@@ -135,11 +137,185 @@ def _side_joints(joint_names: Sequence[str], words: Sequence[str]) -> tuple[int,
     return None
 
 
-class Avatar:
-    """Capsule figure under ``root``; ``update(joints)`` poses it (see the module glossary).
+class Figures:
+    """``n`` capsule figures of one skeleton drawn as one mesh under ``root``, and their
+    shadows as another; ``update(joints)`` poses them all (see the module glossary).
 
+    Each frame the vertices and normals of every piece are computed in one numpy pass and
+    written into the meshes' vertex arrays in place: two draw calls for the whole crowd, and
+    no node per bone. ``clothes``: ``(shirt, trousers)`` RGBA per figure (default the
+    config's for every one). ``segments``: sides of each capsule (the config's by default).
     ``lit_gamma``: see ``scene_nodes.lit``.
     """
+
+    def __init__(
+        self,
+        parent: NodePath,
+        parents: np.ndarray,
+        joint_names: Sequence[str],
+        n: int = 1,
+        config: ViewerConfig = VIEWER_DEFAULTS,
+        lit_gamma: float = 1.0,
+        rest: np.ndarray | None = None,
+        clothes: Sequence[tuple[RGBA, RGBA]] | None = None,
+        segments: int | None = None,
+        name: str = "figures",
+    ) -> None:
+        self.config = config
+        self.n = int(n)
+        self.parents = np.asarray(parents, dtype=np.int64)
+        segs = bone_segments(self.parents, joint_names, rest, config)
+        self.bones = np.array([s[0] for s in segs], dtype=np.int64)
+        self._t = np.array([(s[1], s[2]) for s in segs], dtype=np.float64).reshape(-1, 2)
+        self.parts = [s[3] for s in segs]
+        self.is_head = np.array([p.part == "head" for p in self.parts])
+        self._radii = np.array([(p.side_m, p.front_m) for p in self.parts]).reshape(-1, 2)
+        self._shoulders = _side_joints(joint_names, ("arm", "humerus", "upperarm"))
+        self._hips = _side_joints(joint_names, ("upleg", "hipjoint", "femur", "thigh"))
+        seg = int(segments if segments is not None else config.capsule_segments)
+        cv, cn, ct = cylinder_arrays(seg)
+        sv, sn, st = sphere_arrays(seg)
+        self._cyl = (cv, cn)
+        self._sph = (sv, sn)
+        k = len(self.parts)
+        # Vertex layout of one figure: the K bone cylinders, then the K first caps, then the K
+        # second caps (a head's caps are the head and its hair).
+        self._nc, self._ns = len(cv), len(sv)
+        per = k * (self._nc + 2 * self._ns)
+        self.vertices_per_figure = per
+        tris_one = np.concatenate(
+            [ct + i * self._nc for i in range(k)]
+            + [st + k * self._nc + i * self._ns for i in range(2 * k)])
+        tris = (tris_one[None] + per * np.arange(self.n)[:, None, None]).reshape(-1, 3)
+        cols = self._colours(clothes, lit_gamma)  # (n, per, 4)
+        verts = np.zeros((self.n * per, 3))
+        normals = np.tile((0.0, 0.0, 1.0), (self.n * per, 1))
+        self._buf = np.zeros((self.n * per, 10), dtype=np.float32)
+        self._buf[:, 6:] = cols.reshape(-1, 4)
+        self.root = parent.attachNewNode(make_mesh(name, verts, tris, normals,
+                                                   cols.reshape(-1, 4), dynamic=True))
+        _unbounded(self.root)
+        self.shadow = self._make_shadow(parent, name)
+
+    def _colours(self, clothes: Sequence[tuple[RGBA, RGBA]] | None, lit_gamma: float
+                 ) -> np.ndarray:
+        """RGBA ``(n, vertices_per_figure, 4)``: each piece in its part's colour, the shirt
+        and trousers swapped for the figure's own."""
+        cfg = self.config
+        k = len(self.parts)
+        out = np.empty((self.n, self.vertices_per_figure, 4))
+        for f in range(self.n):
+            shirt, trousers = clothes[f] if clothes is not None else (cfg.avatar_colour,
+                                                                      cfg.trouser_colour)
+            piece = []
+            for p in self.parts:
+                c = p.colour
+                c = shirt if c == cfg.avatar_colour else trousers if c == cfg.trouser_colour \
+                    else c
+                piece.append(c)
+            piece_c = np.array(piece, dtype=np.float64).reshape(k, 4)
+            cap_b = piece_c.copy()
+            cap_b[self.is_head] = cfg.hair_colour
+            out[f] = np.concatenate((np.repeat(piece_c, self._nc, axis=0),
+                                     np.repeat(piece_c, self._ns, axis=0),
+                                     np.repeat(cap_b, self._ns, axis=0)))
+        return lit(out, lit_gamma)
+
+    def _make_shadow(self, parent: NodePath, name: str) -> NodePath:
+        v, t = disc_arrays(32)
+        self._disc = v
+        cols = np.zeros((len(v), 4))
+        cols[0, 3] = self.config.shadow_alpha
+        cols[1:, 3] = 0.0
+        nv = len(v)
+        tris = (t[None] + nv * np.arange(self.n)[:, None, None]).reshape(-1, 3)
+        allc = np.tile(cols, (self.n, 1))
+        self._shadow_buf = np.zeros((self.n * nv, 7), dtype=np.float32)
+        self._shadow_buf[:, 3:] = allc
+        node = parent.attachNewNode(make_mesh(f"{name}_shadows", np.zeros((self.n * nv, 3)),
+                                              tris, colours=allc, dynamic=True))
+        node.setLightOff()
+        _unbounded(node)
+        return translucent(node, 0)
+
+    def update(self, joints_core: np.ndarray) -> None:
+        """Pose the figures from world joint positions ``(n, J, 3)`` (or ``(J, 3)`` for one)
+        float64 metres, core axes."""
+        p = to_panda(np.asarray(joints_core, dtype=np.float64).reshape(self.n, -1, 3))
+        start = p[:, self.parents[self.bones]]  # (n, K, 3)
+        bone = p[:, self.bones] - start
+        a = start + self._t[None, :, :1] * bone
+        b = start + self._t[None, :, 1:] * bone
+        axis = b - a
+        length = np.linalg.norm(axis, axis=2)  # (n, K)
+        unit = axis / np.maximum(length, 1e-9)[..., None]
+        side = self._side_vectors(p, unit)
+        front = np.cross(side, unit)
+        rot = np.stack((side, unit, front), axis=2)  # (n, K, 3 rows, 3)
+        sx = np.broadcast_to(self._radii[:, 0], length.shape)
+        sz = np.broadcast_to(self._radii[:, 1], length.shape)
+        r_cap = np.minimum(sx, sz)
+        head = np.broadcast_to(self.is_head, length.shape)
+        # The head is one sphere around the middle of its bone, not a capsule; the second
+        # sphere is the hair, shifted back and up so the face shows which way the figure looks.
+        r_up = np.maximum(sz, 0.5 * length + 0.04)
+        centre = 0.5 * (a + b)
+        hair = centre - front * (0.22 * sz)[..., None] + unit * (0.16 * r_up)[..., None]
+        body_s = np.stack((sx, np.where(head, 0.0, length), sz), axis=-1)
+        cap_a_s = np.stack((sx, np.where(head, r_up, r_cap), sz), axis=-1)
+        cap_b_s = np.where(head[..., None],
+                           np.stack((sx * 1.02, r_up * 0.9, sz * 0.95), axis=-1),
+                           np.stack((sx, r_cap, sz), axis=-1))
+        cap_a_o = np.where(head[..., None], centre, a)
+        cap_b_o = np.where(head[..., None], hair, b)
+        # A bone of no length is not drawn: every piece of it shrinks to a point.
+        gone = (length < 1e-6)[..., None]
+        body_s = np.where(gone, 0.0, body_s)
+        cap_a_s = np.where(gone, 0.0, cap_a_s)
+        cap_b_s = np.where(gone, 0.0, cap_b_s)
+        out_v = []
+        out_n = []
+        for (lv, ln), scale, origin in ((self._cyl, body_s, a), (self._sph, cap_a_s, cap_a_o),
+                                        (self._sph, cap_b_s, cap_b_o)):
+            v, nrm = _place(lv, ln, scale, rot, origin)
+            out_v.append(v)
+            out_n.append(nrm)
+        buf = self._buf.reshape(self.n, -1, 10)
+        buf[:, :, :3] = np.concatenate(out_v, axis=1)
+        buf[:, :, 3:6] = np.concatenate(out_n, axis=1)
+        _write_rows(self.root, self._buf)
+        root = p[:, 0]  # (n, 3)
+        spread = np.max(np.hypot(p[:, :, 0] - root[:, :1], p[:, :, 1] - root[:, 1:2]), axis=1)
+        r = np.maximum(self.config.shadow_radius_m, 0.8 * spread)
+        sh = self._shadow_buf.reshape(self.n, -1, 7)
+        sh[:, :, 0] = root[:, None, 0] + r[:, None] * self._disc[None, :, 0]
+        sh[:, :, 1] = root[:, None, 1] + r[:, None] * self._disc[None, :, 1]
+        sh[:, :, 2] = self.config.shadow_lift_m
+        _write_rows(self.shadow, self._shadow_buf)
+
+    def _side_vectors(self, p: np.ndarray, unit: np.ndarray) -> np.ndarray:
+        """Unit vectors ``(n, K, 3)`` across each bone: the shoulder (or hip) line for the
+        torso, any stable perpendicular for round limbs."""
+        if self._shoulders is not None:
+            across = p[:, self._shoulders[0]] - p[:, self._shoulders[1]]
+        elif self._hips is not None:
+            across = p[:, self._hips[0]] - p[:, self._hips[1]]
+        else:
+            across = np.tile((1.0, 0.0, 0.0), (len(p), 1))
+        ref = np.broadcast_to(across[:, None, :], unit.shape).copy()
+        # Where a bone runs along the reference line use the world vertical instead.
+        dot = np.einsum("nkj,nkj->nk", ref, unit)
+        weak = np.abs(dot) > 0.9 * np.linalg.norm(ref, axis=2)
+        ref[weak] = (0.0, 0.0, 1.0)
+        side = ref - np.einsum("nkj,nkj->nk", ref, unit)[..., None] * unit
+        n = np.linalg.norm(side, axis=2)
+        bad = n < 1e-6
+        side[bad] = np.cross(unit[bad], (0.0, 1.0, 0.0))
+        return side / np.maximum(np.linalg.norm(side, axis=2), 1e-9)[..., None]
+
+
+class Avatar(Figures):
+    """The player's figure: one ``Figures`` in the config's clothes; ``update(joints (J, 3))``."""
 
     def __init__(
         self,
@@ -150,117 +326,35 @@ class Avatar:
         lit_gamma: float = 1.0,
         rest: np.ndarray | None = None,
     ) -> None:
-        self.config = config
-        self.parents = np.asarray(parents, dtype=np.int64)
-        self.root = parent.attachNewNode("avatar")
-        segs = bone_segments(self.parents, joint_names, rest, config)
-        self.bones = np.array([s[0] for s in segs], dtype=np.int64)
-        self._t = np.array([(s[1], s[2]) for s in segs], dtype=np.float64).reshape(-1, 2)
-        self.parts = [s[3] for s in segs]
-        self.is_head = np.array([p.part == "head" for p in self.parts])
-        self._shoulders = _side_joints(joint_names, ("arm", "humerus", "upperarm"))
-        self._hips = _side_joints(joint_names, ("upleg", "hipjoint", "femur", "thigh"))
-        seg = config.capsule_segments
-        cyl = make_mesh("bone", *_with_normals(cylinder_arrays(seg)))
-        sph = make_mesh("joint", *_with_normals(sphere_arrays(seg)))
-        self._pieces: list[tuple[NodePath, NodePath, NodePath]] = []
-        for k, part in enumerate(self.parts):
-            holder = self.root.attachNewNode(f"bone_{self.bones[k]}_{k}")
-            holder.setColor(*lit(np.array(part.colour), lit_gamma))
-            body = holder.attachNewNode(cyl.makeCopy())
-            cap_a = holder.attachNewNode(sph.makeCopy())
-            cap_b = holder.attachNewNode(sph.makeCopy())
-            if part.part == "head":
-                cap_b.setColor(*lit(np.array(config.hair_colour), lit_gamma))
-            self._pieces.append((body, cap_a, cap_b))
-        self.shadow = self._make_shadow(parent)
-
-    def _make_shadow(self, parent: NodePath) -> NodePath:
-        v, t = disc_arrays(32)
-        cols = np.zeros((len(v), 4))
-        cols[0, 3] = self.config.shadow_alpha
-        cols[1:, 3] = 0.0
-        node = parent.attachNewNode(make_mesh("shadow", v, t, colours=cols))
-        node.setLightOff()
-        return translucent(node, 0)
-
-    def update(self, joints_core: np.ndarray) -> None:
-        """Pose the figure from world joint positions ``(J, 3)`` float64 metres, core axes."""
-        p = to_panda(np.asarray(joints_core, dtype=np.float64))
-        start = p[self.parents[self.bones]]
-        bone = p[self.bones] - start
-        a = start + self._t[:, :1] * bone
-        b = start + self._t[:, 1:] * bone
-        axis = b - a
-        length = np.linalg.norm(axis, axis=1)
-        unit = axis / np.maximum(length, 1e-9)[:, None]
-        side = self._side_vectors(p, unit)
-        front = np.cross(side, unit)
-        for k in range(len(self.bones)):
-            part = self.parts[k]
-            body, cap_a, cap_b = self._pieces[k]
-            if length[k] < 1e-6:
-                body.hide()
-                cap_a.hide()
-                cap_b.hide()
-                continue
-            body.show()
-            cap_a.show()
-            cap_b.show()
-            sx, sz = part.side_m, part.front_m
-            if self.is_head[k]:
-                # The head is one sphere around the middle of its bone, not a capsule; the
-                # second sphere is the hair, shifted back and up so the face shows which way
-                # the figure looks.
-                body.hide()
-                r_up = max(sz, 0.5 * length[k] + 0.04)
-                centre = 0.5 * (a[k] + b[k])
-                cap_a.setMat(_frame(side[k] * sx, unit[k] * r_up, front[k] * sz, centre))
-                hair = centre - front[k] * (0.22 * sz) + unit[k] * (0.16 * r_up)
-                cap_b.setMat(_frame(side[k] * sx * 1.02, unit[k] * r_up * 0.9,
-                                    front[k] * sz * 0.95, hair))
-                continue
-            body.setMat(_frame(side[k] * sx, axis[k], front[k] * sz, a[k]))
-            r_cap = min(sx, sz)
-            cap_a.setMat(_frame(side[k] * sx, unit[k] * r_cap, front[k] * sz, a[k]))
-            cap_b.setMat(_frame(side[k] * sx, unit[k] * r_cap, front[k] * sz, b[k]))
-        root = p[0]
-        spread = float(np.max(np.hypot(p[:, 0] - root[0], p[:, 1] - root[1])))
-        r = max(self.config.shadow_radius_m, 0.8 * spread)
-        self.shadow.setPos(float(root[0]), float(root[1]), self.config.shadow_lift_m)
-        self.shadow.setScale(r, r, 1.0)
-
-    def _side_vectors(self, p: np.ndarray, unit: np.ndarray) -> np.ndarray:
-        """Unit vectors ``(n, 3)`` across each bone: the shoulder (or hip) line for the torso,
-        any stable perpendicular for round limbs."""
-        across = np.array([1.0, 0.0, 0.0])
-        if self._shoulders is not None:
-            across = p[self._shoulders[0]] - p[self._shoulders[1]]
-        elif self._hips is not None:
-            across = p[self._hips[0]] - p[self._hips[1]]
-        ref = np.broadcast_to(across, unit.shape).copy()
-        # Where a bone runs along the reference line use the world vertical instead.
-        weak = np.abs(np.einsum("ij,ij->i", ref, unit)) > 0.9 * np.linalg.norm(ref, axis=1)
-        ref[weak] = (0.0, 0.0, 1.0)
-        side = ref - np.einsum("ij,ij->i", ref, unit)[:, None] * unit
-        n = np.linalg.norm(side, axis=1)
-        bad = n < 1e-6
-        side[bad] = np.cross(unit[bad], (0.0, 1.0, 0.0))
-        return side / np.maximum(np.linalg.norm(side, axis=1), 1e-9)[:, None]
+        super().__init__(parent, parents, joint_names, 1, config, lit_gamma, rest,
+                         name="avatar")
 
 
-def _with_normals(arrays: tuple[np.ndarray, np.ndarray, np.ndarray]
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    v, n, t = arrays
-    return v, t, n
+def _place(local_v: np.ndarray, local_n: np.ndarray, scale: np.ndarray, rot: np.ndarray,
+           origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and unit normals ``(n, K * V, 3)`` of a unit mesh ``local_v, local_n (V, 3)``
+    placed once per piece: scaled by ``scale (n, K, 3)`` along the rows of ``rot (n, K, 3, 3)``
+    (orthonormal: side, along, front) and moved to ``origin (n, K, 3)``. Normals take the
+    inverse scale (the inverse transpose of a scaled rotation)."""
+    n, k = scale.shape[:2]
+    v = np.matmul(local_v[None, None] * scale[:, :, None, :], rot) + origin[:, :, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(scale > 0.0, 1.0 / scale, 0.0)
+    nrm = np.matmul(local_n[None, None] * inv[:, :, None, :], rot)
+    length = np.linalg.norm(nrm, axis=3, keepdims=True)
+    nrm = nrm / np.maximum(length, 1e-12)
+    return v.reshape(n, -1, 3), nrm.reshape(n, -1, 3)
 
 
-def _frame(x_axis: np.ndarray, y_axis: np.ndarray, z_axis: np.ndarray, origin: np.ndarray
-           ) -> LMatrix4f:
-    """Matrix taking local x, y, z (scaled unit vectors) and the origin to these world vectors."""
-    return LMatrix4f(
-        float(x_axis[0]), float(x_axis[1]), float(x_axis[2]), 0.0,
-        float(y_axis[0]), float(y_axis[1]), float(y_axis[2]), 0.0,
-        float(z_axis[0]), float(z_axis[1]), float(z_axis[2]), 0.0,
-        float(origin[0]), float(origin[1]), float(origin[2]), 1.0,
-    )
+def _write_rows(node: NodePath, rows: np.ndarray) -> None:
+    """Copy ``rows (V, C)`` float32 over the vertex array of the one mesh under ``node``."""
+    geom = node.node().modifyGeom(0)
+    vdata = geom.modifyVertexData()
+    handle = vdata.modifyArray(0)
+    memoryview(handle).cast("B")[:] = rows.reshape(-1).view(np.uint8)
+
+
+def _unbounded(node: NodePath) -> None:
+    """Never cull ``node``: its vertices move every frame and its bounds would go stale."""
+    node.node().setBounds(OmniBoundingVolume())
+    node.node().setFinal(True)

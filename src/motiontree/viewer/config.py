@@ -43,6 +43,16 @@ class ViewerConfig:
     video_supersample: int = 2
     video_quality: int = 6  # imageio-ffmpeg quality 1-10 (6: x264 crf 20)
     video_preset: str = "veryfast"  # x264 speed preset: encoding keeps up with rendering
+    # Multisampling of the window (anti-aliasing; 0 turns it off). Off by default: Mesa's
+    # software renderer (llvmpipe, what a machine without a GPU has) takes about twice as long
+    # for a frame with 4 samples as with none; a machine with a GPU can afford 4.
+    multisamples: int = 0
+    # Wall-clock times of this many recent frames are kept for the HUD's and the summary's
+    # frame rate (a bounded record: a long session holds no more than a short one).
+    frame_history: int = 9000
+    # On screen, the driver's record of clips played and choices made is handed over and
+    # dropped every this many frames (nothing in a window reads it; bounded memory).
+    history_drain_frames: int = 300
     # Display modules tried in order.
     onscreen_displays: tuple[str, ...] = ("pandagl", "p3tinydisplay")
     offscreen_displays: tuple[str, ...] = ("p3tinydisplay", "p3headlessgl")
@@ -78,6 +88,11 @@ class ViewerConfig:
     floor_colours: tuple[RGBA, RGBA] = ((0.86, 0.84, 0.78, 1.0), (0.77, 0.75, 0.69, 1.0))
     floor_line_colour: RGBA = (0.62, 0.60, 0.55, 1.0)
     floor_tile_m: float = 1.0
+    # The floor texture's minification: bilinear within the nearest mipmap level and no
+    # anisotropic filtering. Trilinear filtering with 4x anisotropy made the floor alone cost
+    # about 8 ms a frame in llvmpipe, for a checker that looks the same from a game camera.
+    floor_trilinear: bool = False
+    floor_anisotropy: int = 1
     surround_colour: RGBA = (0.36, 0.40, 0.36, 1.0)
     surround_margin_m: float = 30.0
     # Box tops are drawn this much darker than their sides, so from a high camera the floor

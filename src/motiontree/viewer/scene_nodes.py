@@ -56,8 +56,10 @@ def checker_image(config: ViewerConfig = VIEWER_DEFAULTS, size: int = _TEXTURE_P
     return img
 
 
-def _texture(img: np.ndarray, name: str) -> Texture:
-    """An RGB texture from ``img (H, W, 3)`` float in [0, 1], repeating, mipmapped."""
+def _texture(img: np.ndarray, name: str, trilinear: bool = False, anisotropy: int = 1
+             ) -> Texture:
+    """An RGB texture from ``img (H, W, 3)`` float in [0, 1], repeating, mipmapped
+    (``trilinear``: blend two mipmap levels; ``anisotropy``: the anisotropic degree)."""
     h, w = img.shape[:2]
     rgb = np.clip(np.round(img * 255.0), 0, 255).astype(np.uint8)
     tex = Texture(name)
@@ -66,9 +68,10 @@ def _texture(img: np.ndarray, name: str) -> Texture:
     tex.setRamImageAs(np.ascontiguousarray(rgb[::-1]).tobytes(), "RGB")
     tex.setWrapU(SamplerState.WM_repeat)
     tex.setWrapV(SamplerState.WM_repeat)
-    tex.setMinfilter(SamplerState.FT_linear_mipmap_linear)
+    tex.setMinfilter(SamplerState.FT_linear_mipmap_linear if trilinear
+                     else SamplerState.FT_linear_mipmap_nearest)
     tex.setMagfilter(SamplerState.FT_linear)
-    tex.setAnisotropicDegree(4)
+    tex.setAnisotropicDegree(max(1, int(anisotropy)))
     return tex
 
 
@@ -144,7 +147,8 @@ class SceneNodes:
         uv = np.stack((v[:, 0], core_z), axis=1) / (2.0 * cfg.floor_tile_m)
         up = np.tile((0.0, 0.0, 1.0), (4, 1))
         node = self.root.attachNewNode(make_mesh("floor", v, t, normals=up, uvs=uv))
-        node.setTexture(_texture(checker_image(cfg), "floor"))
+        node.setTexture(_texture(checker_image(cfg), "floor", cfg.floor_trilinear,
+                                 cfg.floor_anisotropy))
         node.setColor(1.0, 1.0, 1.0, 1.0)
         # The surround is the eight outer cells of a 4 x 4 vertex grid whose middle cell is
         # the floor: shared edges and no T-junctions, so no seam shows the sky through.
