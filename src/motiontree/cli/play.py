@@ -22,6 +22,9 @@ from motiontree.planner import DEFAULT_STRATEGY, ChoiceStats
 from motiontree.viewer.config import VIEWER_DEFAULTS as CFG
 from motiontree.viewer.session import CONTROLLERS, Session, check_controller
 
+# More avatars than this in a window is a typing error, not a crowd a window can show.
+MAX_AVATARS = 200
+
 
 def check_record_dir(folder: Path) -> None:
     """``InputError`` when ``folder`` (for recorded command logs) is not a folder and cannot be
@@ -162,12 +165,20 @@ def play(
                                           "per frame: its wall-clock length (ms) and whether "
                                           "the avatar collided (a soak's record)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --frame-log file."),
+    avatars: int = typer.Option(1, "--avatars", help="Avatars in the scene: yours and N-1 "
+                                "others, each with its own tree, steered by autopilots to "
+                                "random goals (O shows their trees)."),
 ) -> None:
     """Steer the avatar in a window: arrows/WASD relative to the camera, the tree drawn live."""
     # Panda3D loads only for the commands that open a window or render.
     from motiontree.viewer.app import display_available
 
     check_controller(controller)
+    if not 1 <= avatars <= MAX_AVATARS:
+        raise InputError(f"--avatars must be between 1 and {MAX_AVATARS}, got {avatars}")
+    if avatars > 1 and controller != "fmt":
+        raise InputError("a crowd is steered by motion trees: --avatars above 1 needs "
+                         "--controller fmt")
     if seconds is not None:
         float_option(seconds, "--seconds", 0.0, LIMITS.max_sim_s, lo_open=True, unit="s")
     check_record_dir(record_dir)
@@ -179,7 +190,7 @@ def play(
     the_stats = ChoiceStats.load(stats) if stats is not None else None
     session = Session(scene, graph, _strategy(strategy), min_fps=fps, stats=the_stats,
                       autopilot=autopilot, record_dir=record_dir, intro=CFG.play_intro,
-                      controller=controller)
+                      controller=controller, avatars=avatars)
     if frame_log is None:
         _play_window(session, "motiontree play", wall_seconds=seconds)
         return
@@ -244,21 +255,25 @@ def _free_name(path: Path) -> Path:
 def _render_demo(out: Path, seconds: float | None, strategy: int | str, controller: str,
                  console: Console) -> None:
     # The renderer (Panda3D, the video encoder) loads only when a video is made.
-    from motiontree.viewer.offscreen import demo_session, render_run
+    from motiontree.viewer.offscreen import demo_crowd_session, demo_session, render_run
 
     session = demo_session(strategy=strategy, controller=controller)
     total_s = seconds if seconds is not None else CFG.demo_seconds
+    # A video ends with the crowd scene (a still shows the single avatar's run).
+    then = [] if out.suffix.lower() == ".png" else [(demo_crowd_session(),
+                                                     CFG.demo_crowd_seconds)]
     with Progress(TextColumn("rendering"), BarColumn(),
                   TextColumn("{task.completed}/{task.total} frames"), TimeRemainingColumn(),
                   console=console, transient=True) as bar:
-        task = bar.add_task("render", total=int(round(total_s * CFG.video_fps)))
+        crowd_frames = sum(int(round(s * CFG.video_fps)) for _, s in then)
+        task = bar.add_task("render", total=int(round(total_s * CFG.video_fps)) + crowd_frames)
 
         def progress(done: int, n: int) -> None:
             bar.update(task, completed=done, total=n)
 
         # Rendered beside --out under a name with its suffix, renamed into place when done.
         with replacing([out], force=True, keep_suffix=True) as (tmp,):
-            report = render_run(session, tmp, total_s, progress=progress)
+            report = render_run(session, tmp, total_s, progress=progress, then=then)
     w, h = report.size
     what = "still" if out.suffix.lower() == ".png" else f"video, {report.frames} frames"
     extra = [

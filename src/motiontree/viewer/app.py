@@ -44,7 +44,7 @@ from panda3d.core import (
 from motiontree.control import FrameState
 from motiontree.errors import InputError
 from motiontree.planner import GrowStop
-from motiontree.viewer.avatar import Avatar
+from motiontree.viewer.avatar import Avatar, Figures
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
 from motiontree.viewer.gamepad import Gamepad
@@ -219,6 +219,17 @@ class ViewerApp(ShowBase):
         self.avatar = Avatar(self.world, clips[0].parents, clips[0].joint_names, cfg, gamma,
                              rest=np.asarray(clips[0].positions[0], dtype=np.float64))
         self.overlay = TreeOverlay(self.world, session.graph.clipset, self.viewer_config)
+        self.crowd_figures: Figures | None = None
+        self.others_overlay: TreeOverlay | None = None
+        n_others = len(session.other_trees)
+        if n_others:
+            clothes = [cfg.crowd_clothes[k % len(cfg.crowd_clothes)] for k in range(n_others)]
+            self.crowd_figures = Figures(
+                self.world, clips[0].parents, clips[0].joint_names, n_others, cfg, gamma,
+                rest=np.asarray(clips[0].positions[0], dtype=np.float64), clothes=clothes,
+                segments=cfg.crowd_capsule_segments, name="crowd")
+            self.others_overlay = TreeOverlay(self.world, session.graph.clipset, cfg)
+            self.others_overlay.set_visible(False)
         if not hasattr(self, "hud"):
             self.hud = Hud(self, self.viewer_config)
         self._view_index = -1
@@ -239,6 +250,7 @@ class ViewerApp(ShowBase):
         for n in range(6):
             self.accept(str(n), self._strategy, [n])
         self.accept("t", self._toggle_overlay)
+        self.accept("o", self._toggle_others_overlay)
         self.accept("p", lambda: self.session.toggle_pause())
         self.accept("n", lambda: self.session.step_once())
         self.accept("c", self._cycle_camera)
@@ -270,6 +282,20 @@ class ViewerApp(ShowBase):
         self.overlay.set_visible(not self.overlay.visible)
         if self.overlay.visible:
             self._update_overlay()
+
+    def _update_others_overlay(self) -> None:
+        """Draw the points and best branches of the other avatars' trees (no ghosts)."""
+        if self.others_overlay is not None:
+            self.others_overlay.update_many([t.snapshot() for t in self.session.other_trees],
+                                            self.viewer_config.other_tree_points)
+
+    def _toggle_others_overlay(self) -> None:
+        if self.others_overlay is None:
+            self.session.say("no other avatars here (play --avatars N)")
+            return
+        self.others_overlay.set_visible(not self.others_overlay.visible)
+        if self.others_overlay.visible:
+            self._update_others_overlay()
 
     def _cycle_camera(self) -> None:
         self.session.cycle_camera()
@@ -368,9 +394,18 @@ class ViewerApp(ShowBase):
                 self.avatar.update(state.joints)
                 self.level.fade_occluders(self._eye, self._sight_points(state.joints))
             self.level.update(state.t)
+            self.level.place_goal(s.goal)
             every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
             if self.overlay.visible and state.frame % max(1, every) == 0:
                 self._update_overlay()
+            if self.crowd_figures is not None:
+                others = s.others
+                if len(others) == self.crowd_figures.n and all(
+                        o.joints is not None for o in others):
+                    self.crowd_figures.update(np.stack([np.asarray(o.joints) for o in others]))
+                assert self.others_overlay is not None
+                if self.others_overlay.visible and state.frame % max(1, every) == 0:
+                    self._update_others_overlay()
         names = s.controller.rig.names
         self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
 

@@ -175,8 +175,9 @@ class Figures:
         seg = int(segments if segments is not None else config.capsule_segments)
         cv, cn, ct = cylinder_arrays(seg)
         sv, sn, st = sphere_arrays(seg)
-        self._cyl = (cv, cn)
-        self._sph = (sv, sn)
+        # Posing works in float32, the precision of the vertex arrays it fills.
+        self._cyl = (cv.astype(np.float32), cn.astype(np.float32))
+        self._sph = (sv.astype(np.float32), sn.astype(np.float32))
         k = len(self.parts)
         # Vertex layout of one figure: the K bone cylinders, then the K first caps, then the K
         # second caps (a head's caps are the head and its hair).
@@ -251,7 +252,7 @@ class Figures:
         unit = axis / np.maximum(length, 1e-9)[..., None]
         side = self._side_vectors(p, unit)
         front = np.cross(side, unit)
-        rot = np.stack((side, unit, front), axis=2)  # (n, K, 3 rows, 3)
+        rot = np.stack((side, unit, front), axis=2).astype(np.float32)  # (n, K, 3 rows, 3)
         sx = np.broadcast_to(self._radii[:, 0], length.shape)
         sz = np.broadcast_to(self._radii[:, 1], length.shape)
         r_cap = np.minimum(sx, sz)
@@ -337,12 +338,14 @@ def _place(local_v: np.ndarray, local_n: np.ndarray, scale: np.ndarray, rot: np.
     (orthonormal: side, along, front) and moved to ``origin (n, K, 3)``. Normals take the
     inverse scale (the inverse transpose of a scaled rotation)."""
     n, k = scale.shape[:2]
-    v = np.matmul(local_v[None, None] * scale[:, :, None, :], rot) + origin[:, :, None, :]
+    scale = scale.astype(np.float32)
+    v = np.matmul(local_v, scale[..., :, None] * rot)
+    v += origin[:, :, None, :].astype(np.float32)
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(scale > 0.0, 1.0 / scale, 0.0)
-    nrm = np.matmul(local_n[None, None] * inv[:, :, None, :], rot)
-    length = np.linalg.norm(nrm, axis=3, keepdims=True)
-    nrm = nrm / np.maximum(length, 1e-12)
+        inv = np.where(scale > 0.0, np.float32(1.0) / scale, np.float32(0.0))
+    nrm = np.matmul(local_n, inv[..., :, None] * rot)
+    length = np.sqrt(np.einsum("...j,...j->...", nrm, nrm))
+    nrm /= np.maximum(length, 1e-12)[..., None]
     return v.reshape(n, -1, 3), nrm.reshape(n, -1, 3)
 
 
@@ -351,7 +354,7 @@ def _write_rows(node: NodePath, rows: np.ndarray) -> None:
     geom = node.node().modifyGeom(0)
     vdata = geom.modifyVertexData()
     handle = vdata.modifyArray(0)
-    memoryview(handle).cast("B")[:] = rows.reshape(-1).view(np.uint8)
+    memoryview(handle).cast("B")[:] = np.ascontiguousarray(rows).data.cast("B")
 
 
 def _unbounded(node: NodePath) -> None:

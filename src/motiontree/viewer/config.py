@@ -53,6 +53,22 @@ class ViewerConfig:
     # On screen, the driver's record of clips played and choices made is handed over and
     # dropped every this many frames (nothing in a window reads it; bounded memory).
     history_drain_frames: int = 300
+    # A crowd in the viewer (``play --avatars N``): placing the others around the player at
+    # the scene's start is tried this many times before the crowd places everyone at random; the others' figures have capsules of this
+    # many sides (fewer vertices to pose each frame) and wear these shirts and trousers.
+    crowd_place_attempts: int = 5
+    crowd_capsule_segments: int = 6
+    crowd_clothes: tuple[tuple[RGBA, RGBA], ...] = (
+        ((0.16, 0.42, 0.80, 1.0), (0.22, 0.22, 0.26, 1.0)),
+        ((0.20, 0.62, 0.32, 1.0), (0.30, 0.26, 0.20, 1.0)),
+        ((0.92, 0.74, 0.18, 1.0), (0.18, 0.22, 0.34, 1.0)),
+        ((0.56, 0.30, 0.70, 1.0), (0.24, 0.24, 0.24, 1.0)),
+        ((0.14, 0.66, 0.68, 1.0), (0.36, 0.30, 0.26, 1.0)),
+        ((0.95, 0.52, 0.20, 1.0), (0.20, 0.26, 0.40, 1.0)),
+        ((0.90, 0.90, 0.88, 1.0), (0.28, 0.30, 0.36, 1.0)),
+    )
+    # Others' trees (key O): at most this many points of each, drawn without ghosts.
+    other_tree_points: int = 200
     # Display modules tried in order.
     onscreen_displays: tuple[str, ...] = ("pandagl", "p3tinydisplay")
     offscreen_displays: tuple[str, ...] = ("p3tinydisplay", "p3headlessgl")
@@ -66,6 +82,14 @@ class ViewerConfig:
     demo_scene: str = "builtin:obstacles"
     demo_seconds: float = 75.0
     demo_linger_s: float = 2.5
+    # The demo video's crowd scene, after the single avatar's run: this many avatars (the
+    # autopilot steering the one the camera follows) for this long on this scene, the others'
+    # trees drawn.
+    demo_crowd_scene: str = "builtin:doors"
+    demo_crowd_avatars: int = 10
+    demo_crowd_seconds: float = 10.0
+    demo_crowd_intro: str = ("A crowd: every avatar grows its own tree and never steps into "
+                             "what another has committed to, nor into the door or the cart.")
     # The line shown for the first seconds of a run.
     intro_s: float = 5.0
     demo_intro: str = ("The autopilot steers to the green goal. Dots: where the look-ahead "
@@ -157,7 +181,7 @@ class ViewerConfig:
     hud_scale: float = 0.048
     hud_help: str = (
         "arrows/WASD steer   0-5 strategy   M controller   T tree   P pause   N step   "
-        "C camera   G autopilot   R record   Q quit"
+        "C camera   G autopilot   R record   O others' trees   Q quit"
     )
 
 

@@ -44,11 +44,13 @@ def status_lines(session: Any, fps: float, camera_name: str) -> list[str]:
         planner = session.controller.planner
         who = (f"controller {name} (motion matching)    searches "
                f"{getattr(planner, 'searches', 0)}    jumps {getattr(planner, 'jumps', 0)}")
+    crowd = getattr(session, "crowd", None)
+    others = f"    avatars {len(crowd.avatars)} (O: their trees)" if crowd is not None else ""
     return [
         f"{fps:4.0f} fps    {budget}",
         who,
         f"clip {clip}    camera {camera_name} ({how})",
-        f"forced stops {forced}    t {session.t:5.1f} s",
+        f"forced stops {forced}    t {session.t:5.1f} s{others}",
     ]
 
 

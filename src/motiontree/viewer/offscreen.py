@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -122,6 +122,19 @@ def demo_session(
     )
 
 
+def demo_crowd_session(config: ViewerConfig = VIEWER_DEFAULTS,
+                       tests_per_frame: int | None = None) -> Session:
+    """The demo's crowd scene: ``demo_crowd_avatars`` avatars on ``demo_crowd_scene``, the
+    one the camera follows steered by the autopilot too; a fixed test budget per avatar."""
+    return Session(
+        config.demo_crowd_scene, "builtin:default", DEFAULT_STRATEGY,
+        min_fps=float(config.video_fps),
+        tests_per_frame=tests_per_frame if tests_per_frame is not None else config.headless_tests,
+        autopilot=True, seed=config.seed, config=config, intro=config.demo_crowd_intro,
+        avatars=config.demo_crowd_avatars,
+    )
+
+
 def _video_writer(out: Path, size: tuple[int, int], pix_fmt: str, config: ViewerConfig) -> Any:
     """An imageio-ffmpeg frame writer (primed) taking ``size`` frames of ``pix_fmt``, bottom
     row first, writing an H.264 MP4."""
@@ -147,6 +160,7 @@ def render_run(
     supersample: int | None = None,
     app: Any = None,
     progress: Callable[[int, int], None] | None = None,
+    then: Sequence[tuple[Session, float]] = (),
 ) -> RenderReport:
     """Render ``session`` for up to ``seconds`` (stopping ``demo_linger_s`` after the goal) to
     ``out``: ``.png`` writes one still of the last frame, anything else an MP4 video at the
@@ -155,7 +169,8 @@ def render_run(
     ``size``: picture size (default the config's video size), rendered ``supersample`` times
     larger. ``app``: an offscreen ``ViewerApp`` to reuse (its buffer size is the picture size,
     no supersampling); otherwise one is opened and closed here. ``progress(frame, total)``
-    is called after every frame.
+    is called after every frame. ``then``: more scenes for a video, each a session rendered
+    for its seconds after the first (a cut between them); the summary is the first's.
     """
     out = Path(out)
     if not (math.isfinite(seconds) and seconds > 0):
@@ -177,7 +192,31 @@ def render_run(
     dt = 1.0 / config.video_fps
     n_frames = max(1, int(round(seconds * config.video_fps)))
     linger = int(round(config.demo_linger_s * config.video_fps))
-    writer = None
+    n_then = sum(max(1, int(round(t * config.video_fps))) for _, t in then) if not still else 0
+    total = n_frames + n_then
+    pipe: dict[str, Any] = {}
+
+    def emit(last: bool) -> None:
+        """Render the frame just advanced and hand it to the still or the video."""
+        report.render_ms.append(app.render_frame())
+        t1 = time.perf_counter()
+        if still:
+            if last:
+                write_png(out, downsample(app.capture(), k))
+        else:
+            # Panda's bottom-up BGR(A) rows go to ffmpeg as they are (it flips them and
+            # converts the colours in its own process), averaged down first so only the
+            # video's own size goes through the pipe.
+            buf, bw, bh, fmt = app.raw_frame()
+            if k > 1:
+                comps = 4 if fmt == "bgra" else 3
+                raw = np.frombuffer(buf, dtype=np.uint8).reshape(bh, bw, comps)
+                buf = downsample(raw, k).data
+            if "writer" not in pipe:
+                pipe["writer"] = _video_writer(out, (w, h), fmt, config)
+            pipe["writer"].send(buf)
+        report.capture_ms.append((time.perf_counter() - t1) * 1e3)
+
     try:
         after_goal = 0
         for i in range(n_frames):
@@ -188,32 +227,32 @@ def render_run(
                 after_goal += 1
             last = i == n_frames - 1 or after_goal > linger
             if not still or last:
-                report.render_ms.append(app.render_frame())
-                t1 = time.perf_counter()
-                if still:
-                    write_png(out, downsample(app.capture(), k))
-                else:
-                    # Panda's bottom-up BGR(A) rows go to ffmpeg as they are (it flips them
-                    # and converts the colours in its own process), averaged down first so
-                    # only the video's own size goes through the pipe.
-                    buf, bw, bh, fmt = app.raw_frame()
-                    if k > 1:
-                        comps = 4 if fmt == "bgra" else 3
-                        raw = np.frombuffer(buf, dtype=np.uint8).reshape(bh, bw, comps)
-                        buf = downsample(raw, k).data
-                    if writer is None:
-                        writer = _video_writer(out, (w, h), fmt, config)
-                    writer.send(buf)
-                report.capture_ms.append((time.perf_counter() - t1) * 1e3)
+                emit(last)
             report.frames += 1
+            if last:
+                total = i + 1 + n_then
             if progress is not None:
-                progress(i + 1, n_frames)
+                progress(i + 1, total)
             if last:
                 break
+        report.summary = session.summary()
+        for scene_session, scene_s in ([] if still else then):
+            app.set_session(scene_session)
+            app.fps = float(config.video_fps)
+            if app.others_overlay is not None:
+                app.others_overlay.set_visible(True)
+            for _ in range(max(1, int(round(scene_s * config.video_fps)))):
+                t0 = time.perf_counter()
+                app.advance(dt)
+                report.logic_ms.append((time.perf_counter() - t0) * 1e3)
+                emit(False)
+                report.frames += 1
+                if progress is not None:
+                    progress(report.frames, total)
     finally:
+        writer = pipe.get("writer")
         if writer is not None:
             writer.close()
         if own:
             app.close()
-    report.summary = session.summary()
     return report

@@ -112,6 +112,16 @@ def _prisms(a: np.ndarray, b: np.ndarray, width: float) -> tuple[np.ndarray, np.
     return v.reshape(-1, 3), t.reshape(-1, 3)
 
 
+def _merge(parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One mesh from several ``(vertices, triangles, colours)``: triangles renumbered."""
+    offsets = np.cumsum([0] + [len(v) for v, _, _ in parts[:-1]])
+    v = np.concatenate([p[0] for p in parts])
+    t = np.concatenate([p[1] + o for p, o in zip(parts, offsets, strict=True)])
+    c = np.concatenate([p[2] for p in parts])
+    return v, t, c
+
+
 class TreeOverlay:
     """Draws a ``TreeSnapshot`` under ``root`` (see the module glossary)."""
 
@@ -146,42 +156,58 @@ class TreeOverlay:
         self.n_points = self.n_best = self.n_ghosts = 0
 
     def update(self, snap: Any) -> None:
-        """Replace the drawing with ``snap`` (a ``TreeSnapshot``)."""
+        """Replace the drawing with ``snap`` (a ``TreeSnapshot``), ghosts included."""
+        self._draw([snap], self.config.max_points, ghosts=True)
+
+    def update_many(self, snaps: list[Any], max_points: int) -> None:
+        """Replace the drawing with the points and best branches of several trees (at most
+        ``max_points`` points of each; no ghosts), in one mesh per layer."""
+        self._draw(snaps, max_points, ghosts=False)
+
+    def _draw(self, snaps: list[Any], max_points: int, ghosts: bool) -> None:
         self.clear()
-        if snap is None or snap.size == 0:
-            return
         cfg = self.config
         lift = cfg.overlay_lift_m
-        chain = best_chain(snap)
-        # Points: all but the root, the highest priorities first when there are too many.
-        idx = np.arange(1, snap.size)
-        if len(idx) > cfg.max_points:
-            keep = np.argpartition(-snap.priority[idx], cfg.max_points - 1)[: cfg.max_points]
-            idx = np.sort(idx[keep])
-        # The chosen branch's points are drawn a little larger; the chain through it is green.
-        best = snap.on_best_branch[idx]
-        colours = priority_colours(snap.priority[idx])
-        for sel, size, sort in ((~best, cfg.point_size_m, 0),
-                                (best, cfg.point_size_m * 1.3, 1)):
-            if not sel.any():
+        layers: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = [[], [], [], []]
+        for snap in snaps:
+            if snap is None or snap.size == 0:
                 continue
-            v, t = _diamonds(snap.end[idx[sel]], size, lift * (1 + sort))
-            rgb = np.repeat(colours[sel], 4, axis=0)
-            col = np.column_stack((rgb, np.full(len(rgb), cfg.point_alpha)))
-            self._add(make_mesh("tree_points", v, t, colours=col, dynamic=True), sort)
-        self.n_points = len(idx)
-        self.n_best = int(best.sum())
-        if len(chain):
-            start = snap.pose[chain[0], :2]
-            xz = np.vstack((start[None], snap.end[chain]))
-            pts = to_panda(np.column_stack((xz[:, 0], np.full(len(xz), 2.0 * lift), xz[:, 1])))
-            v, t = _ribbon(pts, cfg.path_width_m)
-            col = np.tile(cfg.best_colour, (len(v), 1))
-            self._add(make_mesh("best_path", v, t, colours=col, dynamic=True), 2)
-            dv, dtri = _diamonds(snap.end[chain], cfg.best_point_size_m, 2.5 * lift)
-            self._add(make_mesh("best_chain", dv, dtri,
-                                colours=np.tile(cfg.best_colour, (len(dv), 1)), dynamic=True), 3)
-        self._draw_ghosts(snap, chain)
+            chain = best_chain(snap)
+            # Points: all but the root, the highest priorities first when there are too many.
+            idx = np.arange(1, snap.size)
+            if len(idx) > max_points:
+                keep = np.argpartition(-snap.priority[idx], max_points - 1)[:max_points]
+                idx = np.sort(idx[keep])
+            # The chosen branch's points are drawn a little larger; the chain through it is
+            # green.
+            best = snap.on_best_branch[idx]
+            colours = priority_colours(snap.priority[idx])
+            for sel, size, sort in ((~best, cfg.point_size_m, 0),
+                                    (best, cfg.point_size_m * 1.3, 1)):
+                if not sel.any():
+                    continue
+                v, t = _diamonds(snap.end[idx[sel]], size, lift * (1 + sort))
+                rgb = np.repeat(colours[sel], 4, axis=0)
+                col = np.column_stack((rgb, np.full(len(rgb), cfg.point_alpha)))
+                layers[sort].append((v, t, col))
+            self.n_points += len(idx)
+            self.n_best += int(best.sum())
+            if len(chain):
+                start = snap.pose[chain[0], :2]
+                xz = np.vstack((start[None], snap.end[chain]))
+                pts = to_panda(np.column_stack((xz[:, 0], np.full(len(xz), 2.0 * lift),
+                                                xz[:, 1])))
+                v, t = _ribbon(pts, cfg.path_width_m)
+                layers[2].append((v, t, np.tile(cfg.best_colour, (len(v), 1))))
+                dv, dtri = _diamonds(snap.end[chain], cfg.best_point_size_m, 2.5 * lift)
+                layers[3].append((dv, dtri, np.tile(cfg.best_colour, (len(dv), 1))))
+            if ghosts:
+                self._draw_ghosts(snap, chain)
+        names = ("tree_points", "tree_points", "best_path", "best_chain")
+        for sort, parts in enumerate(layers):
+            if parts:
+                v, t, col = _merge(parts)
+                self._add(make_mesh(names[sort], v, t, colours=col, dynamic=True), sort)
 
     def _ghost_frames(self, snap: Any, chain: np.ndarray) -> list[tuple[int, int, bool]]:
         """(node, clip frame, on the best chain) of the figures to draw, best chain first."""

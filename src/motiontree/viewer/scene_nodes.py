@@ -249,6 +249,7 @@ class SceneNodes:
         cfg = self.config
         gx, gz, radius = (float(v) for v in self.scene.goal)
         goal = self.root.attachNewNode("goal")
+        self._goal_xz = np.array([gx, gz])
         goal.setPos(*to_panda(np.array([gx, 0.0, gz])))
         col = np.array(cfg.goal_colour)
         lift = cfg.shadow_lift_m
@@ -300,6 +301,15 @@ class SceneNodes:
         t = facing(v, np.arange(len(v)).reshape(-1, 3), n)
         cols = lit(np.tile(self.config.goal_colour, (len(v), 1)), self.lit_gamma)
         return make_mesh("gem", v, t, n, cols)
+
+    def place_goal(self, goal: np.ndarray) -> None:
+        """Move the goal marker to ``goal (3,)`` (x, z, radius; metres, core axes) when it
+        moved; the marker keeps the size it was built with."""
+        g = np.asarray(goal, dtype=np.float64)
+        if np.array_equal(g[:2], self._goal_xz):
+            return
+        self._goal_xz = g[:2].copy()
+        self.goal.setPos(*to_panda(np.array([g[0], 0.0, g[1]])))
 
     def update(self, t_s: float) -> None:
         """Animate the goal marker and move the moving boxes to simulation time ``t_s``

@@ -48,7 +48,10 @@ from motiontree.control import (
     run_headless,
     stick_to_command,
 )
-from motiontree.control.recording import save_commands
+from motiontree.control.autopilot import NavGrid, plan_route
+from motiontree.control.config import AutopilotConfig
+from motiontree.control.recording import CommandRecord, save_commands
+from motiontree.crowd import CROWD_DEFAULTS, Crowd, CrowdConfig, FrameShares
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
 from motiontree.graph.segments import with_decision_points
@@ -94,6 +97,57 @@ def next_free_path(folder: str | Path, pattern: str) -> Path:
     raise InputError(f"no free file name of the form {pattern!r} left", str(d))
 
 
+class PlayerCommands:
+    """The command source of the player's avatar in a crowd: the session's keys or stick."""
+
+    def __init__(self, session: Session) -> None:
+        self.session = session
+
+    def command(self, t_s: float, controller: Controller) -> Command:
+        return self.session.command()
+
+
+def crowd_places(scene: Scene, n: int, rng: np.random.Generator,
+                 config: CrowdConfig = CROWD_DEFAULTS,
+                 autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Starts ``(n, 3)`` (x, z, heading) and first goals ``(n, 2)`` of a crowd around the
+    player: avatar 0 at the scene's start and goal, the others on random free cells of the
+    autopilot's grid at least ``start_separation_m`` from every start, each with a goal at
+    least ``goal_min_distance_m`` away that its route reaches. ``InputError`` when the scene
+    has no room for that many."""
+    grid = NavGrid.from_scene(scene, autopilot_config)
+    cells = np.argwhere(grid.free(autopilot_config.inflate_m))
+    if len(cells) == 0:
+        raise InputError("the scene has no free floor for a crowd", scene.source or None)
+    starts = [np.asarray(scene.start, dtype=np.float64)]
+    goals = [np.asarray(scene.goal[:2], dtype=np.float64)]
+
+    def draw() -> np.ndarray:
+        i, j = cells[int(rng.integers(len(cells)))]
+        return np.array(grid.centre(int(i), int(j)))
+
+    for a in range(1, n):
+        for _ in range(config.draw_attempts):
+            p = draw()
+            if min(math.hypot(*(p - s[:2])) for s in starts) >= config.start_separation_m:
+                break
+        else:
+            raise InputError(f"no room for {n} avatars {config.start_separation_m:g} m apart",
+                             scene.source or None)
+        for _ in range(config.draw_attempts):
+            g = draw()
+            if math.hypot(*(g - p)) >= config.goal_min_distance_m and len(plan_route(
+                    grid, (float(p[0]), float(p[1])), (float(g[0]), float(g[1])),
+                    autopilot_config)):
+                break
+        else:
+            raise InputError(f"found no reachable goal for avatar {a}", scene.source or None)
+        starts.append(np.array([p[0], p[1], rng.uniform(-math.pi, math.pi)]))
+        goals.append(g)
+    return np.array(starts), np.array(goals)
+
+
 @dataclass(frozen=True)
 class FrameStats:
     """The planner's share of one frame, for the HUD."""
@@ -136,6 +190,7 @@ class Session:
         config: ViewerConfig = VIEWER_DEFAULTS,
         keep_trajectory: bool = False,
         controller: str = "fmt",
+        avatars: int = 1,
     ) -> None:
         if not (math.isfinite(min_fps) and min_fps >= control_config.min_fps):
             raise InputError(f"the frame rate must be at least {control_config.min_fps:g} fps, "
@@ -160,23 +215,40 @@ class Session:
             # the session then plays that graph.
             self.graph = with_decision_points(self.graph)
         self._database: MatchingDatabase | None = None
-        planner: MotionPlanner
-        if controller == "fmt":
-            if self._strategy.needs_stats and self.stats is None:
-                self.stats = self.learn_stats()
-            planner = Planner(self.graph, self.world, planner_config, strategy=self._strategy,
-                              stats=self.stats)
+        self._player = PlayerCommands(self)
+        self.crowd: Crowd | None = None
+        if avatars < 1:
+            raise InputError(f"--avatars must be at least 1, got {avatars}")
+        if avatars > 1:
+            if controller != "fmt":
+                raise InputError("a crowd is steered by motion trees: --avatars above 1 "
+                                 "needs --controller fmt")
+            self.crowd = self._make_crowd(avatars)
+            self.driver = self.crowd.avatars[0].driver
+            if not autopilot:
+                self.driver.source = self._player
         else:
-            planner = self._matching(controller)
-        ctrl = Controller(self.graph, self.scene, planner, control_config)
-        # The caller measures the frame's other work (drawing, input) and passes it to tick.
-        self.driver = FrameDriver(
-            ctrl, self._budget, step_s=self.interval_s if self.deterministic else None,
-            max_dt_s=config.max_dt_s, keep_rows=keep_trajectory, clock=None,
-        )
-        if autopilot:
-            self.autopilot = Autopilot(self.scene, AUTOPILOT_DEFAULTS,
-                                       np.random.default_rng(seed))
+            planner: MotionPlanner
+            if controller == "fmt":
+                if self._strategy.needs_stats and self.stats is None:
+                    self.stats = self.learn_stats()
+                planner = Planner(self.graph, self.world, planner_config,
+                                  strategy=self._strategy, stats=self.stats)
+            else:
+                planner = self._matching(controller)
+            ctrl = Controller(self.graph, self.scene, planner, control_config)
+            # The caller measures the frame's other work (drawing, input) and passes it to
+            # tick.
+            self.driver = FrameDriver(
+                ctrl, self._budget, step_s=self.interval_s if self.deterministic else None,
+                max_dt_s=config.max_dt_s, keep_rows=keep_trajectory, clock=None,
+            )
+            if autopilot:
+                self.autopilot = Autopilot(self.scene, AUTOPILOT_DEFAULTS,
+                                           np.random.default_rng(seed))
+        self.keep_trajectory = keep_trajectory
+        # Command records handed over by the driver's periodic drain while recording.
+        self._drained_records: list[CommandRecord] = []
         self.keys: set[str] = set()
         self.stick = np.zeros(2, dtype=np.float64)
         self.paused = False
@@ -224,7 +296,11 @@ class Session:
 
     @autopilot.setter
     def autopilot(self, pilot: Autopilot | None) -> None:
-        self.driver.source = AutopilotCommands(pilot) if pilot is not None else None
+        if pilot is not None:
+            self.driver.source = AutopilotCommands(pilot)
+        else:
+            # A crowd steps every avatar from its command source; the player's is the keys.
+            self.driver.source = self._player if self.crowd is not None else None
 
     @property
     def autopilot_keys(self) -> tuple[str, ...]:
@@ -304,7 +380,7 @@ class Session:
 
     def toggle_autopilot(self) -> None:
         if self.autopilot is None:
-            self.autopilot = Autopilot(self.scene, AUTOPILOT_DEFAULTS,
+            self.autopilot = Autopilot(self.controller.scene, AUTOPILOT_DEFAULTS,
                                        np.random.default_rng(self.seed + self.frames))
             self.keys.clear()
             self.say("autopilot steering; any arrow key takes over")
@@ -358,6 +434,9 @@ class Session:
         strat = get_strategy(key)
         if strat.number == self.strategy.number and self.controller_name == "fmt":
             return
+        if self.crowd is not None:
+            self.say("a crowd keeps the strategy it started with")
+            return
         if strat.needs_stats and self.stats is None:
             self.stats = self.learn_stats()
         new = Planner(self.graph, self.world, self.planner_config, strategy=strat,
@@ -390,6 +469,9 @@ class Session:
         """Hand control to another of ``CONTROLLERS`` at the clip playing (see the glossary)."""
         check_controller(name)
         if name == self.controller_name:
+            return
+        if self.crowd is not None:
+            self.say("a crowd is steered by motion trees")
             return
         if name == "fmt":
             self.set_strategy(self.strategy.number)
@@ -424,7 +506,8 @@ class Session:
         path = self.recording_path
         if path is None:
             return None
-        records = self.driver.stop_recording()
+        records = self._drained_records + self.driver.stop_recording()
+        self._drained_records = []
         # Written beside the file reserved when recording started, renamed over it when done.
         save_commands(path, records, force=True)
         self.recording_path = None
@@ -445,8 +528,15 @@ class Session:
         if self.manual_camera is not None:
             self.controller.rig.select(self.manual_camera)
         reached_before = self.reached_t is not None
-        state = self.driver.tick(dt_s, None if self.autopilot is not None else self.command(),
-                                 other_work_s)
+        if self.crowd is not None:
+            state = self._crowd_step(other_work_s)
+            reached_before = True
+        else:
+            state = self.driver.tick(dt_s, None if self.autopilot is not None
+                                     else self.command(), other_work_s)
+        if not self.keep_trajectory and self.frames % max(1, self.config.history_drain_frames) \
+                == 0:
+            self._drain()
         rep = state.report
         budget = self.driver.last_budget
         self.last_stats = FrameStats(
@@ -460,6 +550,78 @@ class Session:
             self.say(f"goal reached after {state.t:.1f} s", 4.0)
         return state
 
+    def _crowd_step(self, other_work_s: float) -> FrameState:
+        """One crowd frame: every avatar steps at the fixed interval, the frame's spare time
+        (or ``tests_per_frame`` tests per avatar) shared by the crowd's scheduler."""
+        crowd = self.crowd
+        assert crowd is not None
+        n = len(crowd.avatars)
+        if self.deterministic:
+            shares = FrameShares(n, tests=int(self.tests_per_frame or 0) * n)
+        else:
+            budget = self._budget(other_work_s)
+            shares = FrameShares(n, seconds=float(getattr(budget, "seconds", 0.0)))
+        me = crowd.avatars[0]
+        player_steers = self.autopilot is None
+        before = me.goals_reached
+        crowd.step(shares)
+        if player_steers and self.autopilot is not None:
+            # On arrival the crowd hands every avatar a new goal and an autopilot for it; the
+            # player keeps the keys.
+            self.driver.source = self._player
+        if me.goals_reached > before:
+            self.say(f"goal {me.goals_reached} reached; a new goal is lit", 4.0)
+        state = self.driver.last
+        assert state is not None
+        return state
+
+    def _drain(self) -> None:
+        """Drop what the drivers kept of past frames (clips played, choices, rows), so a long
+        session holds no more than a short one; commands being recorded are kept."""
+        drivers = [av.driver for av in self.crowd.avatars] if self.crowd is not None else \
+            [self.driver]
+        for d in drivers:
+            out = d.drain()
+            if d is self.driver and d.recording:
+                self._drained_records.extend(out.records)
+        if self.crowd is not None:
+            self.crowd.frame_s.clear()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The player's goal now ``(3,)``: x, z, radius (metres); in a crowd a new one is
+        drawn at each arrival."""
+        return np.asarray(self.controller.scene.goal, dtype=np.float64)
+
+    @property
+    def others(self) -> list[FrameState]:
+        """What the other avatars of a crowd showed last frame (empty without a crowd)."""
+        if self.crowd is None:
+            return []
+        return [av.driver.last for av in self.crowd.avatars[1:] if av.driver.last is not None]
+
+    @property
+    def other_trees(self) -> list[Planner]:
+        """The trees of the other avatars of a crowd (empty without a crowd)."""
+        return [] if self.crowd is None else [av.planner for av in self.crowd.avatars[1:]]
+
+    def _make_crowd(self, n: int) -> Crowd:
+        """The player (avatar 0, at the scene's start, steering to its goal) and ``n - 1``
+        autopilot avatars at random free starts with random reachable goals. When no such
+        placement works (a start the moving boxes cross, a first clip another's blocks), the
+        crowd places every avatar itself, the player included, at random."""
+        rng = np.random.default_rng(self.seed)
+        kw: dict[str, Any] = {"interval_s": self.interval_s, "strategy": self._strategy.number,
+                              "planner_config": self.planner_config,
+                              "control_config": self.control_config}
+        for _ in range(self.config.crowd_place_attempts):
+            try:
+                starts, goals = crowd_places(self.scene, n, rng)
+                return Crowd(self.scene, self.graph, n, rng, starts=starts, goals=goals, **kw)
+            except InputError:
+                continue
+        return Crowd(self.scene, self.graph, n, rng, **kw)
+
     def summary(self) -> dict[str, Any]:
         """What the run did: goal, time, forced stops, mean tree size, frames."""
         return {
@@ -468,6 +630,7 @@ class Session:
             "strategy": self.strategy.number,
             "strategy_name": self.strategy.name,
             "frames": self.frames,
+            "avatars": 1 if self.crowd is None else len(self.crowd.avatars),
             "sim_seconds": self.t,
             "reached_goal": self.reached_t is not None,
             "time_to_goal_s": self.reached_t,
