@@ -287,7 +287,7 @@ def run_soak(args: argparse.Namespace) -> int:
         frame_log = out / "play_frames.csv"
         cmd = [*motiontree(), "play", "--scene", args.scene, "--seconds", str(args.seconds),
                "--fps", str(args.fps), "--frame-log", str(frame_log), "--force",
-               "--record-dir", str(out)]
+               "--record-dir", str(out), "--avatars", str(args.avatars)]
         keys = threading.Thread(target=press_keys, args=(display, stop, args.seed, cfg),
                                 daemon=True)
     print("soak:", " ".join(cmd), flush=True)
@@ -388,6 +388,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sample-s", type=float, default=SOAK.sample_s)
     p.add_argument("--fps", type=float, default=SOAK.fps)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--avatars", type=int, default=1,
+                   help="play: the player and this many minus one autopilot avatars")
     p.add_argument("--budget-tests", type=int, default=None,
                    help="run: a test-count budget instead of the wall-clock one")
     p.add_argument("--out", required=True)

@@ -25,6 +25,7 @@ from motiontree.control.config import CONTROL_DEFAULTS
 from motiontree.errors import InputError
 from motiontree.viewer.app import RendererError, ViewerApp, _pick_pipe
 from motiontree.viewer.avatar import body_part, bone_segments
+from motiontree.viewer.config import VIEWER_DEFAULTS
 from motiontree.viewer.coords import from_panda, to_panda
 from motiontree.viewer.geometry import box_arrays
 from motiontree.viewer.hud import status_lines
@@ -467,6 +468,10 @@ def test_play_without_a_display_says_so_in_one_line(tmp_path):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and "demo --headless" in lines[0]
+    for bad in (["--avatars", "0"], ["--avatars", "3", "--controller", "mm"]):
+        res = _cli(["play", *bad], tmp_path, env)
+        assert res.returncode == 2 and res.stderr.startswith("error: --avatars"), res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
     res = _cli(["play", "--controller", "mx"], tmp_path, env)
     assert res.returncode == 2 and res.stderr.startswith("error: unknown controller 'mx'")
 
@@ -487,11 +492,13 @@ def test_demo_headless_writes_a_video_that_changes(tmp_path):
     meta = next(frames)
     w, h = meta["size"]
     pics = [np.frombuffer(f, dtype=np.uint8).reshape(h, w, 3) for f in frames]
-    assert abs(len(pics) - 150) <= 1 and meta["fps"] == 30
+    crowd = round(VIEWER_DEFAULTS.demo_crowd_seconds * 30)  # the crowd scene at the end
+    assert abs(len(pics) - 150 - crowd) <= 1 and meta["fps"] == 30
     first = pics[0].astype(np.int16)
-    diffs = [float(np.mean(np.abs(p.astype(np.int16) - first))) for p in pics[::10]]
+    diffs = [float(np.mean(np.abs(p.astype(np.int16) - first))) for p in pics[:150:10]]
     assert max(diffs) > 2.0  # grey levels on average: the picture moves
-    assert len({p.tobytes() for p in pics[::15]}) > 5
+    assert len({p.tobytes() for p in pics[:150:15]}) > 5
+    assert len({p.tobytes() for p in pics[150::15]}) > 5, "the crowd scene moves too"
     print(f"demo 5 s took {time.perf_counter() - t0:.1f} s")
     again = _cli(["demo", "--headless", "--seconds", "1", "--out", "x.mp4"], tmp_path)
     assert again.returncode == 2 and "pass --force" in again.stderr, "the video is kept"

@@ -54,9 +54,10 @@ class ViewerConfig:
     # dropped every this many frames (nothing in a window reads it; bounded memory).
     history_drain_frames: int = 300
     # A crowd in the viewer (``play --avatars N``): placing the others around the player at
-    # the scene's start is tried this many times before the crowd places everyone at random; the others' figures have capsules of this
-    # many sides (fewer vertices to pose each frame) and wear these shirts and trousers.
-    crowd_place_attempts: int = 5
+    # the scene's start is tried this many times before the crowd places everyone at random;
+    # the others' figures have capsules of this many sides (fewer vertices to pose each
+    # frame) and wear these shirts and trousers.
+    crowd_place_attempts: int = 3
     crowd_capsule_segments: int = 6
     crowd_clothes: tuple[tuple[RGBA, RGBA], ...] = (
         ((0.16, 0.42, 0.80, 1.0), (0.22, 0.22, 0.26, 1.0)),

@@ -26,6 +26,7 @@ Glossary:
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -217,6 +218,7 @@ class Session:
         self._database: MatchingDatabase | None = None
         self._player = PlayerCommands(self)
         self.crowd: Crowd | None = None
+        self._crowd_overhead_s = 0.0
         if avatars < 1:
             raise InputError(f"--avatars must be at least 1, got {avatars}")
         if avatars > 1:
@@ -559,12 +561,18 @@ class Session:
         if self.deterministic:
             shares = FrameShares(n, tests=int(self.tests_per_frame or 0) * n)
         else:
-            budget = self._budget(other_work_s)
+            # The spare time is what the frame leaves after its other work and after the
+            # crowd's own work besides growth (every avatar's step, as the last frame took).
+            budget = self._budget(other_work_s + self._crowd_overhead_s)
             shares = FrameShares(n, seconds=float(getattr(budget, "seconds", 0.0)))
         me = crowd.avatars[0]
         player_steers = self.autopilot is None
         before = me.goals_reached
+        t0 = time.perf_counter()
         crowd.step(shares)
+        grown = sum(av.driver.last.report.time_s for av in crowd.avatars
+                    if av.driver.last is not None)
+        self._crowd_overhead_s = max(0.0, time.perf_counter() - t0 - grown)
         if player_steers and self.autopilot is not None:
             # On arrival the crowd hands every avatar a new goal and an autopilot for it; the
             # player keeps the keys.
