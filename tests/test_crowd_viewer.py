@@ -105,9 +105,9 @@ def test_the_player_steers_one_avatar_of_a_crowd(viewer):
     s = viewer.session
     assert s.crowd is not None and s.autopilot is None
     viewer.messenger.send("arrow_up")
-    _run(viewer, 20)
+    _run(viewer, 50)  # the idle clip at the start lasts a second
     assert s.driver.last_command.keys == ("up",)
-    assert s.controller.ground_pose[1] != pytest.approx(s.scene.start[1], abs=0.05)
+    assert s.controller.ground_pose[1] > s.scene.start[1] + 0.05  # up the screen is +z here
     viewer.messenger.send("arrow_up-up")
     figs = viewer.crowd_figures
     assert figs is not None and figs.n == 3
