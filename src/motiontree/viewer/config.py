@@ -58,6 +58,9 @@ class ViewerConfig:
     # the others' figures have capsules of this many sides (fewer vertices to pose each
     # frame) and wear these shirts and trousers.
     crowd_place_attempts: int = 3
+    # On screen each avatar of a crowd grows its tree for at least this long a frame
+    # (seconds; about 400 tests), even when the frame has no spare time left.
+    crowd_min_growth_s: float = 3e-4
     crowd_capsule_segments: int = 6
     crowd_clothes: tuple[tuple[RGBA, RGBA], ...] = (
         ((0.16, 0.42, 0.80, 1.0), (0.22, 0.22, 0.26, 1.0)),

@@ -219,6 +219,7 @@ class Session:
         self._player = PlayerCommands(self)
         self.crowd: Crowd | None = None
         self._crowd_overhead_s = 0.0
+        self._crowd_stats: FrameStats | None = None
         if avatars < 1:
             raise InputError(f"--avatars must be at least 1, got {avatars}")
         if avatars > 1:
@@ -547,7 +548,7 @@ class Session:
             int(self.tests_per_frame or 0),
             rep.time_s,
             rep.tests,
-        )
+        ) if self._crowd_stats is None else self._crowd_stats
         if not reached_before and self.reached_t is not None:
             self.say(f"goal reached after {state.t:.1f} s", 4.0)
         return state
@@ -558,21 +559,31 @@ class Session:
         crowd = self.crowd
         assert crowd is not None
         n = len(crowd.avatars)
+        crowd_s = 0.0
         if self.deterministic:
             shares = FrameShares(n, tests=int(self.tests_per_frame or 0) * n)
         else:
-            # The spare time is what the frame leaves after its other work and after the
-            # crowd's own work besides growth (every avatar's step, as the last frame took).
-            budget = self._budget(other_work_s + self._crowd_overhead_s)
-            shares = FrameShares(n, seconds=float(getattr(budget, "seconds", 0.0)))
+            # The crowd's share of the frame is what its other work leaves, and it covers
+            # every avatar's step besides growth too (the scheduler counts the time from the
+            # frame's start); at least that step, as the last frame took, plus
+            # ``crowd_min_growth_s`` of growth for each avatar, or the avatars that step last
+            # would never grow a tree.
+            spare = float(getattr(self._budget(other_work_s), "seconds", 0.0))
+            floor = self._crowd_overhead_s + n * self.config.crowd_min_growth_s
+            crowd_s = max(spare, floor)
+            shares = FrameShares(n, seconds=crowd_s)
         me = crowd.avatars[0]
         player_steers = self.autopilot is None
         before = me.goals_reached
         t0 = time.perf_counter()
         crowd.step(shares)
-        grown = sum(av.driver.last.report.time_s for av in crowd.avatars
-                    if av.driver.last is not None)
+        reports = [av.driver.last.report for av in crowd.avatars if av.driver.last is not None]
+        grown = sum(r.time_s for r in reports)
         self._crowd_overhead_s = max(0.0, time.perf_counter() - t0 - grown)
+        # The HUD shows the whole crowd's planner budget and use.
+        self._crowd_stats = FrameStats(
+            self.deterministic, crowd_s,
+            int(self.tests_per_frame or 0) * n, grown, sum(r.tests for r in reports))
         if player_steers and self.autopilot is not None:
             # On arrival the crowd hands every avatar a new goal and an autopilot for it; the
             # player keeps the keys.
