@@ -203,3 +203,26 @@ def test_a_video_can_end_with_a_crowd_scene(viewer, tmp_path):
     assert rep.frames == 30 and (tmp_path / "v.mp4").stat().st_size > 0
     assert viewer.session is crowd and viewer.others_overlay.visible
     assert crowd.frames == 15 and first.frames == 15
+
+
+def test_the_overlay_is_redrawn_only_when_the_tree_or_the_command_changes(viewer,
+                                                                          monkeypatch):
+    """On screen the overlay keeps its drawing while the tree's size, root and the command
+    are unchanged (up to ``overlay_max_age_frames``), and redraws when one changes."""
+    viewer.set_session(_session())
+    _run(viewer, 5)
+    calls = []
+    monkeypatch.setattr(viewer.overlay, "update", lambda snap: calls.append(snap.size))
+    viewer._update_overlay()
+    viewer._update_overlay(force=False)
+    assert len(calls) == 1
+    tree = viewer.session.tree
+    size = tree.size
+    viewer.session.driver.tick(DT, viewer.session.command())  # the tree grows: size changes
+    assert tree.size != size
+    viewer._update_overlay(force=False)
+    assert len(calls) == 2
+    for _ in range(viewer.viewer_config.overlay_max_age_frames):
+        viewer.session.driver.frames += 1
+    viewer._update_overlay(force=False)
+    assert len(calls) == 3, "an old drawing is redrawn anyway"

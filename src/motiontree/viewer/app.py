@@ -219,6 +219,8 @@ class ViewerApp(ShowBase):
         self.avatar = Avatar(self.world, clips[0].parents, clips[0].joint_names, cfg, gamma,
                              rest=np.asarray(clips[0].positions[0], dtype=np.float64))
         self.overlay = TreeOverlay(self.world, session.graph.clipset, self.viewer_config)
+        self._overlay_key: Any = None
+        self._overlay_frame = -1
         self.crowd_figures: Figures | None = None
         self.others_overlay: TreeOverlay | None = None
         n_others = len(session.other_trees)
@@ -273,9 +275,24 @@ class ViewerApp(ShowBase):
         self.session.cycle_controller()
         self._update_overlay()
 
-    def _update_overlay(self) -> None:
-        """Draw the tree of the planner steering now; motion matching keeps none."""
+    def _update_overlay(self, force: bool = True) -> None:
+        """Draw the tree of the planner steering now; motion matching keeps none.
+
+        Unless ``force``, the drawing is kept while the tree's size, root and the command
+        are what they were when it was drawn, for up to ``overlay_max_age_frames`` frames
+        (a tree that stopped growing under a held key looks the same frame after frame)."""
         tree = self.session.tree
+        key = None
+        if tree is not None:
+            cmd = self.session.driver.last_command
+            key = (tree.size, int(tree.root_clip), np.asarray(tree.root_pose).tobytes(),
+                   None if cmd is None else np.asarray(cmd.vector).tobytes())
+        frame = self.session.frames
+        if (not force and key is not None and key == self._overlay_key
+                and frame - self._overlay_frame < self.viewer_config.overlay_max_age_frames):
+            return
+        self._overlay_key = key
+        self._overlay_frame = frame
         self.overlay.update(tree.snapshot() if tree is not None else None)
 
     def _toggle_overlay(self) -> None:
@@ -397,7 +414,7 @@ class ViewerApp(ShowBase):
             self.level.place_goal(s.goal)
             every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
             if self.overlay.visible and state.frame % max(1, every) == 0:
-                self._update_overlay()
+                self._update_overlay(force=self.offscreen)
             if self.crowd_figures is not None:
                 others = s.others
                 if len(others) == self.crowd_figures.n and all(

@@ -176,6 +176,9 @@ class ViewerConfig:
     # On screen the overlay is rebuilt every this many frames (it costs the planner time);
     # offscreen video rebuilds it every frame.
     overlay_every_frames: int = 2
+    # On screen the overlay is not rebuilt while the tree's size, root and the command stay
+    # the same, for up to this many frames.
+    overlay_max_age_frames: int = 15
     # Heights above the floor, so flat things never fight it for depth: the shadow and the
     # goal's disc lowest, the tree's points above them.
     shadow_lift_m: float = 0.012
