@@ -112,10 +112,19 @@ def test_the_player_steers_one_avatar_of_a_crowd(viewer):
     figs = viewer.crowd_figures
     assert figs is not None and figs.n == 3
     v = _vertices(figs.root).reshape(3, -1, 3)
+    sight = viewer.in_sight(np.array([o.root[:3] for o in s.others]))
     for k, other in enumerate(s.others):
+        if other.joints is None:  # out of sight last frame: not posed, not drawn
+            assert np.ptp(v[k], axis=0).max() < 1e-6
+            continue
         root = to_panda(other.joints[0])
         assert np.all(v[k].min(axis=0)[:2] < root[:2]) and np.all(root[:2] < v[k].max(
             axis=0)[:2])
+    state = _run(viewer, 1)
+    assert [o.joints is not None for o in s.others] == sight.tolist()
+    assert viewer.in_sight(state.root[None, :3]).tolist() == [True]
+    behind = 2.0 * viewer._eye - viewer._focus  # as far behind the camera as the focus is ahead
+    assert viewer.in_sight(behind[None]).tolist() == [False]
     assert "avatars 4" in viewer.hud.text
     viewer.messenger.send("o")
     _run(viewer, 2)

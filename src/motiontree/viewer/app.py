@@ -33,6 +33,7 @@ from panda3d.core import (
     CullBinManager,
     GraphicsOutput,
     GraphicsPipeSelection,
+    LVecBase4f,
     ModifierButtons,
     PerspectiveLens,
     Point2,
@@ -300,6 +301,41 @@ class ViewerApp(ShowBase):
         if self.overlay.visible:
             self._update_overlay()
 
+    def _draw_others(self) -> None:
+        """Pose the other avatars of a crowd that were posed this frame, and ask for the
+        joints next frame only of those near the picture (``in_sight``)."""
+        figs = self.crowd_figures
+        assert figs is not None
+        others = self.session.others
+        if len(others) != figs.n:
+            return
+        joints = np.zeros((figs.n, len(self.session.graph.clipset.clips[0].parents), 3))
+        shown = np.zeros(figs.n, dtype=bool)
+        for k, o in enumerate(others):
+            if o.joints is not None:
+                joints[k] = o.joints
+                shown[k] = True
+        figs.update(joints, shown)
+        roots = np.array([o.root[:3] for o in others])
+        self.session.draw_others(self.in_sight(roots))
+
+    def in_sight(self, points_core: np.ndarray) -> np.ndarray:
+        """``(P,)`` bool: which core points ``(P, 3)`` (metres) are in the picture or near it
+        (``sight_margin`` of the picture's half size beyond its edges), in front of the
+        camera."""
+        proj = self.lens.getProjectionMat()
+        view = self.render.getMat(self.cam)  # render's points into the camera's space
+        out = np.zeros(len(points_core), dtype=bool)
+        m = 1.0 + self.viewer_config.sight_margin
+        for k, p in enumerate(points_core):
+            rel = view.xformPoint(Point3(*to_panda(np.asarray(p, dtype=np.float64))))
+            if rel.y <= 0.0:
+                continue
+            h = proj.xform(LVecBase4f(rel.x, rel.y, rel.z, 1.0))
+            if h[3] > 0.0 and abs(h[0] / h[3]) <= m and abs(h[1] / h[3]) <= m:
+                out[k] = True
+        return out
+
     def _update_others_overlay(self) -> None:
         """Draw the points and best branches of the other avatars' trees (no ghosts)."""
         if self.others_overlay is not None:
@@ -416,10 +452,7 @@ class ViewerApp(ShowBase):
             if self.overlay.visible and state.frame % max(1, every) == 0:
                 self._update_overlay(force=self.offscreen)
             if self.crowd_figures is not None:
-                others = s.others
-                if len(others) == self.crowd_figures.n and all(
-                        o.joints is not None for o in others):
-                    self.crowd_figures.update(np.stack([np.asarray(o.joints) for o in others]))
+                self._draw_others()
                 assert self.others_overlay is not None
                 if self.others_overlay.visible and state.frame % max(1, every) == 0:
                     self._update_others_overlay()

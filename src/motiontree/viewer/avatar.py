@@ -239,9 +239,10 @@ class Figures:
         _unbounded(node)
         return translucent(node, 0)
 
-    def update(self, joints_core: np.ndarray) -> None:
+    def update(self, joints_core: np.ndarray, shown: np.ndarray | None = None) -> None:
         """Pose the figures from world joint positions ``(n, J, 3)`` (or ``(J, 3)`` for one)
-        float64 metres, core axes."""
+        float64 metres, core axes. ``shown (n,)`` bool: the figures to draw (the others
+        shrink to a point, their joints unread); default all."""
         p = to_panda(np.asarray(joints_core, dtype=np.float64).reshape(self.n, -1, 3))
         start = p[:, self.parents[self.bones]]  # (n, K, 3)
         bone = p[:, self.bones] - start
@@ -271,6 +272,8 @@ class Figures:
         cap_b_o = np.where(head[..., None], hair, b)
         # A bone of no length is not drawn: every piece of it shrinks to a point.
         gone = (length < 1e-6)[..., None]
+        if shown is not None:
+            gone = gone | ~np.asarray(shown, dtype=bool)[:, None, None]
         body_s = np.where(gone, 0.0, body_s)
         cap_a_s = np.where(gone, 0.0, cap_a_s)
         cap_b_s = np.where(gone, 0.0, cap_b_s)
@@ -288,6 +291,8 @@ class Figures:
         root = p[:, 0]  # (n, 3)
         spread = np.max(np.hypot(p[:, :, 0] - root[:, :1], p[:, :, 1] - root[:, 1:2]), axis=1)
         r = np.maximum(self.config.shadow_radius_m, 0.8 * spread)
+        if shown is not None:
+            r = np.where(shown, r, 0.0)
         sh = self._shadow_buf.reshape(self.n, -1, 7)
         sh[:, :, 0] = root[:, None, 0] + r[:, None] * self._disc[None, :, 0]
         sh[:, :, 1] = root[:, None, 1] + r[:, None] * self._disc[None, :, 1]

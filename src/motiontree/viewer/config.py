@@ -62,6 +62,9 @@ class ViewerConfig:
     # (seconds; about 400 tests), even when the frame has no spare time left.
     crowd_min_growth_s: float = 3e-4
     crowd_capsule_segments: int = 6
+    # Other avatars are posed (their joints computed) only when their root is in the picture
+    # or this much of the picture's half size beyond its edges.
+    sight_margin: float = 0.35
     crowd_clothes: tuple[tuple[RGBA, RGBA], ...] = (
         ((0.16, 0.42, 0.80, 1.0), (0.22, 0.22, 0.26, 1.0)),
         ((0.20, 0.62, 0.32, 1.0), (0.30, 0.26, 0.20, 1.0)),

@@ -619,6 +619,15 @@ class Session:
             return []
         return [av.driver.last for av in self.crowd.avatars[1:] if av.driver.last is not None]
 
+    def draw_others(self, shown: np.ndarray) -> None:
+        """Compute joint positions from the next frame on only for the other avatars marked
+        in ``shown (N - 1,)`` bool (those in sight): posing a skeleton costs, and an avatar
+        out of the picture needs only its root and box."""
+        if self.crowd is None:
+            return
+        for av, on in zip(self.crowd.avatars[1:], shown, strict=True):
+            av.controller.playback.draw_joints = bool(on)
+
     @property
     def other_trees(self) -> list[Planner]:
         """The trees of the other avatars of a crowd (empty without a crowd)."""
