@@ -13,6 +13,8 @@ Glossary:
   the end of the previous frame's tree growth to the start of this one (drawing updates,
   rendering, input, bookkeeping). When the tree has nothing left to grow the loop sleeps off
   the rest of the frame, and that sleep is not counted as work.
+- A crowd (``Session(avatars=N)``): the player's avatar is drawn as alone; the others are
+  one ``Figures`` mesh, posed only when ``in_sight``, and their trees (key O) one overlay.
 - Offscreen: the caller advances frames itself (``advance``), renders (``render_frame``) and
   reads pixels (``capture``), see ``offscreen``.
 """

@@ -19,6 +19,11 @@ Glossary:
   ``mm``, motion matching with its obstacle rule; ``mm-blind``, motion matching without it
   (it walks through walls; for comparison only). Switching hands control over at the clip
   playing, without a jump (``Controller.set_planner``); the strategy is kept for the tree.
+- Crowd (``avatars`` above 1): the player's avatar is avatar 0 of a ``crowd.Crowd`` whose
+  command source is the keys (``PlayerCommands``) or an autopilot; the others are steered by
+  autopilots to random reachable goals. Every frame steps the whole crowd at the fixed
+  interval; its time is the frame's spare time, at least its own steps plus
+  ``crowd_min_growth_s`` a tree (``tests_per_frame`` is per avatar).
 - Recording: commands go to a new numbered JSON-lines file (never an existing one), with
   frames and times counted from the moment recording started.
 """
