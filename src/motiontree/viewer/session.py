@@ -175,7 +175,8 @@ class Session:
     when needed and not given). ``record_dir``: where command logs go. ``intro``: a line
     the HUD shows for the first seconds. ``keep_trajectory``: keep the trajectory rows
     (``driver.trajectory()``), as a headless run does. ``controller``: which of
-    ``CONTROLLERS`` steers first (see the glossary).
+    ``CONTROLLERS`` steers first (see the glossary). ``avatars``: above 1, the player among
+    that many minus one autopilot avatars of a crowd (see the glossary; ``fmt`` only).
     """
 
     def __init__(
