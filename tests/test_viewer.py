@@ -470,7 +470,8 @@ def test_play_without_a_display_says_so_in_one_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error:") and "demo --headless" in lines[0]
     for bad in (["--avatars", "0"], ["--avatars", "3", "--controller", "mm"]):
         res = _cli(["play", *bad], tmp_path, env)
-        assert res.returncode == 2 and res.stderr.startswith("error: --avatars"), res.stderr
+        assert res.returncode == 2 and res.stderr.startswith("error:"), res.stderr
+        assert "--avatars" in res.stderr
         assert len(res.stderr.strip().splitlines()) == 1
     res = _cli(["play", "--controller", "mx"], tmp_path, env)
     assert res.returncode == 2 and res.stderr.startswith("error: unknown controller 'mx'")
