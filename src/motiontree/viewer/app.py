@@ -13,6 +13,8 @@ Glossary:
   the end of the previous frame's tree growth to the start of this one (drawing updates,
   rendering, input, bookkeeping). When the tree has nothing left to grow the loop sleeps off
   the rest of the frame, and that sleep is not counted as work.
+- A crowd (``Session(avatars=N)``): the player's avatar is drawn as alone; the others are
+  one ``Figures`` mesh, posed only when ``in_sight``, and their trees (key O) one overlay.
 - Offscreen: the caller advances frames itself (``advance``), renders (``render_frame``) and
   reads pixels (``capture``), see ``offscreen``.
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +35,7 @@ from panda3d.core import (
     CullBinManager,
     GraphicsOutput,
     GraphicsPipeSelection,
+    LVecBase4f,
     ModifierButtons,
     PerspectiveLens,
     Point2,
@@ -43,7 +47,7 @@ from panda3d.core import (
 from motiontree.control import FrameState
 from motiontree.errors import InputError
 from motiontree.planner import GrowStop
-from motiontree.viewer.avatar import Avatar
+from motiontree.viewer.avatar import Avatar, Figures
 from motiontree.viewer.config import VIEWER_DEFAULTS, ViewerConfig
 from motiontree.viewer.coords import to_panda
 from motiontree.viewer.gamepad import Gamepad
@@ -77,7 +81,7 @@ def display_available() -> bool:
     return bool(os.environ.get("DISPLAY"))
 
 
-def _prc(offscreen: bool, size: tuple[int, int], title: str) -> str:
+def _prc(offscreen: bool, size: tuple[int, int], title: str, multisamples: int = 0) -> str:
     quiet = "fatal" if offscreen else "error"
     lines = [
         f"window-type {'offscreen' if offscreen else 'onscreen'}",
@@ -97,8 +101,10 @@ def _prc(offscreen: bool, size: tuple[int, int], title: str) -> str:
         f"notify-level-egldisplay {quiet}",
         f"notify-level-display {quiet}",
     ]
-    if not offscreen:
-        lines += ["framebuffer-multisample #t", "multisamples 4"]
+    if not offscreen and multisamples > 0:
+        lines += ["framebuffer-multisample #t", f"multisamples {int(multisamples)}"]
+    else:
+        lines += ["framebuffer-multisample #f", "multisamples 0"]
     return "\n".join(lines) + "\n"
 
 
@@ -141,7 +147,8 @@ class ViewerApp(ShowBase):
         self.offscreen = offscreen
         self.size = size or config.window_size
         title = f"motiontree - {getattr(session.scene, 'source', '') or session.scene.name}"
-        loadPrcFileData("motiontree-viewer", _prc(offscreen, self.size, title))
+        loadPrcFileData("motiontree-viewer", _prc(offscreen, self.size, title,
+                                                      config.multisamples))
         displays = config.offscreen_displays if offscreen else config.onscreen_displays
         self.display_name, self._chosen_pipe = _pick_pipe(offscreen, displays)
         try:
@@ -164,8 +171,9 @@ class ViewerApp(ShowBase):
         bins = CullBinManager.getGlobalPtr()
         bins.setBinType(bins.findBin("opaque"), CullBinManager.BT_unsorted)
         self.setBackgroundColor(*config.background)
-        if not offscreen:
+        if not offscreen and config.multisamples > 0:
             self.render.setAntialias(AntialiasAttrib.MMultisample)
+        if not offscreen:
             if self.buttonThrowers:
                 # Shift or control held must not turn "w" into "shift-w".
                 self.buttonThrowers[0].node().setModifierButtons(ModifierButtons())
@@ -175,8 +183,12 @@ class ViewerApp(ShowBase):
         self.lights = add_lights(self.render, config)
         self.world = self.render.attachNewNode("world")
         self.fps = 0.0
-        self.render_ms: list[float] = []
-        self.frame_s: list[float] = []  # on screen: wall-clock time of each frame
+        self.render_ms: deque[float] = deque(maxlen=max(1, config.frame_history))
+        # On screen: wall-clock time of each recent frame (the last ``frame_history``), and
+        # the count and sum over all frames for the mean frame rate.
+        self.frame_s: deque[float] = deque(maxlen=max(1, config.frame_history))
+        self.frames_shown = 0
+        self.frame_total_s = 0.0
         self.quit_requested = False
         # On screen: quit by itself after this much simulation time (None: run until quit).
         self.stop_after_s: float | None = None
@@ -210,6 +222,19 @@ class ViewerApp(ShowBase):
         self.avatar = Avatar(self.world, clips[0].parents, clips[0].joint_names, cfg, gamma,
                              rest=np.asarray(clips[0].positions[0], dtype=np.float64))
         self.overlay = TreeOverlay(self.world, session.graph.clipset, self.viewer_config)
+        self._overlay_key: Any = None
+        self._overlay_frame = -1
+        self.crowd_figures: Figures | None = None
+        self.others_overlay: TreeOverlay | None = None
+        n_others = len(session.other_trees)
+        if n_others:
+            clothes = [cfg.crowd_clothes[k % len(cfg.crowd_clothes)] for k in range(n_others)]
+            self.crowd_figures = Figures(
+                self.world, clips[0].parents, clips[0].joint_names, n_others, cfg, gamma,
+                rest=np.asarray(clips[0].positions[0], dtype=np.float64), clothes=clothes,
+                segments=cfg.crowd_capsule_segments, name="crowd")
+            self.others_overlay = TreeOverlay(self.world, session.graph.clipset, cfg)
+            self.others_overlay.set_visible(False)
         if not hasattr(self, "hud"):
             self.hud = Hud(self, self.viewer_config)
         self._view_index = -1
@@ -230,6 +255,7 @@ class ViewerApp(ShowBase):
         for n in range(6):
             self.accept(str(n), self._strategy, [n])
         self.accept("t", self._toggle_overlay)
+        self.accept("o", self._toggle_others_overlay)
         self.accept("p", lambda: self.session.toggle_pause())
         self.accept("n", lambda: self.session.step_once())
         self.accept("c", self._cycle_camera)
@@ -252,15 +278,79 @@ class ViewerApp(ShowBase):
         self.session.cycle_controller()
         self._update_overlay()
 
-    def _update_overlay(self) -> None:
-        """Draw the tree of the planner steering now; motion matching keeps none."""
+    def _update_overlay(self, force: bool = True) -> None:
+        """Draw the tree of the planner steering now; motion matching keeps none.
+
+        Unless ``force``, the drawing is kept while the tree's size, root and the command
+        are what they were when it was drawn, for up to ``overlay_max_age_frames`` frames
+        (a tree that stopped growing under a held key looks the same frame after frame)."""
         tree = self.session.tree
+        key = None
+        if tree is not None:
+            cmd = self.session.driver.last_command
+            key = (tree.size, int(tree.root_clip), np.asarray(tree.root_pose).tobytes(),
+                   None if cmd is None else np.asarray(cmd.vector).tobytes())
+        frame = self.session.frames
+        if (not force and key is not None and key == self._overlay_key
+                and frame - self._overlay_frame < self.viewer_config.overlay_max_age_frames):
+            return
+        self._overlay_key = key
+        self._overlay_frame = frame
         self.overlay.update(tree.snapshot() if tree is not None else None)
 
     def _toggle_overlay(self) -> None:
         self.overlay.set_visible(not self.overlay.visible)
         if self.overlay.visible:
             self._update_overlay()
+
+    def _draw_others(self) -> None:
+        """Pose the other avatars of a crowd that were posed this frame, and ask for the
+        joints next frame only of those near the picture (``in_sight``)."""
+        figs = self.crowd_figures
+        assert figs is not None
+        others = self.session.others
+        if len(others) != figs.n:
+            return
+        joints = np.zeros((figs.n, len(self.session.graph.clipset.clips[0].parents), 3))
+        shown = np.zeros(figs.n, dtype=bool)
+        for k, o in enumerate(others):
+            if o.joints is not None:
+                joints[k] = o.joints
+                shown[k] = True
+        figs.update(joints, shown)
+        roots = np.array([o.root[:3] for o in others])
+        self.session.draw_others(self.in_sight(roots))
+
+    def in_sight(self, points_core: np.ndarray) -> np.ndarray:
+        """``(P,)`` bool: which core points ``(P, 3)`` (metres) are in the picture or near it
+        (``sight_margin`` of the picture's half size beyond its edges), in front of the
+        camera."""
+        proj = self.lens.getProjectionMat()
+        view = self.render.getMat(self.cam)  # render's points into the camera's space
+        out = np.zeros(len(points_core), dtype=bool)
+        m = 1.0 + self.viewer_config.sight_margin
+        for k, p in enumerate(points_core):
+            rel = view.xformPoint(Point3(*to_panda(np.asarray(p, dtype=np.float64))))
+            if rel.y <= 0.0:
+                continue
+            h = proj.xform(LVecBase4f(rel.x, rel.y, rel.z, 1.0))
+            if h[3] > 0.0 and abs(h[0] / h[3]) <= m and abs(h[1] / h[3]) <= m:
+                out[k] = True
+        return out
+
+    def _update_others_overlay(self) -> None:
+        """Draw the points and best branches of the other avatars' trees (no ghosts)."""
+        if self.others_overlay is not None:
+            self.others_overlay.update_many([t.snapshot() for t in self.session.other_trees],
+                                            self.viewer_config.other_tree_points)
+
+    def _toggle_others_overlay(self) -> None:
+        if self.others_overlay is None:
+            self.session.say("no other avatars here (play --avatars N)")
+            return
+        self.others_overlay.set_visible(not self.others_overlay.visible)
+        if self.others_overlay.visible:
+            self._update_others_overlay()
 
     def _cycle_camera(self) -> None:
         self.session.cycle_camera()
@@ -359,9 +449,15 @@ class ViewerApp(ShowBase):
                 self.avatar.update(state.joints)
                 self.level.fade_occluders(self._eye, self._sight_points(state.joints))
             self.level.update(state.t)
+            self.level.place_goal(s.goal)
             every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
             if self.overlay.visible and state.frame % max(1, every) == 0:
-                self._update_overlay()
+                self._update_overlay(force=self.offscreen)
+            if self.crowd_figures is not None:
+                self._draw_others()
+                assert self.others_overlay is not None
+                if self.others_overlay.visible and state.frame % max(1, every) == 0:
+                    self._update_others_overlay()
         names = s.controller.rig.names
         self.hud.update(s, self.fps, names[s.view_camera] if names else "default")
 
@@ -428,6 +524,8 @@ class ViewerApp(ShowBase):
         self._last_start = now
         if dt > 0:
             self.frame_s.append(dt)
+            self.frames_shown += 1
+            self.frame_total_s += dt
             inst = 1.0 / dt
             self.fps = inst if self.fps == 0.0 else 0.9 * self.fps + 0.1 * inst
         if self._gamepad is not None:
@@ -451,7 +549,7 @@ class ViewerApp(ShowBase):
     @property
     def mean_fps(self) -> float:
         """Frames per second on screen so far (0 before the second frame)."""
-        return len(self.frame_s) / sum(self.frame_s) if self.frame_s else 0.0
+        return self.frames_shown / self.frame_total_s if self.frame_total_s > 0.0 else 0.0
 
     def run_window(self) -> None:
         """Run the on-screen loop until the player quits."""

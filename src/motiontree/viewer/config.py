@@ -43,6 +43,39 @@ class ViewerConfig:
     video_supersample: int = 2
     video_quality: int = 6  # imageio-ffmpeg quality 1-10 (6: x264 crf 20)
     video_preset: str = "veryfast"  # x264 speed preset: encoding keeps up with rendering
+    # Multisampling of the window (anti-aliasing; 0 turns it off). Off by default: Mesa's
+    # software renderer (llvmpipe, what a machine without a GPU has) takes about twice as long
+    # for a frame with 4 samples as with none; a machine with a GPU can afford 4.
+    multisamples: int = 0
+    # Wall-clock times of this many recent frames are kept for the HUD's and the summary's
+    # frame rate (a bounded record: a long session holds no more than a short one).
+    frame_history: int = 9000
+    # On screen, the driver's record of clips played and choices made is handed over and
+    # dropped every this many frames (nothing in a window reads it; bounded memory).
+    history_drain_frames: int = 300
+    # A crowd in the viewer (``play --avatars N``): placing the others around the player at
+    # the scene's start is tried this many times before the crowd places everyone at random;
+    # the others' figures have capsules of this many sides (fewer vertices to pose each
+    # frame) and wear these shirts and trousers.
+    crowd_place_attempts: int = 3
+    # On screen each avatar of a crowd grows its tree for at least this long a frame
+    # (seconds; about 400 tests), even when the frame has no spare time left.
+    crowd_min_growth_s: float = 3e-4
+    crowd_capsule_segments: int = 6
+    # Other avatars are posed (their joints computed) only when their root is in the picture
+    # or this much of the picture's half size beyond its edges.
+    sight_margin: float = 0.35
+    crowd_clothes: tuple[tuple[RGBA, RGBA], ...] = (
+        ((0.16, 0.42, 0.80, 1.0), (0.22, 0.22, 0.26, 1.0)),
+        ((0.20, 0.62, 0.32, 1.0), (0.30, 0.26, 0.20, 1.0)),
+        ((0.92, 0.74, 0.18, 1.0), (0.18, 0.22, 0.34, 1.0)),
+        ((0.56, 0.30, 0.70, 1.0), (0.24, 0.24, 0.24, 1.0)),
+        ((0.14, 0.66, 0.68, 1.0), (0.36, 0.30, 0.26, 1.0)),
+        ((0.95, 0.52, 0.20, 1.0), (0.20, 0.26, 0.40, 1.0)),
+        ((0.90, 0.90, 0.88, 1.0), (0.28, 0.30, 0.36, 1.0)),
+    )
+    # Others' trees (key O): at most this many points of each, drawn without ghosts.
+    other_tree_points: int = 200
     # Display modules tried in order.
     onscreen_displays: tuple[str, ...] = ("pandagl", "p3tinydisplay")
     offscreen_displays: tuple[str, ...] = ("p3tinydisplay", "p3headlessgl")
@@ -56,6 +89,14 @@ class ViewerConfig:
     demo_scene: str = "builtin:obstacles"
     demo_seconds: float = 75.0
     demo_linger_s: float = 2.5
+    # The demo video's crowd scene, after the single avatar's run: this many avatars (the
+    # autopilot steering the one the camera follows) for this long on this scene, the others'
+    # trees drawn.
+    demo_crowd_scene: str = "builtin:doors"
+    demo_crowd_avatars: int = 10
+    demo_crowd_seconds: float = 10.0
+    demo_crowd_intro: str = ("A crowd: every avatar grows its own tree and never steps into "
+                             "what another has committed to, nor into the door or the cart.")
     # The line shown for the first seconds of a run.
     intro_s: float = 5.0
     demo_intro: str = ("The autopilot steers to the green goal. Dots: where the look-ahead "
@@ -78,6 +119,11 @@ class ViewerConfig:
     floor_colours: tuple[RGBA, RGBA] = ((0.86, 0.84, 0.78, 1.0), (0.77, 0.75, 0.69, 1.0))
     floor_line_colour: RGBA = (0.62, 0.60, 0.55, 1.0)
     floor_tile_m: float = 1.0
+    # The floor texture's minification: bilinear within the nearest mipmap level and no
+    # anisotropic filtering. Trilinear filtering with 4x anisotropy made the floor alone cost
+    # about 8 ms a frame in llvmpipe, for a checker that looks the same from a game camera.
+    floor_trilinear: bool = False
+    floor_anisotropy: int = 1
     surround_colour: RGBA = (0.36, 0.40, 0.36, 1.0)
     surround_margin_m: float = 30.0
     # Box tops are drawn this much darker than their sides, so from a high camera the floor
@@ -133,6 +179,9 @@ class ViewerConfig:
     # On screen the overlay is rebuilt every this many frames (it costs the planner time);
     # offscreen video rebuilds it every frame.
     overlay_every_frames: int = 2
+    # On screen the overlay is not rebuilt while the tree's size, root and the command stay
+    # the same, for up to this many frames.
+    overlay_max_age_frames: int = 15
     # Heights above the floor, so flat things never fight it for depth: the shadow and the
     # goal's disc lowest, the tree's points above them.
     shadow_lift_m: float = 0.012
@@ -142,7 +191,7 @@ class ViewerConfig:
     hud_scale: float = 0.048
     hud_help: str = (
         "arrows/WASD steer   0-5 strategy   M controller   T tree   P pause   N step   "
-        "C camera   G autopilot   R record   Q quit"
+        "C camera   G autopilot   R record   O others' trees   Q quit"
     )
 
 

@@ -56,8 +56,10 @@ def checker_image(config: ViewerConfig = VIEWER_DEFAULTS, size: int = _TEXTURE_P
     return img
 
 
-def _texture(img: np.ndarray, name: str) -> Texture:
-    """An RGB texture from ``img (H, W, 3)`` float in [0, 1], repeating, mipmapped."""
+def _texture(img: np.ndarray, name: str, trilinear: bool = False, anisotropy: int = 1
+             ) -> Texture:
+    """An RGB texture from ``img (H, W, 3)`` float in [0, 1], repeating, mipmapped
+    (``trilinear``: blend two mipmap levels; ``anisotropy``: the anisotropic degree)."""
     h, w = img.shape[:2]
     rgb = np.clip(np.round(img * 255.0), 0, 255).astype(np.uint8)
     tex = Texture(name)
@@ -66,9 +68,10 @@ def _texture(img: np.ndarray, name: str) -> Texture:
     tex.setRamImageAs(np.ascontiguousarray(rgb[::-1]).tobytes(), "RGB")
     tex.setWrapU(SamplerState.WM_repeat)
     tex.setWrapV(SamplerState.WM_repeat)
-    tex.setMinfilter(SamplerState.FT_linear_mipmap_linear)
+    tex.setMinfilter(SamplerState.FT_linear_mipmap_linear if trilinear
+                     else SamplerState.FT_linear_mipmap_nearest)
     tex.setMagfilter(SamplerState.FT_linear)
-    tex.setAnisotropicDegree(4)
+    tex.setAnisotropicDegree(max(1, int(anisotropy)))
     return tex
 
 
@@ -144,7 +147,8 @@ class SceneNodes:
         uv = np.stack((v[:, 0], core_z), axis=1) / (2.0 * cfg.floor_tile_m)
         up = np.tile((0.0, 0.0, 1.0), (4, 1))
         node = self.root.attachNewNode(make_mesh("floor", v, t, normals=up, uvs=uv))
-        node.setTexture(_texture(checker_image(cfg), "floor"))
+        node.setTexture(_texture(checker_image(cfg), "floor", cfg.floor_trilinear,
+                                 cfg.floor_anisotropy))
         node.setColor(1.0, 1.0, 1.0, 1.0)
         # The surround is the eight outer cells of a 4 x 4 vertex grid whose middle cell is
         # the floor: shared edges and no T-junctions, so no seam shows the sky through.
@@ -245,6 +249,7 @@ class SceneNodes:
         cfg = self.config
         gx, gz, radius = (float(v) for v in self.scene.goal)
         goal = self.root.attachNewNode("goal")
+        self._goal_xz = np.array([gx, gz])
         goal.setPos(*to_panda(np.array([gx, 0.0, gz])))
         col = np.array(cfg.goal_colour)
         lift = cfg.shadow_lift_m
@@ -296,6 +301,15 @@ class SceneNodes:
         t = facing(v, np.arange(len(v)).reshape(-1, 3), n)
         cols = lit(np.tile(self.config.goal_colour, (len(v), 1)), self.lit_gamma)
         return make_mesh("gem", v, t, n, cols)
+
+    def place_goal(self, goal: np.ndarray) -> None:
+        """Move the goal marker to ``goal (3,)`` (x, z, radius; metres, core axes) when it
+        moved; the marker keeps the size it was built with."""
+        g = np.asarray(goal, dtype=np.float64)
+        if np.array_equal(g[:2], self._goal_xz):
+            return
+        self._goal_xz = g[:2].copy()
+        self.goal.setPos(*to_panda(np.array([g[0], 0.0, g[1]])))
 
     def update(self, t_s: float) -> None:
         """Animate the goal marker and move the moving boxes to simulation time ``t_s``
