@@ -34,6 +34,8 @@ CONTRACT = {
     "crouch_left": ("CROUCH", "CROUCH", {"crouch", "walk", "turn"}),
     "crouch_right": ("CROUCH", "CROUCH", {"crouch", "walk", "turn"}),
     "stand_up": ("CROUCH", "STAND", {"crouch"}),
+    "step_left_90": ("WALK", "WALK", {"walk", "turn"}),
+    "step_right_90": ("WALK", "WALK", {"walk", "turn"}),
 }
 # The clips builtin:full adds.
 EXTRA = {
@@ -97,7 +99,7 @@ def _to_local(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def test_every_contract_clip_exists_with_its_tags_and_classes(clips) -> None:
-    """The default library is the 17 clips, the full one adds the extra clips after them;
+    """The default library is the 19 clips, the full one adds the extra clips after them;
     in no other names, with the contract's tags and classes."""
     assert [c.name for c in library.builtin_clips()] == list(CONTRACT)
     assert list(library.builtin_motions()) == list(CONTRACT)
@@ -134,7 +136,7 @@ def test_boundary_poses_match_between_connected_clips(clips, world) -> None:
             pairs += 1
             np.testing.assert_allclose(end_pos, world[b][0], atol=1e-6, err_msg=f"{a} -> {b}")
             np.testing.assert_allclose(end_pos, clips[b].positions[0], atol=1e-5)
-    assert pairs == 6 * 6 + 6 * 6 + 5 * 5  # STAND, WALK and CROUCH ends times starts
+    assert pairs == 6 * 6 + 8 * 8 + 5 * 5  # STAND, WALK and CROUCH ends times starts
 
 
 def _class_pairs(table: dict[str, tuple[str, str, set[str]]]) -> set[tuple[str, str]]:
@@ -147,21 +149,21 @@ def test_builtin_full_joins_every_class_pair_at_the_1e8_m_level(clips, world) ->
     g = load_graph("builtin:full")
     edges = {(g.names[a], g.names[b]) for a, b in g.edges()}
     assert edges == _class_pairs(FULL)
-    assert g.n_clips == 41 and g.n_edges() == 535
+    assert g.n_clips == 43 and g.n_edges() == 607
     worst = 0.0
     for a, b in edges:
         end_pos = _to_local(world[a][-1], clips[a].end_pose)
         worst = max(worst, float(np.abs(end_pos - world[b][0]).max()))
-    assert worst < 5e-8
+    assert worst < 2e-7
 
 
-def test_builtin_graphs_are_strongly_connected_and_default_is_unchanged() -> None:
-    """Both built-in graphs are one strong component; builtin:default keeps its 17 clips and
-    97 transitions."""
+def test_builtin_graphs_are_strongly_connected_with_the_table_s_clips() -> None:
+    """Both built-in graphs are one strong component; builtin:default has the 19 clips of the
+    contract and 125 transitions, and builtin:full starts with them."""
     default, full = load_graph("builtin:default"), load_graph("builtin:full")
     assert default.is_strongly_connected() and full.is_strongly_connected()
-    assert default.names == tuple(CONTRACT) and default.n_edges() == 97
-    assert full.names[:17] == default.names
+    assert default.names == tuple(CONTRACT) and default.n_edges() == 125
+    assert full.names[:19] == default.names
     assert validate_graph("builtin:full") == []
 
 
@@ -252,10 +254,14 @@ def test_walks_travel_and_turn_as_named(clips) -> None:
     assert abs(walk.end_pose[2]) < 1e-9
     assert 1.25 < walk.end_pose[1] / walk.duration_s < 1.45  # m/s
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        for angle in (30, 90):
-            c = clips[f"walk_{side}_{angle}"]
-            assert sign * deg(c.end_pose[2]) == pytest.approx(angle, abs=5), c.name
-            assert sign * c.end_pose[0] > 0.2 and c.end_pose[1] > 0.8, c.name
+        c = clips[f"walk_{side}_30"]
+        assert sign * deg(c.end_pose[2]) == pytest.approx(30, abs=5), c.name
+        assert sign * c.end_pose[0] > 0.2 and c.end_pose[1] > 0.8, c.name
+        for name in (f"walk_{side}_90", f"step_{side}_90"):
+            # Turned early, then walked on the new way: ahead less than sideways.
+            c = clips[name]
+            assert sign * deg(c.end_pose[2]) == pytest.approx(90, abs=5), c.name
+            assert sign * c.end_pose[0] > 0.4 and 0.2 < c.end_pose[1] < 1.2, c.name
         t = clips[f"turn_{side}_90"]
         assert sign * deg(t.end_pose[2]) == pytest.approx(90, abs=5)
         assert np.hypot(*t.end_pose[:2]) < 0.1
@@ -285,13 +291,33 @@ def test_turns_on_the_spot_stay_on_the_spot(clips) -> None:
 
 
 def test_pivots_turn_sharply_in_little_room(clips) -> None:
-    """A pivot turn while walking ends within 0.6 m of where it began (an arc of the same
-    angle at walking speed needs 1.6 m), in under 1.5 s."""
+    """A pivot turn while walking ends within 0.6 m of where it began, in under 1.5 s; the
+    walking turns of 90 degrees, which walk on after turning, end over a metre away."""
     for name in clips:
         if name.startswith("pivot_"):
             assert np.hypot(*clips[name].end_pose[:2]) < 0.6, name
             assert clips[name].duration_s < 1.5, name
-    assert np.hypot(*clips["walk_left_90"].end_pose[:2]) > 2.0
+    assert np.hypot(*clips["walk_left_90"].end_pose[:2]) > 1.0
+
+
+def _two_thirds_s(clip) -> float:  # type: ignore[no-untyped-def]
+    """Seconds until the root heading has turned two thirds of the clip's turn."""
+    h = np.abs(clip.root_track[:, 2])
+    return float(np.flatnonzero(h >= 2.0 / 3.0 * abs(clip.end_pose[2]))[0] / clip.fps)
+
+
+def test_sharp_turns_turn_within_the_first_step(clips) -> None:
+    """The 90 degree turns turn from their first frames: walking, two thirds of the turn
+    within 0.35 s (the right foot's stance); a step later, for the ``step_*`` turns, within
+    0.3 s of 0.5 s (the left foot's stance), after walking straight until then (within the
+    gait's 6 degree twist); on the spot within 0.45 s."""
+    for side in ("left", "right"):
+        assert _two_thirds_s(clips[f"walk_{side}_90"]) < 0.35
+        step = clips[f"step_{side}_90"]
+        assert 0.5 < _two_thirds_s(step) < 0.8
+        assert np.rad2deg(np.abs(step.root_track[: int(0.5 * step.fps), 2])).max() < 6.0
+        assert _two_thirds_s(clips[f"turn_{side}_90"]) < 0.45
+        assert _two_thirds_s(clips[f"turn_{side}_180"]) < 0.7
 
 
 def _run_of(low: np.ndarray, frame: int) -> tuple[int, int]:

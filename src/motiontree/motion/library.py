@@ -92,6 +92,8 @@ CLIP_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("crouch_left", CROUCH, CROUCH, ("crouch", "walk", "turn")),
     ClipInfo("crouch_right", CROUCH, CROUCH, ("crouch", "walk", "turn")),
     ClipInfo("stand_up", CROUCH, STAND, ("crouch",)),
+    ClipInfo("step_left_90", WALK, WALK, ("walk", "turn")),
+    ClipInfo("step_right_90", WALK, WALK, ("walk", "turn")),
 )
 # The clips ``builtin:full`` adds to the 17 of ``builtin:default``.
 EXTRA_CLIP_TABLE: tuple[ClipInfo, ...] = (
@@ -302,7 +304,7 @@ def _turn_in_place(
     k = seconds / 1.4
 
     def pose(t: np.ndarray) -> np.ndarray:
-        h = total * smootherstep((t - 0.08 * k) / (1.12 * k))
+        h = total * _beta24((t - 0.03 * k) / (1.12 * k))
         return np.stack((np.zeros_like(t), np.zeros_like(t), h), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
@@ -520,6 +522,84 @@ def _walk(
         ctl = Controls(gait=lambda t: np.ones_like(t))
     return synthesize(cfg, n, path, _left_walk_plans(cfg, path, n_cycles, st), ctl, name)
 
+
+def _beta24(u: np.ndarray) -> np.ndarray:
+    """``1 - (1 - u)^4 (1 + 4 u)`` on [0, 1] (0 before, 1 after): the regularised incomplete
+    beta function I_u(2, 4), an ease whose rate ``20 u (1 - u)^3`` peaks a quarter of the way
+    in, so two thirds of the way is reached at u = 0.4."""
+    u = np.clip(u, 0.0, 1.0)
+    return 1.0 - (1.0 - u) ** 4 * (1.0 + 4.0 * u)
+
+
+def _walk_turn(
+    cfg: GaitConfig,
+    turn_rad: float,
+    name: str,
+    start_s: float = 0.0,
+    turn_s: float = 0.7,
+    slow: float = 0.3,
+) -> Motion:
+    """WALK -> WALK in one cycle turning by ``turn_rad`` (left positive) from ``start_s``.
+
+    The heading eases in by ``_beta24`` over ``turn_s`` seconds (two thirds of the turn
+    0.4 ``turn_s`` after ``start_s``) and the walk slows by ``slow`` meanwhile, straight
+    before and after. With ``start_s`` 0 the turn starts on the right foot, planted as the
+    clip begins, which turns on its ball with the hips until it lifts; the left foot lands
+    and turns on its ball the rest of the way (or, starting half a cycle in, all of it), so
+    neither foot points far from the hips.
+    """
+    walk = walk_stride(cfg)
+    period = walk.cycle_s
+    n = _frames(period, cfg)
+    end = n * cfg.frame_s
+    v = walk.speed_mps
+
+    def heading(t: float) -> float:
+        return float(turn_rad * _beta24(np.asarray((t - start_s) / turn_s)))
+
+    def turn(t: np.ndarray) -> np.ndarray:
+        u = np.clip((np.asarray(t) - start_s) / turn_s, 0.0, 1.0)
+        return turn_rad * 20.0 * u * (1.0 - u) ** 3 / turn_s
+
+    def speed(t: np.ndarray) -> np.ndarray:
+        return v * (1.0 - slow * window((np.asarray(t) - start_s) / (end - start_s)))
+
+    path = path_from_rates(n, cfg, speed, turn)
+    toe = cfg.toe_out_rad
+    # The right foot turns on its ball (its heel already rising) until just before it lifts.
+    r_first = walk_stance(cfg, path, RIGHT, 0.0, first=True)
+    r_lift = float(r_first.t_off)  # type: ignore[arg-type]
+    if heading(r_lift) != 0.0:
+        r_first = replace(r_first, pivot=(0.0, r_lift - 0.05, heading(r_lift)))
+    r_last = walk_stance(cfg, path, RIGHT, end, last=True)
+    # A turn that starts after the left foot has landed puts it down where a straight walk
+    # does, so that the clip's first step is the walk's own (and leaving a walk for it at
+    # that step slides nothing).
+    straight = path_from_rates(n, cfg, lambda t: v * np.ones_like(t), lambda t: np.zeros_like(t))
+    early = walk_stance(cfg, path, LEFT, 0.5 * period)
+    placed = early if start_s < float(early.t_on) else walk_stance(  # type: ignore[arg-type]
+        cfg, straight, LEFT, 0.5 * period
+    )
+    l_on, l_off = float(placed.t_on), float(placed.t_off)  # type: ignore[arg-type]
+    ball = np.array([placed.pose[0], 0.0, placed.pose[1]]) + yaw_rotate(
+        np.array([0.0, 0.0, cfg.ball_forward_m]), placed.pose[2]
+    )
+    left = replace(
+        _pivot_stance(cfg, l_on, l_off, ball, heading(l_on) + toe, heading(l_off) + toe),
+        sway_m=walk.sway_m,
+    )
+    left = replace(
+        left,
+        pivot=(
+            max(l_on + walk.heel_rocker_s, start_s), l_off - 0.05, heading(l_off) - heading(l_on)
+        ),
+    )
+    plans = {
+        LEFT: _left_plan(cfg, path, [left], lead=walk, trail=walk),
+        RIGHT: FootPlan(RIGHT, [r_first, r_last]),
+    }
+    ctl = Controls(gait=lambda t: np.ones_like(t))
+    return synthesize(cfg, n, path, plans, ctl, name)
 
 def _crouch_change(cfg: GaitConfig, down: bool) -> Motion:
     """STAND -> CROUCH (``down``) or back; the feet stay put while the hips move back or forward."""
@@ -923,24 +1003,28 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
     deg = np.pi / 180.0
     builders = {
         "idle": lambda: _idle(cfg),
-        "turn_left_90": lambda: _turn_in_place(cfg, 1.0, "turn_left_90"),
-        "turn_right_90": lambda: _turn_in_place(cfg, -1.0, "turn_right_90"),
+        "turn_left_90": lambda: _turn_in_place(cfg, 1.0, "turn_left_90", seconds=1.1, pivot=True),
+        "turn_right_90": lambda: _turn_in_place(
+            cfg, -1.0, "turn_right_90", seconds=1.1, pivot=True
+        ),
         "step_back": lambda: _step_back(cfg),
         "walk_start": lambda: _walk_start(cfg),
         "walk": lambda: _walk(cfg, 0.0, 1, 0.0, "walk"),
         "walk_left_30": lambda: _walk(cfg, 30 * deg, 1, 0.05, "walk_left_30"),
-        "walk_left_90": lambda: _walk(cfg, 90 * deg, 2, 0.12, "walk_left_90"),
+        "walk_left_90": lambda: _walk_turn(cfg, 90 * deg, "walk_left_90"),
         "walk_right_30": lambda: _walk(cfg, -30 * deg, 1, 0.05, "walk_right_30"),
-        "walk_right_90": lambda: _walk(cfg, -90 * deg, 2, 0.12, "walk_right_90"),
+        "walk_right_90": lambda: _walk_turn(cfg, -90 * deg, "walk_right_90"),
         "walk_stop": lambda: _walk_stop(cfg),
+        "step_left_90": lambda: _walk_turn(cfg, 90 * deg, "step_left_90", 0.5, 0.55),
+        "step_right_90": lambda: _walk_turn(cfg, -90 * deg, "step_right_90", 0.5, 0.55),
         "crouch_down": lambda: _crouch_change(cfg, True),
         "crouch_idle": lambda: _crouch_idle(cfg),
         "crouch_walk": lambda: _crouch_walk(cfg, 0.0, "crouch_walk"),
         "crouch_left": lambda: _crouch_walk(cfg, 45 * deg, "crouch_left"),
         "crouch_right": lambda: _crouch_walk(cfg, -45 * deg, "crouch_right"),
         "stand_up": lambda: _crouch_change(cfg, False),
-        "turn_left_45": lambda: _turn_in_place(cfg, 1.0, "turn_left_45", 45 * deg, 0.9),
-        "turn_right_45": lambda: _turn_in_place(cfg, -1.0, "turn_right_45", 45 * deg, 0.9),
+        "turn_left_45": lambda: _turn_in_place(cfg, 1.0, "turn_left_45", 45 * deg, 0.9, True),
+        "turn_right_45": lambda: _turn_in_place(cfg, -1.0, "turn_right_45", 45 * deg, 0.9, True),
         "turn_left_180": lambda: _turn_in_place(cfg, 1.0, "turn_left_180", 180 * deg, 1.8, True),
         "turn_right_180": lambda: _turn_in_place(cfg, -1.0, "turn_right_180", 180 * deg, 1.8, True),
         "side_left": lambda: _sidestep(cfg, 1.0, "side_left"),
