@@ -4,10 +4,10 @@ Glossary:
 - Every built-in clip starts and ends in one of a few shared boundary poses (standing,
   mid-gait walking, crouching). A clip may follow another when the first's end boundary is
   the second's start boundary, so built-in transitions need no blending.
-- ``builtin:default`` joins each of the 17 clips of ``library.CLIP_TABLE`` to every clip
+- ``builtin:default`` joins each of the 19 clips of ``library.CLIP_TABLE`` to every clip
   (itself included) whose start boundary matches its end boundary, found by boundary pose
   distance (metres, mean over joints).
-- ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 17
+- ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 19
   first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
 - ``builtin:default-segments`` and ``builtin:full-segments``: those graphs cut into decision
   points at most 0.25 s apart (``graph.segments``; built on first use, 4 and 11 s here).

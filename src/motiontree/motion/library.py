@@ -1,9 +1,9 @@
-"""The built-in motion library: 41 clips synthesised procedurally (no capture data ships).
+"""The built-in motion library: 43 clips synthesised procedurally (no capture data ships).
 
-``CLIP_TABLE`` lists the 17 clips of ``builtin:default``; ``FULL_CLIP_TABLE`` adds
+``CLIP_TABLE`` lists the 19 clips of ``builtin:default``; ``FULL_CLIP_TABLE`` adds
 ``EXTRA_CLIP_TABLE`` (jog, tight and pivot turns, sidesteps, backward walk) for
-``builtin:full``. ``builtin_clips()`` and ``builtin_motions()`` give the 17, and with
-``full=True`` all 41.
+``builtin:full``. ``builtin_clips()`` and ``builtin_motions()`` give the 19, and with
+``full=True`` all 43.
 
 Glossary:
 - Axes: +Y up, ground y = 0, metres, seconds, radians; heading 0 faces +Z and a positive
@@ -62,6 +62,11 @@ from motiontree.motion.skeleton import Motion
 STAND, WALK, JOG, CROUCH = "STAND", "WALK", "JOG", "CROUCH"
 DEFAULT_GAIT = GaitConfig()
 CONTACT_HEIGHT_M = 0.03
+# A sharp turn's planted foot turns on its ball only once its heel has been rising this
+# long, and only by what the hips turn beyond TWIST_RAD from it (radians): a pivot with the
+# heel down sweeps the heel round the ball, and the toes' sweep counts as foot slide.
+PIVOT_HEEL_UP_S = 0.06
+TWIST_RAD = float(np.deg2rad(36.0))
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,7 @@ CLIP_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("step_left_90", WALK, WALK, ("walk", "turn")),
     ClipInfo("step_right_90", WALK, WALK, ("walk", "turn")),
 )
-# The clips ``builtin:full`` adds to the 17 of ``builtin:default``.
+# The clips ``builtin:full`` adds to the 19 of ``builtin:default``.
 EXTRA_CLIP_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("turn_left_45", STAND, STAND, ("turn", "stay")),
     ClipInfo("turn_right_45", STAND, STAND, ("turn", "stay")),
@@ -290,13 +295,16 @@ def _turn_in_place(
     angle_rad: float = 0.5 * np.pi,
     seconds: float = 1.4,
     pivot: bool = False,
+    onset_s: float = 0.08,
 ) -> Motion:
     """A turn on the spot by ``angle_rad`` in three steps, the foot on the turning side first.
 
-    The 90 degree turn takes 1.4 s; other turns keep its step pattern with the times scaled
-    by ``seconds / 1.4``. With ``pivot`` the two planted feet of the middle of the turn (the
-    other foot before its step, the lead foot opened out) turn on their balls with the body,
-    so that a half turn does not twist the legs by more than a hip allows.
+    The step pattern is laid out for 1.4 s; a turn of ``seconds`` keeps it with the times
+    scaled by ``seconds / 1.4``. The heading eases in by ``_beta24`` from the second frame,
+    so the body turns from the start and the steps follow. With ``pivot`` the two planted
+    feet of the middle of the turn (the other foot before its step, the lead foot opened out)
+    turn on their balls with the body, so that no foot points further from the hips than a
+    hip turns.
     """
     n = _frames(seconds, cfg)
     end = n * cfg.frame_s
@@ -304,7 +312,7 @@ def _turn_in_place(
     k = seconds / 1.4
 
     def pose(t: np.ndarray) -> np.ndarray:
-        h = total * _beta24((t - 0.03 * k) / (1.12 * k))
+        h = total * smootherstep((t - onset_s * k) / (1.12 * k))
         return np.stack((np.zeros_like(t), np.zeros_like(t), h), axis=-1)
 
     path = path_from_poses(n, cfg, pose)
@@ -536,17 +544,17 @@ def _walk_turn(
     turn_rad: float,
     name: str,
     start_s: float = 0.0,
-    turn_s: float = 0.7,
+    turn_s: float = 0.8,
     slow: float = 0.3,
 ) -> Motion:
     """WALK -> WALK in one cycle turning by ``turn_rad`` (left positive) from ``start_s``.
 
     The heading eases in by ``_beta24`` over ``turn_s`` seconds (two thirds of the turn
     0.4 ``turn_s`` after ``start_s``) and the walk slows by ``slow`` meanwhile, straight
-    before and after. With ``start_s`` 0 the turn starts on the right foot, planted as the
-    clip begins, which turns on its ball with the hips until it lifts; the left foot lands
-    and turns on its ball the rest of the way (or, starting half a cycle in, all of it), so
-    neither foot points far from the hips.
+    before and after. With ``start_s`` 0 the turn starts over the right foot, planted as the
+    clip begins; the left foot lands pointing between the hips' headings at its landing and
+    its lift. A planted foot turns on its ball, heel up, only by what keeps it within
+    ``TWIST_RAD`` of the hips (the 50 degrees a hip turns, less the toe-out and a margin).
     """
     walk = walk_stride(cfg)
     period = walk.cycle_s
@@ -566,11 +574,20 @@ def _walk_turn(
 
     path = path_from_rates(n, cfg, speed, turn)
     toe = cfg.toe_out_rad
-    # The right foot turns on its ball (its heel already rising) until just before it lifts.
+    # The right foot, planted as the clip begins, turns on its ball once its heel is up, by
+    # as much as the hips turn beyond ``TWIST_RAD`` before it lifts.
     r_first = walk_stance(cfg, path, RIGHT, 0.0, first=True)
     r_lift = float(r_first.t_off)  # type: ignore[arg-type]
-    if heading(r_lift) != 0.0:
-        r_first = replace(r_first, pivot=(0.0, r_lift - 0.05, heading(r_lift)))
+    r_spare = max(0.0, abs(heading(r_lift)) - TWIST_RAD)
+    if r_spare > 0.0:
+        r_first = replace(
+            r_first,
+            pivot=(
+                r_lift - walk.toe_rocker_s + PIVOT_HEEL_UP_S,
+                r_lift - 0.03,
+                float(np.sign(turn_rad) * r_spare),
+            ),
+        )
     r_last = walk_stance(cfg, path, RIGHT, end, last=True)
     # A turn that starts after the left foot has landed puts it down where a straight walk
     # does, so that the clip's first step is the walk's own (and leaving a walk for it at
@@ -584,16 +601,22 @@ def _walk_turn(
     ball = np.array([placed.pose[0], 0.0, placed.pose[1]]) + yaw_rotate(
         np.array([0.0, 0.0, cfg.ball_forward_m]), placed.pose[2]
     )
+    # The left foot lands pointing half way between the hips' headings at its landing and at
+    # its lift, or, when the turn starts after it has landed, straight on as in a walk; what
+    # it must turn beyond what the hips allow it turns on its ball as its heel rises.
+    h_on, h_off = heading(l_on), heading(l_off)
+    sign = float(np.sign(turn_rad))
+    yaw = 0.5 * (h_on + h_off) if start_s < l_on else h_on
+    spare = max(0.0, abs(h_off - yaw) - TWIST_RAD)
+    if start_s < l_on:
+        yaw -= sign * spare  # land within TWIST_RAD of the hips too
+        spare *= 2.0
     left = replace(
-        _pivot_stance(cfg, l_on, l_off, ball, heading(l_on) + toe, heading(l_off) + toe),
-        sway_m=walk.sway_m,
+        _pivot_stance(cfg, l_on, l_off, ball, yaw + toe, yaw + toe), sway_m=walk.sway_m
     )
-    left = replace(
-        left,
-        pivot=(
-            max(l_on + walk.heel_rocker_s, start_s), l_off - 0.05, heading(l_off) - heading(l_on)
-        ),
-    )
+    heel_up = l_off - walk.toe_rocker_s + (PIVOT_HEEL_UP_S if start_s < l_on else 0.0)
+    turns = (heel_up, l_off - 0.03, sign * spare)
+    left = replace(left, pivot=turns if spare > 0.0 else None)
     plans = {
         LEFT: _left_plan(cfg, path, [left], lead=walk, trail=walk),
         RIGHT: FootPlan(RIGHT, [r_first, r_last]),
@@ -1003,9 +1026,9 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
     deg = np.pi / 180.0
     builders = {
         "idle": lambda: _idle(cfg),
-        "turn_left_90": lambda: _turn_in_place(cfg, 1.0, "turn_left_90", seconds=1.1, pivot=True),
+        "turn_left_90": lambda: _turn_in_place(cfg, 1.0, "turn_left_90", seconds=1.1, onset_s=0.03),
         "turn_right_90": lambda: _turn_in_place(
-            cfg, -1.0, "turn_right_90", seconds=1.1, pivot=True
+            cfg, -1.0, "turn_right_90", seconds=1.1, onset_s=0.03
         ),
         "step_back": lambda: _step_back(cfg),
         "walk_start": lambda: _walk_start(cfg),
@@ -1023,8 +1046,8 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
         "crouch_left": lambda: _crouch_walk(cfg, 45 * deg, "crouch_left"),
         "crouch_right": lambda: _crouch_walk(cfg, -45 * deg, "crouch_right"),
         "stand_up": lambda: _crouch_change(cfg, False),
-        "turn_left_45": lambda: _turn_in_place(cfg, 1.0, "turn_left_45", 45 * deg, 0.9, True),
-        "turn_right_45": lambda: _turn_in_place(cfg, -1.0, "turn_right_45", 45 * deg, 0.9, True),
+        "turn_left_45": lambda: _turn_in_place(cfg, 1.0, "turn_left_45", 45 * deg, 0.9),
+        "turn_right_45": lambda: _turn_in_place(cfg, -1.0, "turn_right_45", 45 * deg, 0.9),
         "turn_left_180": lambda: _turn_in_place(cfg, 1.0, "turn_left_180", 180 * deg, 1.8, True),
         "turn_right_180": lambda: _turn_in_place(cfg, -1.0, "turn_right_180", 180 * deg, 1.8, True),
         "side_left": lambda: _sidestep(cfg, 1.0, "side_left"),
@@ -1081,7 +1104,7 @@ def _table(full: bool) -> tuple[ClipInfo, ...]:
 def builtin_motions(full: bool = False) -> dict[str, Motion]:
     """Every built-in clip as a ``Motion`` with one extra last frame (the successor's first).
 
-    The 17 clips of ``CLIP_TABLE``, or with ``full`` every clip of ``FULL_CLIP_TABLE``.
+    The 19 clips of ``CLIP_TABLE``, or with ``full`` every clip of ``FULL_CLIP_TABLE``.
     Deterministic and cached; the dict is new on every call, the motions (read-only arrays)
     are shared.
     """
@@ -1096,7 +1119,7 @@ def _clip(name: str) -> Clip:
 
 def builtin_clips(full: bool = False) -> list[Clip]:
     """The 17 built-in clips in ``CLIP_TABLE`` order, or with ``full`` all of
-    ``FULL_CLIP_TABLE`` (the 17 first); cached and deterministic."""
+    ``FULL_CLIP_TABLE`` (the 19 first); cached and deterministic."""
     return [_clip(c.name) for c in _table(full)]
 
 
