@@ -770,6 +770,8 @@ _CONTRACT = {
     "crouch_left": ("CROUCH", "CROUCH"),
     "crouch_right": ("CROUCH", "CROUCH"),
     "stand_up": ("CROUCH", "STAND"),
+    "step_left_90": ("WALK", "WALK"),
+    "step_right_90": ("WALK", "WALK"),
 }
 
 
@@ -818,7 +820,7 @@ def test_cli_check_accepts_the_builtin_graph(cli: Cli) -> None:
     """graph check builtin:default exits 0 with its summary."""
     result = cli("graph", "check", "builtin:default")
     assert result.code == 0
-    assert result.out.startswith("ok: built-in default graph: 17 clips, 97 transitions, ")
+    assert result.out.startswith("ok: built-in default graph: 19 clips, 125 transitions, ")
     assert result.out.strip().endswith(", strongly connected")
 
 
