@@ -99,7 +99,7 @@ def test_trajectory_features_are_the_future_root_in_the_frames_ground_frame():
     cs = GRAPH.clipset
     walk = cs.index("walk_left_90")
     tr = cs.clips[walk].root_track
-    f = 5
+    f = 2  # the last future sample, 30 frames on, is still inside the 33-frame turn
     for j, k in enumerate(MATCHING_DEFAULTS.future_frames):
         d = tr[f + k, :2] - tr[f, :2]
         h = tr[f, 2]

@@ -64,9 +64,10 @@ def test_segment_holds_the_clips_frames_in_its_own_start_frame(graph):
     np.testing.assert_allclose(seg.root_track, relative_pose(base, clip.root_track[f0:f1]),
                                atol=1e-9)
     np.testing.assert_allclose(seg.end_pose, relative_pose(base, clip.root_track[f1]), atol=1e-9)
-    last = segment_clip(clip, 60, clip.n_frames, "tail")
+    tail = clip.n_frames - 6
+    last = segment_clip(clip, tail, clip.n_frames, "tail")
     np.testing.assert_allclose(
-        last.end_pose, relative_pose(clip.root_track[60], clip.end_pose), atol=1e-9
+        last.end_pose, relative_pose(clip.root_track[tail], clip.end_pose), atol=1e-9
     )
 
 
