@@ -259,6 +259,22 @@ def test_circling_the_goal_without_closing_in_releases_the_keys_then_steers_agai
     assert all(d.keys for t, d in seq if 0.4 < t < 3.6)
 
 
+def test_a_route_the_avatar_cannot_get_onto_is_planned_again_twice_a_second_at_most():
+    """An avatar 3 m inside a thick wall (free floor starts 3.35 m away) is always off any
+    route it gets; the route is planned again at most once per ``replan_min_s``, not every
+    frame (a maze at 1.25 m cells put avatars there: 157 plans in 157 frames)."""
+    cfg = AutopilotConfig()
+    scene = SimpleNamespace(boxes=np.array([[0.0, 0.0, 0.0, 4.0, 2.0, 10.0]]),
+                            bounds=np.array([0, 0, 10, 10.0]), start=np.array((6.0, 5.0, 0.0)),
+                            goal=np.array((8.0, 9.0, 0.5)))
+    pilot = Autopilot(scene, cfg, np.random.default_rng(7))
+    before = pilot.replans
+    seconds = 2.0
+    _drive(pilot, [(1.0, 5.0)] * int(seconds * 30), yaw=0.0)
+    made = pilot.replans - before
+    assert 1 <= made <= seconds / cfg.replan_min_s + 1
+
+
 def test_same_key_in_a_new_camera_is_pressed_again():
     """After a camera switch the held key keeps the old frame (the held-key rule); when the
     same key is right for the new camera but wrong in the old frame, it is released and

@@ -42,7 +42,7 @@ def test_a_damaged_entry_is_built_again_and_replaced(folder: Path) -> None:
     entry.write_bytes(b"not a pickle")
     built = []
     g = graph_cache.cached_graph("default", lambda: built.append(1) or _build("default"))
-    assert built == [1] and len(g.clipset.names) == 17
+    assert built == [1] and g.clipset.names == _build("default").clipset.names
     assert pickle.loads(entry.read_bytes()).clipset.names == g.clipset.names
 
 
@@ -50,13 +50,14 @@ def test_off_writes_nothing_and_an_unwritable_folder_is_skipped(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(graph_cache.CACHE_ENV, "off")
     assert graph_cache.cache_dir() is None
+    names = _build("default").clipset.names
     g = graph_cache.cached_graph("default", lambda: _build("default"))
-    assert len(g.clipset.names) == 17
+    assert g.clipset.names == names
     blocker = tmp_path / "a file"
     blocker.write_text("x")
     monkeypatch.setenv(graph_cache.CACHE_ENV, str(blocker / "cache"))
     g = graph_cache.cached_graph("default", lambda: _build("default"))
-    assert len(g.clipset.names) == 17 and blocker.read_text() == "x"
+    assert g.clipset.names == names and blocker.read_text() == "x"
 
 
 def test_the_key_follows_every_source_file_that_builds_a_graph(

@@ -291,6 +291,8 @@ class Autopilot:
         # Circling the goal (see ``AutopilotConfig.circling_s``): since when the avatar is
         # near the goal, and until when the keys stay released.
         self._near_since: float | None = None
+        # When the route was last planned again for being off it (``replan_min_s``).
+        self._replan_t = -math.inf
         self._settle_until = -1.0
         self.settles = 0
         start = np.asarray(scene.start, dtype=np.float64)
@@ -325,8 +327,8 @@ class Autopilot:
         """The current route smoothed by line of sight, ``(M, 2)`` ground points."""
         return smooth_path(self.grid, self._route_free, self.route)
 
-    def _target(self, p: np.ndarray, may_replan: bool = True) -> np.ndarray:
-        """The ground point ``(2,)`` to head for from ``p (2,)``."""
+    def _target(self, p: np.ndarray, t: float, may_replan: bool = True) -> np.ndarray:
+        """The ground point ``(2,)`` to head for from ``p (2,)`` at time ``t``."""
         cfg = self.config
         route = self.route
         # Progress only moves forward, so a route that doubles back is followed, not cut.
@@ -336,9 +338,11 @@ class Autopilot:
         near = route[self._progress : window_end]
         d = np.hypot(near[:, 0] - p[0], near[:, 1] - p[1])
         k = int(np.argmin(d))
-        if d[k] > cfg.replan_off_path_m and may_replan and self.reachable:
+        if (d[k] > cfg.replan_off_path_m and may_replan and self.reachable
+                and t >= self._replan_t + cfg.replan_min_s):
             self._replan(float(p[0]), float(p[1]))
-            return self._target(p, may_replan=False)
+            self._replan_t = t
+            return self._target(p, t, may_replan=False)
         self._progress += k
         reach = self._cum[self._progress] + cfg.lookahead_m
         end = max(int(np.searchsorted(self._cum, reach, side="right")), self._progress + 1)
@@ -362,7 +366,7 @@ class Autopilot:
         if at_goal or self._circling(t, gd):
             intent: int | None = None
         else:
-            tgt = self._target(p)
+            tgt = self._target(p, t)
             target = (float(tgt[0]), float(tgt[1]))
             want = tgt - p
             if math.hypot(want[0], want[1]) < 1e-6:

@@ -70,6 +70,10 @@ class AutopilotConfig:
     lookahead_m: float = 4.0
     # Replan from where the avatar is when it drifts this far from the planned path.
     replan_off_path_m: float = 1.5
+    # ... but at most once in this long: where the avatar cannot get onto the route (a cramped
+    # corridor whose free cells lie further off than that), planning it again every frame
+    # would find the same route each time.
+    replan_min_s: float = 0.5
     # Reaction time of a person: uniform in this range, drawn for every change of keys.
     reaction_s: tuple[float, float] = (0.2, 0.3)
     # Keep the held key until another one points better by this much (no key flicker).
