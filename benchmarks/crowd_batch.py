@@ -2,7 +2,12 @@
 crowds jam, per scene, with deterministic test budgets.
 
     python benchmarks/crowd_batch.py --scenes builtin:maze,builtin:doors --runs 10 \\
-        --avatars 8 --seconds 60 --out runs.jsonl
+        --avatars 8 --seconds 60 --out runs.jsonl [--scen FILE.scen]
+
+A scene spec ending in ``corridor.txt`` sends half the avatars head on into the other half; a
+Moving AI ``.map`` whose map ``--scen`` names takes its starts and goals from that file, run
+``k`` from problem ``k * avatars`` on; other scenes get random starts and goals. Every run is
+one JSON line (its summary) as soon as it ends, so a batch cut short keeps what it did.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from collections import Counter
 
 import numpy as np
 
+from motiontree.crowd.goals import problem_poses, scen_problems
 from motiontree.crowd.output import run_crowd
 from motiontree.graph import load_graph
 from motiontree.scene import load_scene
@@ -45,6 +51,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--tests", type=int, default=100, help="tests per avatar per frame")
     ap.add_argument("--out", required=True, help="JSON lines, one summary per run")
+    ap.add_argument("--scen", help="Moving AI .scen file for the .map scene it names")
     args = ap.parse_args()
     graph = load_graph("builtin:default")
     print("| scene | runs | avatar-seconds | collision frames | goals reached | goals per "
@@ -54,16 +61,29 @@ def main() -> None:
     with open(args.out, "a", encoding="utf-8") as f:
         for spec in args.scenes.split(","):
             scene = load_scene(spec)
+            problems = None
+            if args.scen and spec.endswith(".map"):
+                listed = scen_problems(args.scen, scene)
+                if listed[0].map_name == spec.replace("\\", "/").rsplit("/", 1)[-1]:
+                    assert scene.cell_m is not None
+                    ps, pg = problem_poses(listed, scene.cell_m, float(scene.goal[2]))
+                    problems = (ps, pg[:, :2])
             rows = []
             for seed in range(args.first_seed, args.first_seed + args.runs):
                 starts = goals = None
+                shifted = None
                 if spec.endswith("corridor.txt"):
                     starts, goals = head_on_groups(args.avatars, np.random.default_rng(seed))
+                elif problems is not None:
+                    k = -seed * args.avatars
+                    shifted = (np.roll(problems[0], k, axis=0), np.roll(problems[1], k, axis=0))
                 run = run_crowd(scene, graph, args.avatars, args.seconds,
                                 tests=args.tests * args.avatars, seed=seed, starts=starts,
-                                goals=goals)
+                                goals=goals, problems=shifted)
                 s = run.summary
                 s["scene"] = spec
+                if shifted is not None:
+                    s["scen"] = args.scen
                 s.pop("goals_reached_per_avatar", None)
                 f.write(json.dumps(s) + "\n")
                 f.flush()

@@ -30,6 +30,9 @@ def crowd(
                                            help="Milliseconds of planning per frame for the "
                                            "whole crowd."),
     seed: int = typer.Option(0, "--seed", help="Seed of starts, goals and reaction times."),
+    scen: Path | None = typer.Option(None, "--scen", help="Moving AI .scen file for a .map "
+                                     "scene: each avatar takes the next problem's start and "
+                                     "goal, each arrival the next problem's goal."),
     out: Path = typer.Option(..., "--out", help="Folder for trajectory.csv and summary.json."),
     force: bool = typer.Option(False, "--force", help="Replace earlier output files in --out."),
 ) -> None:
@@ -52,10 +55,20 @@ def crowd(
     tests = budget_tests if budget_tests is not None or budget_ms is not None else 200 * avatars
     check_crowd_dir(out, force)
     the_scene = load_scene(scene)
+    problems = None
+    if scen is not None:
+        from motiontree.crowd.goals import problem_poses, scen_problems
+
+        assert the_scene.cell_m is not None
+        starts, goals = problem_poses(scen_problems(scen, the_scene), the_scene.cell_m,
+                                      float(the_scene.goal[2]))
+        problems = (starts, goals[:, :2])
     the_graph = load_graph(graph)
     run = run_crowd(the_scene, the_graph, avatars, seconds, tests=tests, budget_ms=budget_ms,
-                    seed=seed)
+                    seed=seed, problems=problems)
     run.summary["scene"] = scene
+    if scen is not None:
+        run.summary["scen"] = str(scen)
     write_crowd(run, out, force)
     s = run.summary
     c = s["collisions"]

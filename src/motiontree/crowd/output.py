@@ -41,25 +41,31 @@ def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, 
               tests: int | None = None, budget_ms: float | None = None, seed: int = 0,
               interval_s: float = 1.0 / 30.0, config: CrowdConfig = CROWD_DEFAULTS,
               starts: np.ndarray | None = None, goals: np.ndarray | None = None,
+              problems: tuple[np.ndarray, np.ndarray] | None = None,
               progress: Callable[[int, int], None] | None = None) -> CrowdRun:
     """Place ``n_avatars`` in ``scene`` (at ``starts (N, 3)`` with first goals ``goals (N, 2)``
-    when given, else random ones from ``seed``) and run them for
+    when given, at the starts of ``problems`` (starts ``(P, 3)``, goals ``(P, 2)``, see
+    ``Crowd``) when given, else at random ones from ``seed``) and run them for
     ``seconds`` with a frame budget of ``tests`` tests or ``budget_ms`` milliseconds (one of
     them) shared by the scheduler; collisions in the summary come from the trajectories."""
     if (tests is None) == (budget_ms is None):
         raise ValueError("give the frame a test budget or a time budget (exactly one)")
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     crowd = Crowd(scene, graph, n_avatars, np.random.default_rng(seed), interval_s=interval_s,
-                  config=config, starts=starts, goals=goals)
+                  config=config, starts=starts, goals=goals, problems=problems)
     place_s = time.perf_counter() - wall0
+    place_cpu_s = time.process_time() - cpu0
     frames = int(math.floor(seconds / interval_s + 1e-9)) + 1
     from motiontree.crowd.scheduler import FrameShares
 
+    cpu1 = time.process_time()
     for k in range(frames):
         crowd.step(FrameShares(n_avatars, tests=tests,
                                seconds=None if budget_ms is None else budget_ms / 1e3))
         if progress is not None:
             progress(k + 1, frames)
+    run_cpu_s = time.process_time() - cpu1
     trajs = crowd.trajectories()
     summary = crowd.summary(trajs)
     summary.update({
@@ -68,6 +74,9 @@ def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, 
                    else {"kind": "fixed_time", "budget_ms": budget_ms}),
         "interval_ms": 1e3 * interval_s,
         "place_s": place_s,
+        "place_cpu_s": place_cpu_s,
+        "cpu_ms_per_frame": 1e3 * run_cpu_s / frames,
+        "problems_skipped": crowd.problems_skipped,
         "wall_s": time.perf_counter() - wall0,
     })
     return CrowdRun(trajs, summary)

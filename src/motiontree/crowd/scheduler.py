@@ -23,10 +23,13 @@ import numpy as np
 from motiontree.planner import Budget, Deadline, TestBudget
 
 
-def urgency_order(time_left_s: Sequence[float], tree_size: Sequence[int]) -> list[int]:
-    """Avatar indices, most urgent first (see the module glossary)."""
-    n = len(time_left_s)
-    return sorted(range(n), key=lambda a: (float(time_left_s[a]), int(tree_size[a]), a))
+def urgency_order(time_left_s: Sequence[float] | np.ndarray,
+                  tree_size: Sequence[int] | np.ndarray) -> list[int]:
+    """Avatar indices, most urgent first (see the module glossary); ``time_left_s (N,)``
+    seconds and ``tree_size (N,)`` nodes."""
+    left = np.asarray(time_left_s, dtype=np.float64).reshape(-1)
+    size = np.asarray(tree_size, dtype=np.int64).reshape(-1)
+    return np.lexsort((np.arange(len(left)), size, left)).tolist()
 
 
 def split_tests(total_tests: int, n_avatars: int) -> np.ndarray:

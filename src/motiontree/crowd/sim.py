@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from motiontree.control.autopilot import Autopilot, NavGrid, plan_route
+from motiontree.control.autopilot import Autopilot, NavGrid
 from motiontree.control.config import (
     AUTOPILOT_DEFAULTS,
     CONTROL_DEFAULTS,
@@ -37,6 +37,7 @@ from motiontree.control.driver import AutopilotCommands, FrameDriver
 from motiontree.control.runner import trajectory_collisions
 from motiontree.crowd.commitments import Board
 from motiontree.crowd.config import CROWD_DEFAULTS, CrowdConfig
+from motiontree.crowd.goals import Reachability
 from motiontree.crowd.scheduler import FrameShares, urgency_order
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph
@@ -61,7 +62,9 @@ class Avatar:
     autopilot: Autopilot
     budget: Budget = field(default_factory=lambda: TestBudget(0))
     goals_reached: int = 0
-    synced: dict[int, int] = field(default_factory=dict)  # other avatar -> commitment version
+    # The commitments its timed boxes hold: other avatars (ascending) and their versions.
+    synced_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    synced_versions: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     repairs: int = 0
     repair_s: float = 0.0
     rechecked: int = 0
@@ -73,7 +76,11 @@ class Crowd:
 
     ``starts (N, 3)`` and ``goals (N, 2)`` (ground poses and points) may be given; otherwise
     they are drawn with ``rng`` on the autopilot's free floor, starts apart by
-    ``config.start_separation_m``. ``InputError`` when the scene cannot hold that many.
+    ``config.start_separation_m``. ``problems``: starts ``(P, 3)`` and goals ``(P, 2)`` of a
+    list of problems (a ``.scen`` file's, ``goals.problem_poses``) instead: each avatar takes
+    the next problem whose start it may commit to among the others (``problems_skipped``
+    counts the others), and each arrival the next problem's goal, round the list.
+    ``InputError`` when the scene cannot hold that many.
     """
 
     def __init__(
@@ -91,6 +98,7 @@ class Crowd:
         planner_config: PlannerConfig | None = None,
         control_config: ControlConfig = CROWD_CONTROL,
         autopilot_config: AutopilotConfig = AUTOPILOT_DEFAULTS,
+        problems: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         if n_avatars < 1:
             raise InputError(f"a crowd needs at least one avatar, got {n_avatars}")
@@ -106,15 +114,26 @@ class Crowd:
         self.world = TimedWorld(CollisionWorld(scene.boxes, scene.bounds), scene.moving)
         self.board = Board(n_avatars, self.world, graph.clipset, config)
         self.grid = NavGrid.from_scene(scene, autopilot_config)
+        self.reach = Reachability(self.grid, autopilot_config)
         self._free = self.grid.free(autopilot_config.inflate_m)
         self._free_cells = np.argwhere(self._free)
         if len(self._free_cells) == 0:
             raise InputError("the scene has no free floor for an avatar", scene.source or None)
         self.avatars: list[Avatar] = []
+        self._problems = problems
+        self._next_problem = 0
+        self.problems_skipped = 0
         for a in range(n_avatars):
+            if problems is not None:
+                self.avatars.append(self._place_problem(a))
+                continue
             start = None if starts is None else np.asarray(starts[a], dtype=np.float64)
             goal = None if goals is None else np.asarray(goals[a], dtype=np.float64)
             self.avatars.append(self._place(a, start, goal))
+        # Squares of reach_m round each avatar's root at the start of the frame: what its tree
+        # is tested against (``_near_rows``).
+        self._near = np.zeros((n_avatars, n_avatars), dtype=bool)
+        self._squares = np.zeros((n_avatars, 4))
         self.frame = 0
         self.frame_s: list[float] = []
 
@@ -130,8 +149,7 @@ class Crowd:
             g = self._draw_point()
             if math.hypot(*(g - start[:2])) < self.config.goal_min_distance_m:
                 continue
-            if len(plan_route(self.grid, (float(start[0]), float(start[1])),
-                              (float(g[0]), float(g[1])), self.autopilot_config)):
+            if self.reach.reachable(start, g):
                 return g
         raise InputError("found no reachable goal for an avatar", self.scene.source or None)
 
@@ -153,6 +171,21 @@ class Crowd:
         raise InputError(f"found no free start for avatar {a} among the others",
                          self.scene.source or None)
 
+    def _place_problem(self, a: int) -> Avatar:
+        """Avatar ``a`` at the next problem whose start it may take (see the class)."""
+        assert self._problems is not None
+        starts, goals = self._problems
+        for _ in range(len(starts)):
+            k = self._next_problem % len(starts)
+            self._next_problem += 1
+            av = self._make(a, np.asarray(starts[k], dtype=np.float64),
+                            np.asarray(goals[k, :2], dtype=np.float64))
+            if av is not None:
+                return av
+            self.problems_skipped += 1
+        raise InputError(f"found no problem whose start avatar {a} may take among the others",
+                         self.scene.source or None)
+
     def _make(self, a: int, pose: np.ndarray, goal: np.ndarray | None) -> Avatar | None:
         g = goal if goal is not None else self._draw_goal(pose)
         scene = self.scene.with_start_goal(tuple(pose), (g[0], g[1], self.scene.goal[2]))
@@ -172,8 +205,8 @@ class Crowd:
                        np.random.default_rng(self.rng.integers(2**63)))
         driver = FrameDriver(ctrl, self._budget_of(a), AutopilotCommands(ap), step_s=self.dt,
                              clock=None)
-        return Avatar(a, scene, planner, ctrl, driver, ap, synced={int(o): int(
-            self.board.version[o]) for o in near})
+        return Avatar(a, scene, planner, ctrl, driver, ap, synced_ids=near.astype(np.int64),
+                      synced_versions=self.board.version[near].copy())
 
     def _budget_of(self, a: int):  # noqa: ANN202
         return lambda other_work_s: self.avatars[a].budget
@@ -184,17 +217,47 @@ class Crowd:
 
     # -- the frame -----------------------------------------------------------------------
 
+    def _near_rows(self) -> None:
+        """Who is near whom at the start of the frame: ``_near[a, o]`` when avatar ``o``'s
+        commitment's bounding box meets the square of ``reach_m`` round ``a``'s root (as
+        ``Board.near``, for every avatar at once). A root moves only when its own avatar
+        steps, after its ``_sync``; a commitment made during the frame updates its column."""
+        r = self.config.reach_m
+        root = np.array([av.planner.root_pose[:2] for av in self.avatars]).reshape(-1, 2)
+        sq = self._squares
+        sq[:, 0], sq[:, 1] = root[:, 0] - r, root[:, 1] - r
+        sq[:, 2], sq[:, 3] = root[:, 0] + r, root[:, 1] + r
+        e = self.board.extent
+        with np.errstate(invalid="ignore"):
+            self._near[:] = ((e[None, :, 0] < sq[:, None, 2]) & (sq[:, None, 0] < e[None, :, 3])
+                             & (e[None, :, 2] < sq[:, None, 3]) & (sq[:, None, 1] < e[None, :, 5])
+                             & (e[None, :, 1] < np.inf) & (-np.inf < e[None, :, 4]))
+        np.fill_diagonal(self._near, False)
+
+    def _near_column(self, o: int) -> None:
+        """Update ``_near[:, o]`` after avatar ``o`` committed (see ``_near_rows``)."""
+        e = self.board.extent[o]
+        sq = self._squares
+        col = ((e[0] < sq[:, 2]) & (sq[:, 0] < e[3]) & (e[2] < sq[:, 3]) & (sq[:, 1] < e[5])
+               & (e[1] < np.inf) & (-np.inf < e[4]))
+        col[o] = False
+        self._near[:, o] = col
+
     def _sync(self, av: Avatar) -> None:
         """Bring ``av``'s timed boxes up to date with the commitments near its root; repair
         its tree against the new ones."""
         board = self.board
-        near = board.near(av.index, self._square(av.planner.root_pose, self.config.reach_m))
-        key = {int(o): int(board.version[o]) for o in near}
-        if key == av.synced:
+        near = np.flatnonzero(self._near[av.index])
+        versions = board.version[near]
+        if np.array_equal(near, av.synced_ids) and np.array_equal(versions, av.synced_versions):
             return
-        new = np.array([o for o in key if av.synced.get(o) != key[o]], dtype=np.int64)
+        pos = np.searchsorted(av.synced_ids, near)
+        pos = np.minimum(pos, max(0, len(av.synced_ids) - 1))
+        same = ((av.synced_ids[pos] == near) & (av.synced_versions[pos] == versions)
+                if len(av.synced_ids) else np.zeros(len(near), dtype=bool))
+        new = near[~same]
         av.planner.set_timed(board.others(near))
-        av.synced = key
+        av.synced_ids, av.synced_versions = near, versions
         if len(new):
             change = board.others(new)
             t0 = time.perf_counter()
@@ -209,16 +272,19 @@ class Crowd:
         """Run one frame for every avatar, budgets from ``shares`` in urgency order."""
         t = self.frame * self.dt
         wall0 = time.perf_counter()
-        order = urgency_order([av.planner.root_end_s - t for av in self.avatars],
-                              [av.planner.size for av in self.avatars])
+        avs = self.avatars
+        order = urgency_order(np.array([av.planner.root_end_s for av in avs]) - t,
+                              np.array([av.planner.size for av in avs]))
+        self._near_rows()
         for a in order:
-            av = self.avatars[a]
+            av = avs[a]
             self._sync(av)
             av.budget = shares.next_budget()
             st = av.driver.tick(self.dt)
             if st.started:
                 pb = av.controller.playback
                 self.board.commit(a, pb.clip, pb.pose, av.planner.root_start_s)
+                self._near_column(a)
             if av.driver.goal_now and st.root is not None:
                 self._arrived(av, st.root[[0, 2, 3]])
         self.frame += 1
@@ -228,7 +294,12 @@ class Crowd:
         av.goals_reached += 1
         if not self.config.new_goals:
             return
-        g = self._draw_goal(pose)
+        if self._problems is not None:
+            goals = self._problems[1]
+            g = np.asarray(goals[self._next_problem % len(goals), :2], dtype=np.float64)
+            self._next_problem += 1
+        else:
+            g = self._draw_goal(pose)
         scene = self.scene.with_start_goal(tuple(pose), (g[0], g[1], self.scene.goal[2]))
         av.scene = scene
         av.controller.scene = scene
