@@ -159,7 +159,14 @@ class CameraRig:
 
     def update(self, x: float, z: float) -> bool:
         """Follow the avatar at ``(x, z)``; True when the active camera changed."""
-        depth = region_depth(self.regions[self.active : self.active + 1], x, z)[0]
+        r = self.regions[self.active]
+        # region_depth of the one active region, on scalars (every avatar, every frame).
+        dx_in = np.minimum(x - r[0], r[2] - x)
+        dz_in = np.minimum(z - r[1], r[3] - z)
+        if dx_in >= 0 and dz_in >= 0:
+            depth = np.minimum(dx_in, dz_in)
+        else:
+            depth = -np.hypot(np.maximum(0.0, -dx_in), np.maximum(0.0, -dz_in))
         if depth >= -self.hysteresis_m:
             return False
         best = self.best_camera(x, z)

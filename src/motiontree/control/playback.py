@@ -232,18 +232,19 @@ class Playback:
         a = tau - i
         track = tab.track[c]
         ground = pose_compose(self.pose, track[i] + (track[i + 1] - track[i]) * a)
-        offset = self._offset_at(tau)
         joints = None
         if self.draw_joints:
-            rot, root_y = self._local_pose(c, tau, offset)
+            rot, root_y = self._local_pose(c, tau, self._offset_at(tau))
             trans = _lerp_frames(tab.trans[c], i, a)
             trans[0] = (ground[0], root_y, ground[1])
             rot[0] = quat_mul(quat_about_axis("Y", ground[2]), rot[0])
             joints = pose_positions(tab.parents, rot, trans)
         else:
             root_y = float(_lerp_frames(tab.root_y[c], i, a))
-            if offset is not None:
-                root_y += offset[1]
+            # Without joints only the height offset shows: not the joints' (a crowd's cost).
+            t = self._since_switch_s(tau)
+            if self._inert.active(t):
+                root_y += self._inert.height_offset(max(t, 0.0))
         return PoseSample(ground=ground, root_y=float(root_y), frame=i, joints=joints)
 
     def shown_local_pose(self) -> tuple[np.ndarray, float]:

@@ -104,10 +104,7 @@ class Board:
         """The published boxes of ``avatars`` as one ``TimedBoxes``."""
         if len(avatars) == 0:
             return TimedBoxes.empty()
-        parts = [self.published[int(o)] for o in avatars]
-        return TimedBoxes(np.concatenate([p.boxes for p in parts]),
-                          np.concatenate([p.t_start for p in parts]),
-                          np.concatenate([p.t_end for p in parts]))
+        return TimedBoxes.concat([self.published[int(o)] for o in avatars])
 
     def may_commit(self, avatar: int, clip: int, pose: np.ndarray, t_start_s: float) -> bool:
         """The rule of the module glossary for ``avatar`` and ``clip`` from ``pose (3,)`` at

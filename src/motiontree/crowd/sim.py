@@ -134,6 +134,8 @@ class Crowd:
         # is tested against (``_near_rows``).
         self._near = np.zeros((n_avatars, n_avatars), dtype=bool)
         self._squares = np.zeros((n_avatars, 4))
+        # Avatars whose near row or a near commitment changed since their last ``_sync``.
+        self._stale = np.ones(n_avatars, dtype=bool)
         self.frame = 0
         self.frame_s: list[float] = []
 
@@ -229,10 +231,12 @@ class Crowd:
         sq[:, 2], sq[:, 3] = root[:, 0] + r, root[:, 1] + r
         e = self.board.extent
         with np.errstate(invalid="ignore"):
-            self._near[:] = ((e[None, :, 0] < sq[:, None, 2]) & (sq[:, None, 0] < e[None, :, 3])
-                             & (e[None, :, 2] < sq[:, None, 3]) & (sq[:, None, 1] < e[None, :, 5])
-                             & (e[None, :, 1] < np.inf) & (-np.inf < e[None, :, 4]))
-        np.fill_diagonal(self._near, False)
+            near = ((e[None, :, 0] < sq[:, None, 2]) & (sq[:, None, 0] < e[None, :, 3])
+                    & (e[None, :, 2] < sq[:, None, 3]) & (sq[:, None, 1] < e[None, :, 5])
+                    & (e[None, :, 1] < np.inf) & (-np.inf < e[None, :, 4]))
+        np.fill_diagonal(near, False)
+        self._stale |= np.any(near != self._near, axis=1)
+        self._near = near
 
     def _near_column(self, o: int) -> None:
         """Update ``_near[:, o]`` after avatar ``o`` committed (see ``_near_rows``)."""
@@ -241,11 +245,16 @@ class Crowd:
         col = ((e[0] < sq[:, 2]) & (sq[:, 0] < e[3]) & (e[2] < sq[:, 3]) & (sq[:, 1] < e[5])
                & (e[1] < np.inf) & (-np.inf < e[4]))
         col[o] = False
+        # Whoever had it near, or has it near now, must look again.
+        self._stale |= col | self._near[:, o]
         self._near[:, o] = col
 
     def _sync(self, av: Avatar) -> None:
         """Bring ``av``'s timed boxes up to date with the commitments near its root; repair
         its tree against the new ones."""
+        if not self._stale[av.index]:
+            return
+        self._stale[av.index] = False
         board = self.board
         near = np.flatnonzero(self._near[av.index])
         versions = board.version[near]

@@ -39,6 +39,13 @@ DEFAULT_MARGINS = BodyMargins()
 
 def pose_compose(pose: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """World pose ``(..., 3)`` after clip-frame offset ``delta (..., 3)`` from ``pose``."""
+    if pose.ndim == 1 and delta.ndim == 1:
+        # One pose (every avatar, every frame): the same arithmetic on scalars, without the
+        # cost of stacking arrays.
+        x1, z1, h1 = pose[0], pose[1], pose[2]
+        dx1, dz1, dh1 = delta[0], delta[1], delta[2]
+        c1, s1 = np.cos(h1), np.sin(h1)
+        return np.array((x1 + dx1 * c1 + dz1 * s1, z1 - dx1 * s1 + dz1 * c1, h1 + dh1))
     x, z, h = pose[..., 0], pose[..., 1], pose[..., 2]
     dx, dz, dh = delta[..., 0], delta[..., 1], delta[..., 2]
     c, s = np.cos(h), np.sin(h)

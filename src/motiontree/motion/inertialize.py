@@ -150,6 +150,12 @@ class Inertializer:
         y, _ = quintic_decay(self.y_x0, self.y_v0, self.blend_s, t_s)
         return quat_exp(r), float(y)
 
+    def height_offset(self, t_s: float) -> float:
+        """The root height offset alone (metres), as ``offset`` gives it: for playback that
+        draws no joints."""
+        y, _ = quintic_decay(self.y_x0, self.y_v0, self.blend_s, t_s)
+        return float(y)
+
     def offset_rate(self, t_s: float) -> tuple[np.ndarray, float]:
         """Rates ``(J, 3)`` rad/s of the rotation-vector offsets and of the height offset (m/s)
         ``t_s`` seconds after the switch."""

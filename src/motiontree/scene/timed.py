@@ -147,6 +147,19 @@ class TimedBoxes:
         return cls(np.zeros((0, 6)), np.zeros(0), np.zeros(0))
 
     @classmethod
+    def concat(cls, parts: Sequence[TimedBoxes]) -> TimedBoxes:
+        """The boxes of ``parts`` one after the other. They were checked when made, so this
+        skips the checks (a crowd joins its neighbours' commitments many times a frame)."""
+        if not parts:
+            return cls.empty()
+        out = cls.__new__(cls)
+        for name in ("boxes", "t_start", "t_end"):
+            arr = np.concatenate([getattr(p, name) for p in parts])
+            arr.setflags(write=False)
+            object.__setattr__(out, name, arr)
+        return out
+
+    @classmethod
     def from_frames(cls, frame_boxes: np.ndarray, t0: float, fps: float) -> TimedBoxes:
         """Frame ``f`` of ``frame_boxes (F, 6)`` valid over ``[t0 + f / fps, t0 + (f + 1) / fps)``:
         the frames an avatar committed to, starting at ``t0`` seconds."""
