@@ -104,6 +104,8 @@ def repair_cost(scene, graph, repeats: int = 200, tree_tests: int = 30_000) -> d
         planner.set_timed(boxes)
         t0 = time.process_time()
         rep = planner.repair(boxes.boxes, float(boxes.t_start.min()), float(boxes.t_end.max()))
+        if i == 0:
+            continue  # the first repair may compile the kernel
         us.append(1e6 * (time.process_time() - t0))
         rechecked.append(rep.rechecked)
         visited.append(rep.visited)

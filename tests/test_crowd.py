@@ -172,3 +172,51 @@ def test_stalled_rows_are_asked_to_move_but_held_up():
     want[2] = True  # held a key for two rows without moving
     want[6] = True  # the key pressed again: the root has not moved yet (row 7 moved 0.5 m)
     np.testing.assert_array_equal(got, want)
+
+
+def test_the_frame_s_near_table_is_every_avatar_s_neighbour_search():
+    """The neighbours found for all avatars at once (and updated when one commits) are those
+    ``Board.near`` finds for each avatar alone round its root."""
+    crowd = Crowd(load_scene("builtin:maze"), GRAPH, 6, np.random.default_rng(2))
+    reach = crowd.config.reach_m
+
+    def near_one(a: int) -> np.ndarray:
+        x, z = crowd.avatars[a].planner.root_pose[:2]
+        return crowd.board.near(a, np.array([x - reach, -np.inf, z - reach, x + reach, np.inf,
+                                             z + reach]))
+
+    pairs = 0
+    for _ in range(40):
+        crowd.step(FrameShares(6, tests=600))
+        crowd._near_rows()
+        for a in range(6):
+            np.testing.assert_array_equal(np.flatnonzero(crowd._near[a]), near_one(a))
+        pairs += int(crowd._near.sum())
+    assert pairs > 0
+    # Avatar 0 commits to a walk far away: whoever had it near must look again.
+    had = crowd._near[:, 0].copy()
+    assert had.any()
+    crowd.board.commit(0, walk_clip(), np.array([1e3, 1e3, 0.0]), crowd.frame * crowd.dt)
+    crowd._stale[:] = False
+    crowd._near_column(0)
+    for a in range(6):
+        np.testing.assert_array_equal(np.flatnonzero(crowd._near[a]), near_one(a))
+    np.testing.assert_array_equal(crowd._stale, had)
+
+
+def test_joined_commitments_are_the_boxes_one_after_the_other():
+    """``TimedBoxes.concat`` gives what the checked constructor gives for the joined arrays,
+    read-only, and an empty list gives no box."""
+    from motiontree.scene.timed import TimedBoxes
+
+    cs = GRAPH.clipset
+    parts = [commitment_boxes(frame_aabbs_world(cs, walk_clip(), np.array([x, 0.0, 0.3])),
+                              t, cs.fps) for x, t in ((0.0, 0.0), (3.0, 1.5), (6.0, 2.0))]
+    got = TimedBoxes.concat(parts)
+    want = TimedBoxes(np.concatenate([p.boxes for p in parts]),
+                      np.concatenate([p.t_start for p in parts]),
+                      np.concatenate([p.t_end for p in parts]))
+    for name in ("boxes", "t_start", "t_end"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        assert not getattr(got, name).flags.writeable
+    assert TimedBoxes.concat([]).n_boxes == 0
