@@ -127,6 +127,7 @@ def plot(csv_paths: list[str], labels: list[str], out: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for path, label in zip(csv_paths, labels, strict=True):
@@ -140,6 +141,11 @@ def plot(csv_paths: list[str], labels: list[str], out: str) -> None:
     ax.text(10, 1000.0 / 30.0 * 1.05, "30 fps (33.3 ms)", color="grey", fontsize=8)
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.set_xticks([10, 30, 100, 300])
+    ax.set_yticks([3, 10, 30, 100, 300])
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(ScalarFormatter())
+        axis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("avatars")
     ax.set_ylabel("CPU ms per frame (median)")
     ax.set_title("Crowd on room-32-32-4, 100 tests per avatar per frame")
