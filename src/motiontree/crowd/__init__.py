@@ -2,7 +2,8 @@
 
 A control-layer package (it never imports panda3d or matplotlib). ``commitments`` states what
 an avatar publishes and the rule that keeps avatars apart; ``scheduler`` how one frame's spare
-time is shared; ``sim`` runs the crowd (``Crowd``). docs/CROWDS.md describes the model.
+time is shared; ``goals`` where avatars start and go (reachability, ``.scen`` problems);
+``sim`` runs the crowd (``Crowd``). docs/CROWDS.md describes the model.
 """
 
 from motiontree.crowd.commitments import Board, commitment_boxes, hold_meets_moving

@@ -9,6 +9,8 @@ Glossary (metres, seconds, radians; +Y up, heading 0 faces +Z):
   steps, an avatar's timed boxes are brought up to date with the commitments near its root
   and its tree repaired against the ones that are new; its clip choices pass the rule of
   ``commitments`` (its planner's ``commit_filter``); a clip it starts is published at once.
+  Who is near whom is found for all avatars at once at the start of the frame (one table),
+  and an avatar re-reads its neighbours' boxes only when its row of it or one of them changed.
 - Trajectories are the drivers' rows (``TRAJECTORY_COLUMNS``), one per avatar and frame.
 - Stalled: a row where the avatar is asked to move but its root is within ``stall_m`` of where
   it was ``stall_s`` before (``CrowdConfig``); a jam cell is a ``jam_cell_m`` square where
