@@ -113,3 +113,18 @@ def test_crowd_scen_runs_and_says_so(cli: Cli, tmp_path: Path):
     assert res.code == 0, res.err
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["scen"] == ROOM_SCEN and s["avatars"] == 3 and s["collision_frames"] == 0
+
+
+@needs_data
+def test_a_problem_whose_start_is_taken_is_skipped():
+    """A problem starting where an avatar already stands is skipped and counted; the next
+    avatar takes the problem after it, and arrivals would take the goals after that."""
+    scene = load_scene(ROOM)
+    assert scene.cell_m is not None
+    starts, goals = problem_poses(scen_problems(ROOM_SCEN, scene), scene.cell_m, 0.5)
+    twice = (np.concatenate([starts[:1], starts[:3]]), np.concatenate([goals[:1], goals[:3]]))
+    crowd = Crowd(scene, load_graph("builtin:default"), 2, np.random.default_rng(0),
+                  problems=(twice[0], twice[1][:, :2]))
+    assert crowd.problems_skipped == 1
+    placed = np.array([av.controller.ground_pose[:2] for av in crowd.avatars])
+    np.testing.assert_allclose(placed, starts[[0, 1], :2], atol=1e-9)
