@@ -76,6 +76,7 @@ def crowd(
         f"crowd: {avatars} avatars, {s['sim_seconds']:.1f} s on {scene}: "
         f"{s['collision_frames']} collision frames (walls {c['walls']}, moving {c['moving']}, "
         f"avatars {c['avatars']}), {s['goals_reached']} goals reached, "
-        f"{s['forced_stops']} forced stops, {s['ms_per_frame']['mean']:.1f} ms per frame; "
+        f"{s['forced_stops']} forced stops, {s['cpu_ms_per_frame']:.1f} CPU ms per frame "
+        f"({s['ms_per_frame']['mean']:.1f} ms wall); "
         f"written to {out}"
     )
