@@ -12,6 +12,7 @@ from motiontree.viewer.config import ViewerConfig
 from motiontree.viewer.coords import to_panda
 from motiontree.viewer.offscreen import render_run
 from motiontree.viewer.session import Session, crowd_places
+from viewer_support import advance, offscreen_app
 
 SIZE = (320, 240)
 TESTS = 60  # feasibility tests per avatar and frame: deterministic and quick
@@ -25,17 +26,12 @@ def _session(avatars: int = 1, scene: str = "builtin:open", **kw) -> Session:
 
 @pytest.fixture(scope="module")
 def viewer():
-    """One offscreen app for the module (Panda3D allows one ShowBase at a time)."""
-    app = ViewerApp(_session(), offscreen=True, size=SIZE)
-    yield app
-    app.close()
+    """One offscreen app for the module."""
+    yield from offscreen_app(_session(), SIZE)
 
 
 def _run(app: ViewerApp, frames: int):
-    state = None
-    for _ in range(frames):
-        state = app.advance(DT) or state
-    return state
+    return advance(app, frames, DT)
 
 
 def _vertices(node) -> np.ndarray:

@@ -33,6 +33,7 @@ from motiontree.viewer.offscreen import downsample, render_run
 from motiontree.viewer.scene_nodes import occluders
 from motiontree.viewer.session import Session
 from strategies import boxes_and_segments, core_points
+from viewer_support import advance, offscreen_app
 
 SIZE = (320, 240)
 TESTS = 100  # feasibility tests per frame: deterministic and quick
@@ -46,17 +47,12 @@ def _session(scene: str = "builtin:obstacles", **kw) -> Session:
 
 @pytest.fixture(scope="module")
 def viewer():
-    """One offscreen app for the module (Panda3D allows one ShowBase at a time)."""
-    app = ViewerApp(_session(), offscreen=True, size=SIZE)
-    yield app
-    app.close()
+    """One offscreen app for the module."""
+    yield from offscreen_app(_session(), SIZE)
 
 
 def _run(app: ViewerApp, frames: int):
-    state = None
-    for _ in range(frames):
-        state = app.advance(DT) or state
-    return state
+    return advance(app, frames, DT)
 
 
 def _is_shirt(px: np.ndarray) -> np.ndarray:
