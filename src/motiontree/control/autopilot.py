@@ -291,10 +291,10 @@ class Autopilot:
         # Circling the goal (see ``AutopilotConfig.circling_s``): since when the avatar is
         # near the goal, and until when the keys stay released.
         self._near_since: float | None = None
-        # When the route was last planned again for being off it (``replan_min_s``).
-        self._replan_t = -math.inf
         self._settle_until = -1.0
         self.settles = 0
+        # When the route was last planned again for being off it (``replan_min_s``).
+        self._replan_t = -math.inf
         start = np.asarray(scene.start, dtype=np.float64)
         self._replan(float(start[0]), float(start[1]))
 
