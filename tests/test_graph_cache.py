@@ -3,14 +3,40 @@ entry is rebuilt, the cache can be turned off, and any change to the code makes 
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from motiontree.graph import cache as graph_cache
 from motiontree.graph.builtin import _build
+
+
+def _assert_same(a: object, b: object, where: str = "graph") -> None:
+    """``a`` and ``b`` hold the same values: dataclass fields, sequences, dicts and arrays
+    compared one by one (pickled bytes can differ for equal objects)."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            _assert_same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.dtype == b.dtype, where
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    elif isinstance(a, list | tuple):
+        assert isinstance(b, type(a)) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for k in a:
+            _assert_same(a[k], b[k], f"{where}[{k!r}]")
+    elif hasattr(a, "toarray"):  # a scipy sparse matrix
+        np.testing.assert_array_equal(a.toarray(), b.toarray(), err_msg=where)
+    else:
+        assert a == b, where
 
 
 @pytest.fixture
@@ -31,9 +57,8 @@ def test_an_entry_gives_back_the_graph_a_build_gives(folder: Path) -> None:
     assert entry.name == f"builtin-default-{graph_cache.code_key()}.pickle"
     again = graph_cache.cached_graph("default", build)
     assert len(built) == 1 and again is not first
-    assert pickle.dumps(again) == pickle.dumps(first) == pickle.dumps(_build("default"))
-    assert again.clipset.names == first.clipset.names
-    assert (again.edges() == first.edges()).all()
+    _assert_same(again, first)
+    _assert_same(again, _build("default"))
 
 
 def test_a_damaged_entry_is_built_again_and_replaced(folder: Path) -> None:
