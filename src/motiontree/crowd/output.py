@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 
 from motiontree.control.driver import TRAJECTORY_COLUMNS
+from motiontree.control.runner import check_output_dir
 from motiontree.crowd.config import CROWD_DEFAULTS, CrowdConfig
 from motiontree.crowd.sim import Crowd
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph
-from motiontree.io import check_target, replacing
+from motiontree.io import replacing
 from motiontree.scene import Scene
 
 CROWD_FILES = ("trajectory.csv", "summary.json")
@@ -83,22 +84,9 @@ def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, 
 
 
 def check_crowd_dir(out_dir: str | Path, force: bool = False) -> list[Path]:
-    """The output paths in ``out_dir`` if a crowd run may write them, else ``InputError``."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError("is not a folder", str(out))
-    above = next((p for p in out.absolute().parents if p.exists()), None)
-    if not out.exists() and above is not None and not above.is_dir():
-        raise InputError(f"cannot create the folder: {above} is a file", str(out))
-    targets = [out / name for name in CROWD_FILES]
-    existing = [t.name for t in targets if t.exists() or t.is_symlink()]
-    if existing and not force:
-        raise InputError(f"already holds {', '.join(existing)}; use --force to replace them",
-                         str(out))
-    for t in targets:
-        if t.exists() or t.is_symlink():
-            check_target(t, force)
-    return targets
+    """The output paths in ``out_dir`` if a crowd run may write them, else ``InputError`` (the
+    checks of a single run's outputs, ``control.runner.check_output_dir``)."""
+    return check_output_dir(out_dir, force, names=CROWD_FILES)
 
 
 def write_crowd(run: CrowdRun, out_dir: str | Path, force: bool = False) -> list[Path]:
