@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import math
 from pathlib import Path
 from types import SimpleNamespace
@@ -39,6 +40,59 @@ def _dijkstra_cost(cost: np.ndarray, start, goal) -> float:
     g = coo_matrix((w, (rows, cols)), shape=(nx * nz, nx * nz)).tocsr()
     d = dijkstra(g, indices=start[0] * nz + start[1])
     return float(d[goal[0] * nz + goal[1]])
+
+
+_STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def _astar_heapq(cost: np.ndarray, start, goal) -> list[tuple[int, int]]:
+    """Oracle for the compiled A*: the same search in plain Python with ``heapq``, whose open
+    list orders entries by the same ``(f, g, cell)`` tuples, so the two agree cell for cell.
+    """
+    nx, nz = cost.shape
+    if not (np.isfinite(cost[start]) and np.isfinite(cost[goal])):
+        return []
+    flat = cost.ravel().tolist()
+    gi, gj = goal
+    s = start[0] * nz + start[1]
+    g_target = gi * nz + gj
+    best = {s: 0.0}
+    came: dict[int, int] = {}
+    heap = [(0.0, 0.0, s)]
+    closed: set[int] = set()
+    inf = math.inf
+    while heap:
+        _, g, u = heapq.heappop(heap)
+        if u in closed:
+            continue
+        if u == g_target:
+            path = [u]
+            while u in came:
+                u = came[u]
+                path.append(u)
+            return [(p // nz, p % nz) for p in reversed(path)]
+        closed.add(u)
+        ui, uj = divmod(u, nz)
+        for di, dj in _STEPS:
+            vi, vj = ui + di, uj + dj
+            if not (0 <= vi < nx and 0 <= vj < nz):
+                continue
+            v = vi * nz + vj
+            c = flat[v]
+            if c == inf or v in closed:
+                continue
+            if di and dj:
+                if flat[ui * nz + vj] == inf or flat[vi * nz + uj] == inf:
+                    continue
+                c *= math.sqrt(2.0)
+            ng = g + c
+            if ng < best.get(v, inf):
+                best[v] = ng
+                came[v] = u
+                ax, az = abs(vi - gi), abs(vj - gj)
+                h = max(ax, az) + (math.sqrt(2.0) - 1.0) * min(ax, az)
+                heapq.heappush(heap, (ng + h, ng, v))
+    return []
 
 
 def _path_cost(cost: np.ndarray, path) -> float:
@@ -80,6 +134,28 @@ def test_astar_is_optimal_and_valid(case):
         if ai != bi and aj != bj:
             assert np.isfinite(cost[ai, bj]) and np.isfinite(cost[bi, aj])
     assert math.isclose(_path_cost(cost, path), best, rel_tol=1e-9)
+
+
+@settings(max_examples=120)
+@given(cost_grids())
+def test_astar_matches_the_python_search_cell_for_cell(case):
+    """The compiled A* returns exactly the path of a heapq A* with the same tie-break, so
+    routes (and every run that follows one) are the same as before it was compiled."""
+    cost, start, goal = case
+    assert astar(cost, start, goal) == _astar_heapq(cost, start, goal)
+
+
+def test_astar_matches_the_python_search_on_a_large_map():
+    """Equal paths on a 300 x 300 grid with many equal-cost ties (the open list grows past
+    its first allocation), and on its transpose (F-ordered input)."""
+    rng = np.random.default_rng(7)
+    cost = np.ones((300, 300))
+    cost[rng.random(cost.shape) < 0.25] = np.inf
+    cost[5, 5] = cost[290, 280] = 1.0
+    path = astar(cost, (5, 5), (290, 280))
+    assert path and path == _astar_heapq(cost, (5, 5), (290, 280))
+    assert astar(cost.T, (5, 5), (280, 290)) == _astar_heapq(np.ascontiguousarray(cost.T),
+                                                           (5, 5), (280, 290))
 
 
 def test_astar_blocked_ends_give_no_path():

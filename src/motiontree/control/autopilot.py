@@ -22,12 +22,12 @@ Glossary:
 
 from __future__ import annotations
 
-import heapq
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from motiontree.control.cameras import camera_to_world, world_to_camera
@@ -38,8 +38,9 @@ from motiontree.scene import Scene
 # The grid grows its cells rather than exceed this many (huge imported maps).
 MAX_GRID_CELLS = 1_500_000
 
-_SQRT2 = math.sqrt(2.0)
-_NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+# The eight neighbour steps, straight ones first (the order the open list sees them in).
+_NB_I = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
+_NB_J = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +51,9 @@ class NavGrid:
     cell_m: float
     blocked: np.ndarray  # (nx, nz) bool
     clearance: np.ndarray  # (nx, nz) float64, metres
+    # (inflate_m, comfort_m, comfort_cost) -> (free mask, step costs), filled by ``costs``.
+    _costs: dict[tuple[float, float, float], tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=dict, repr=False)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -107,6 +111,20 @@ class NavGrid:
         """``(nx, nz)`` bool: cells with clearance above ``inflate_m``."""
         return self.clearance > inflate_m
 
+    def costs(self, inflate_m: float, comfort_m: float,
+              comfort_cost: float) -> tuple[np.ndarray, np.ndarray]:
+        """The free mask and the ``step_costs`` for one inflation, computed once per grid
+        (a route is planned again many times on the same grid; on a 1,225 x 1,225 map the
+        two cost about 10 ms)."""
+        key = (float(inflate_m), float(comfort_m), float(comfort_cost))
+        got = self._costs.get(key)
+        if got is None:
+            free = self.free(inflate_m)
+            got = (free, step_costs(self, free, comfort_m, comfort_cost))
+            if len(self._costs) < 8:
+                self._costs[key] = got
+        return got
+
     def nearest_free(self, free: np.ndarray, i: int, j: int) -> tuple[int, int] | None:
         """The free cell nearest to ``(i, j)`` (itself if free); None if nothing is free."""
         if free[i, j]:
@@ -140,52 +158,125 @@ def astar(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> li
     a diagonal step needs both cells beside it enterable (no cutting corners). Infinite cost
     means blocked. Returns the cells from start to goal inclusive, or ``[]`` when the goal
     cannot be reached or either end is blocked. Octile distance (every factor is >= 1) is the
-    heuristic, so the path is optimal.
+    heuristic, so the path is optimal. Ties in the open list are broken by ``(f, g, cell)``,
+    so the path is the same on every machine.
     """
-    nx, nz = cost.shape
+    cost = np.ascontiguousarray(cost, dtype=np.float64)
     if not (np.isfinite(cost[start]) and np.isfinite(cost[goal])):
         return []
-    flat = cost.ravel().tolist()
-    gi, gj = goal
-    s = start[0] * nz + start[1]
-    g_target = gi * nz + gj
-    best = {s: 0.0}
-    came: dict[int, int] = {}
-    heap = [(0.0, 0.0, s)]
-    closed: set[int] = set()
-    inf = math.inf
-    while heap:
-        _, g, u = heapq.heappop(heap)
-        if u in closed:
+    nz = cost.shape[1]
+    path = _astar_kernel(cost, int(start[0]), int(start[1]), int(goal[0]), int(goal[1]))
+    return [(int(p) // nz, int(p) % nz) for p in path]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _heap_less(hf: np.ndarray, hg: np.ndarray, hv: np.ndarray, a: int, b: int) -> bool:
+    """Open-list order: by f, then g, then cell index."""
+    if hf[a] != hf[b]:
+        return hf[a] < hf[b]
+    if hg[a] != hg[b]:
+        return hg[a] < hg[b]
+    return hv[a] < hv[b]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _heap_swap(hf: np.ndarray, hg: np.ndarray, hv: np.ndarray, a: int, b: int) -> None:
+    hf[a], hf[b] = hf[b], hf[a]
+    hg[a], hg[b] = hg[b], hg[a]
+    hv[a], hv[b] = hv[b], hv[a]
+
+
+@njit(cache=True, nogil=True)
+def _astar_kernel(cost: np.ndarray, si: int, sj: int, gi: int, gj: int) -> np.ndarray:
+    """``astar`` on a C-ordered ``cost``: the path as flat cell indices (``i * nz + j``),
+    empty when there is none. The open list is a binary heap in three growing arrays."""
+    nx, nz = cost.shape
+    flat = cost.ravel()
+    n = nx * nz
+    inf = np.inf
+    sqrt2 = math.sqrt(2.0)
+    best = np.full(n, inf)
+    came = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    cap = 1024
+    hf = np.empty(cap)
+    hg = np.empty(cap)
+    hv = np.empty(cap, dtype=np.int64)
+    s = si * nz + sj
+    target = gi * nz + gj
+    best[s] = 0.0
+    hf[0], hg[0], hv[0] = 0.0, 0.0, s
+    size = 1
+    while size > 0:
+        g, u = hg[0], hv[0]
+        size -= 1
+        if size > 0:
+            hf[0], hg[0], hv[0] = hf[size], hg[size], hv[size]
+            k = 0
+            while True:
+                c = 2 * k + 1
+                if c >= size:
+                    break
+                if c + 1 < size and _heap_less(hf, hg, hv, c + 1, c):
+                    c += 1
+                if not _heap_less(hf, hg, hv, c, k):
+                    break
+                _heap_swap(hf, hg, hv, c, k)
+                k = c
+        if closed[u]:
             continue
-        if u == g_target:
-            path = [u]
-            while u in came:
-                u = came[u]
-                path.append(u)
-            return [(p // nz, p % nz) for p in reversed(path)]
-        closed.add(u)
-        ui, uj = divmod(u, nz)
-        for di, dj in _NEIGHBOURS:
+        if u == target:
+            m = 1
+            w = u
+            while came[w] >= 0:
+                w = came[w]
+                m += 1
+            out = np.empty(m, dtype=np.int64)
+            w = u
+            for q in range(m - 1, -1, -1):
+                out[q] = w
+                w = came[w]
+            return out
+        closed[u] = True
+        ui, uj = u // nz, u % nz
+        for d in range(8):
+            di, dj = _NB_I[d], _NB_J[d]
             vi, vj = ui + di, uj + dj
-            if not (0 <= vi < nx and 0 <= vj < nz):
+            if vi < 0 or vi >= nx or vj < 0 or vj >= nz:
                 continue
             v = vi * nz + vj
-            c = flat[v]
-            if c == inf or v in closed:
+            c_v = flat[v]
+            if c_v == inf or closed[v]:
                 continue
-            if di and dj:
+            if di != 0 and dj != 0:
                 if flat[ui * nz + vj] == inf or flat[vi * nz + uj] == inf:
                     continue
-                c *= _SQRT2
-            ng = g + c
-            if ng < best.get(v, inf):
+                c_v *= sqrt2
+            ng = g + c_v
+            if ng < best[v]:
                 best[v] = ng
                 came[v] = u
                 ax, az = abs(vi - gi), abs(vj - gj)
-                h = max(ax, az) + (_SQRT2 - 1.0) * min(ax, az)
-                heapq.heappush(heap, (ng + h, ng, v))
-    return []
+                h = max(ax, az) + (sqrt2 - 1.0) * min(ax, az)
+                if size == cap:
+                    cap *= 2
+                    hf2 = np.empty(cap)
+                    hg2 = np.empty(cap)
+                    hv2 = np.empty(cap, dtype=np.int64)
+                    hf2[:size] = hf[:size]
+                    hg2[:size] = hg[:size]
+                    hv2[:size] = hv[:size]
+                    hf, hg, hv = hf2, hg2, hv2
+                hf[size], hg[size], hv[size] = ng + h, ng, v
+                k = size
+                size += 1
+                while k > 0:
+                    parent = (k - 1) // 2
+                    if not _heap_less(hf, hg, hv, k, parent):
+                        break
+                    _heap_swap(hf, hg, hv, k, parent)
+                    k = parent
+    return np.empty(0, dtype=np.int64)
 
 
 def segments_clear(grid: NavGrid, free: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -235,12 +326,12 @@ def plan_route(
     ``(0, 2)`` array when there is no way at all.
     """
     for inflate in (config.inflate_m, 0.5 * config.inflate_m, 0.0):
-        free = grid.free(inflate)
+        free, cost = grid.costs(inflate, config.comfort_m, config.comfort_cost)
         s = grid.nearest_free(free, *grid.cell_of(*start))
         g = grid.nearest_free(free, *grid.cell_of(*goal))
         if s is None or g is None:
             continue
-        cells = astar(step_costs(grid, free, config.comfort_m, config.comfort_cost), s, g)
+        cells = astar(cost, s, g)
         if cells:
             return np.array([grid.centre(i, j) for i, j in cells], dtype=np.float64)
     return np.zeros((0, 2), dtype=np.float64)
