@@ -630,9 +630,8 @@ class Planner:
         if chosen >= 0:
             best = pos[chosen]
             # Pre-order: a subtree is the run of nodes after it until depth returns to its own.
-            end_i = best + 1
-            while end_i < m and depth[end_i] > depth[best]:
-                end_i += 1
+            after = np.flatnonzero(depth[best + 1 :] <= depth[best])
+            end_i = best + 1 + int(after[0]) if len(after) else m
             best_branch[best:end_i] = True
         return TreeSnapshot(
             node=order.astype(np.int32),

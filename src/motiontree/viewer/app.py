@@ -202,6 +202,8 @@ class ViewerApp(ShowBase):
         self._build(session)
         self._last_start: float | None = None
         self._last_plan_end: float | None = None
+        self._overlay_pending = False  # the on-screen loop redraws the tree next frame
+        self._tick_extra_s = 0.0  # smoothed: a tick's time beyond the growth it granted
         if not offscreen:
             self._gamepad = Gamepad(self)
             self.taskMgr.add(self._frame_task, "motiontree-frame")
@@ -297,6 +299,12 @@ class ViewerApp(ShowBase):
         self._overlay_key = key
         self._overlay_frame = frame
         self.overlay.update(tree.snapshot() if tree is not None else None)
+
+    def _overlay_due(self, frame: int) -> bool:
+        """Whether the tree's drawing is rebuilt after frame ``frame``: every frame offscreen,
+        every ``overlay_every_frames`` frames on screen, never while it is hidden."""
+        every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
+        return self.overlay.visible and frame % max(1, every) == 0
 
     def _toggle_overlay(self) -> None:
         self.overlay.set_visible(not self.overlay.visible)
@@ -435,8 +443,10 @@ class ViewerApp(ShowBase):
         depth = float(b[3] - b[1])
         return np.array([cx, 0.8 * depth + 3.0, b[1] - 0.6 * depth]), np.array([cx, 0.0, cz]), 50.0
 
-    def draw(self, state: FrameState | None) -> None:
-        """Update the picture for frame ``state`` (a ``FrameState``; None: nothing new)."""
+    def draw(self, state: FrameState | None, overlay: bool = True) -> None:
+        """Update the picture for frame ``state`` (a ``FrameState``; None: nothing new).
+        ``overlay=False`` leaves the tree's drawing alone (the on-screen loop redraws it at
+        the start of the next frame, before the planner's budget is measured)."""
         s = self.session
         dt = 0.0
         if state is not None and self._last_t is not None:
@@ -450,12 +460,12 @@ class ViewerApp(ShowBase):
                 self.level.fade_occluders(self._eye, self._sight_points(state.joints))
             self.level.update(state.t)
             self.level.place_goal(s.goal)
-            every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
-            if self.overlay.visible and state.frame % max(1, every) == 0:
+            if overlay and self._overlay_due(state.frame):
                 self._update_overlay(force=self.offscreen)
             if self.crowd_figures is not None:
                 self._draw_others()
                 assert self.others_overlay is not None
+                every = self.viewer_config.overlay_every_frames if not self.offscreen else 1
                 if self.others_overlay.visible and state.frame % max(1, every) == 0:
                     self._update_others_overlay()
         names = s.controller.rig.names
@@ -530,12 +540,28 @@ class ViewerApp(ShowBase):
             self.fps = inst if self.fps == 0.0 else 0.9 * self.fps + 0.1 * inst
         if self._gamepad is not None:
             self._gamepad.poll(self.session)
-        # Other work: everything since last frame's growth ended, plus this frame's input.
+        # The tree grown last frame is drawn now, before this frame's budget is measured, so
+        # the planner's spare time leaves room for it (drawn after the growth, a frame that
+        # redraws the tree would run over by the drawing's cost, and the next one short).
+        if self._overlay_pending:
+            self._overlay_pending = False
+            self._update_overlay(force=False)
+        # Other work: everything since last frame's growth ended, plus this frame's input and
+        # the tree's drawing.
         other = 0.0 if self._last_plan_end is None else now - self._last_plan_end
         other += time.perf_counter() - now
-        state = self.session.tick(dt, other)
+        # The frame's own work around the growth (the motion's step before it, choosing and
+        # posing after it) is counted too, as it ran in recent frames.
+        t_tick = time.perf_counter()
+        state = self.session.tick(dt, other + self._tick_extra_s)
         self._last_plan_end = time.perf_counter()
-        self.draw(state)
+        granted = getattr(self.session.driver.last_budget, "seconds", None)
+        if state is not None and granted is not None and state.report.reason is GrowStop.BUDGET:
+            extra = max(0.0, self._last_plan_end - t_tick - float(granted))
+            self._tick_extra_s += 0.2 * (min(extra, self.session.interval_s) - self._tick_extra_s)
+        self.draw(state, overlay=False)
+        if state is not None and self._overlay_due(state.frame):
+            self._overlay_pending = True
         if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
             self.request_quit()
         finished_early = state is None or state.report.reason is not GrowStop.BUDGET

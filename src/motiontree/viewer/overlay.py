@@ -224,12 +224,20 @@ class TreeOverlay:
         rest = np.flatnonzero(~on_chain)
         room = cfg.max_ghosts - len(out)
         if room > 0 and len(rest):
-            # Spread the others over the tree: the likeliest node of each depth in turn.
-            order = rest[np.argsort(-snap.priority[rest], kind="stable")]
+            # Spread the others over the tree: the likeliest nodes of each depth (ties to the
+            # earlier node), then the likeliest of those. Only the few kept are sorted; a tree
+            # has tens of thousands of nodes and this runs every few frames.
+            per_depth = max(1, room // 3)
             picked: list[int] = []
-            depths = snap.depth[order]
+            depths = snap.depth[rest]
             for d in np.unique(depths):
-                picked.extend(order[depths == d][: max(1, room // 3)].tolist())
+                at = rest[depths == d]
+                if len(at) > per_depth:
+                    p = snap.priority[at]
+                    cut = np.partition(p, len(p) - per_depth)[len(p) - per_depth]
+                    at = at[p >= cut]
+                at = at[np.argsort(-snap.priority[at], kind="stable")][:per_depth]
+                picked.extend(at.tolist())
             picked = sorted(picked, key=lambda k: -snap.priority[k])[:room]
             out.extend((k, int(nf[snap.clip[k]]) - 1, False) for k in picked)
         return out[: cfg.max_ghosts]
