@@ -168,6 +168,36 @@ def test_astar_blocked_ends_give_no_path():
     assert astar(cost, (0, 0), (4, 4)) == []
 
 
+def _segments_clear_numpy(grid, free, p0, p1):
+    """Oracle for the compiled ``segments_clear``: every sample of every segment at once."""
+    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
+    length = np.hypot(p1[:, 0] - p0[0], p1[:, 1] - p0[1])
+    n = max(2, int(math.ceil(float(length.max(initial=0.0)) / (grid.cell_m / 3.0))) + 1)
+    s = np.linspace(0.0, 1.0, n)
+    pts = p0[None, None, :] + (p1[:, None, :] - p0[None, None, :]) * s[None, :, None]
+    nx, nz = grid.shape
+    i = np.clip(np.floor((pts[..., 0] - grid.origin[0]) / grid.cell_m).astype(np.int64), 0, nx - 1)
+    j = np.clip(np.floor((pts[..., 1] - grid.origin[1]) / grid.cell_m).astype(np.int64), 0, nz - 1)
+    return np.all(free[i, j], axis=1)
+
+
+@settings(max_examples=150)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.floats(0.05, 0.6))
+def test_segments_clear_matches_sampling_every_segment_at_once(seed, k, blocked_share):
+    """The compiled line-of-sight test agrees with sampling all segments in numpy, segment for
+    segment, from inside and outside the grid."""
+    rng = np.random.default_rng(seed)
+    nx, nz = rng.integers(2, 30, size=2)
+    blocked = rng.random((nx, nz)) < blocked_share
+    g = NavGrid(np.array([-1.5, 2.0]), 0.25, blocked, np.zeros((nx, nz)))
+    free = ~blocked
+    p0 = rng.uniform(-3.0, 9.0, size=2)
+    p1 = rng.uniform(-3.0, 9.0, size=(k, 2))
+    got = segments_clear(g, free, p0, p1)
+    assert got.dtype == bool and got.shape == (k,)
+    assert np.array_equal(got, _segments_clear_numpy(g, free, p0, p1))
+
+
 def _room(boxes, bounds=(0, 0, 10, 10)):
     return np.array(boxes, dtype=np.float64).reshape(-1, 6), np.array(bounds, dtype=np.float64)
 

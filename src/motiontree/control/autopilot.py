@@ -22,7 +22,10 @@ Glossary:
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -121,6 +124,8 @@ class NavGrid:
         if got is None:
             free = self.free(inflate_m)
             got = (free, step_costs(self, free, comfort_m, comfort_cost))
+            for arr in got:
+                arr.flags.writeable = False  # shared by every route planned on this grid
             if len(self._costs) < 8:
                 self._costs[key] = got
         return got
@@ -134,6 +139,35 @@ class NavGrid:
             return None
         k = int(np.argmin((idx[:, 0] - i) ** 2 + (idx[:, 1] - j) ** 2))
         return int(idx[k, 0]), int(idx[k, 1])
+
+
+# Grids kept for reuse by ``shared_grid``: an evaluation or a crowd makes an autopilot per run
+# or per goal on the same few scenes, and a 1,225 x 1,225 grid takes about 50 ms to build.
+_GRID_CACHE: OrderedDict[bytes, NavGrid] = OrderedDict()
+_GRID_CACHE_SIZE = 2
+_GRID_LOCK = threading.Lock()
+
+
+def shared_grid(scene: Scene, config: AutopilotConfig = AUTOPILOT_DEFAULTS) -> NavGrid:
+    """``NavGrid.from_scene(scene, config)``, built once per scene content (its boxes and
+    bounds and the grid's settings) and shared by the autopilots made on it in this process.
+    A grid is never changed after it is built, so sharing it is safe."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(np.ascontiguousarray(scene.boxes, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(scene.bounds, dtype=np.float64).tobytes())
+    h.update(np.array([config.cell_m, config.duck_clearance_m], dtype=np.float64).tobytes())
+    key = h.digest()
+    with _GRID_LOCK:
+        grid = _GRID_CACHE.get(key)
+        if grid is not None:
+            _GRID_CACHE.move_to_end(key)
+            return grid
+    grid = NavGrid.from_scene(scene, config)
+    with _GRID_LOCK:
+        _GRID_CACHE[key] = grid
+        while len(_GRID_CACHE) > _GRID_CACHE_SIZE:
+            _GRID_CACHE.popitem(last=False)
+    return grid
 
 
 def step_costs(
@@ -282,17 +316,41 @@ def _astar_kernel(cost: np.ndarray, si: int, sj: int, gi: int, gj: int) -> np.nd
 def segments_clear(grid: NavGrid, free: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
     """``(K,)`` bool: the segments from ``p0 (2,)`` to each ``p1 (K, 2)`` stay on free cells.
 
-    Sampled every third of a cell along each segment.
+    Every segment is sampled at the same ``n`` evenly spaced points, ``n`` set by the longest
+    so that samples are at most a third of a cell apart (points outside the grid count as the
+    nearest edge cell).
     """
-    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 2)
+    p1 = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 2)
+    p0 = np.asarray(p0, dtype=np.float64)
+    if len(p1) == 0:
+        return np.zeros(0, dtype=bool)
     length = np.hypot(p1[:, 0] - p0[0], p1[:, 1] - p0[1])
     n = max(2, int(math.ceil(float(length.max(initial=0.0)) / (grid.cell_m / 3.0))) + 1)
-    s = np.linspace(0.0, 1.0, n)
-    pts = p0[None, None, :] + (p1[:, None, :] - p0[None, None, :]) * s[None, :, None]
-    nx, nz = grid.shape
-    i = np.clip(np.floor((pts[..., 0] - grid.origin[0]) / grid.cell_m).astype(np.int64), 0, nx - 1)
-    j = np.clip(np.floor((pts[..., 1] - grid.origin[1]) / grid.cell_m).astype(np.int64), 0, nz - 1)
-    return np.all(free[i, j], axis=1)
+    return _segments_clear(np.ascontiguousarray(free), float(grid.origin[0]),
+                           float(grid.origin[1]), float(grid.cell_m), float(p0[0]),
+                           float(p0[1]), p1, n)
+
+
+@njit(cache=True, nogil=True)
+def _segments_clear(free: np.ndarray, ox: float, oz: float, cell: float, x0: float, z0: float,
+                    p1: np.ndarray, n: int) -> np.ndarray:
+    """``segments_clear`` with ``n`` samples a segment, at ``k / (n - 1)`` of its length (the
+    last exactly at its end), each segment given up at its first blocked sample."""
+    nx, nz = free.shape
+    out = np.ones(len(p1), dtype=np.bool_)
+    step = 1.0 / (n - 1)
+    for q in range(len(p1)):
+        dx, dz = p1[q, 0] - x0, p1[q, 1] - z0
+        for k in range(n):
+            s = 1.0 if k == n - 1 else k * step
+            i = int(math.floor(((x0 + dx * s) - ox) / cell))
+            j = int(math.floor(((z0 + dz * s) - oz) / cell))
+            i = min(max(i, 0), nx - 1)
+            j = min(max(j, 0), nz - 1)
+            if not free[i, j]:
+                out[q] = False
+                break
+    return out
 
 
 def smooth_path(grid: NavGrid, free: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -361,7 +419,7 @@ class Autopilot:
     ) -> None:
         self.config = config
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self.grid = NavGrid.from_scene(scene, config)
+        self.grid = shared_grid(scene, config)
         self.goal = np.asarray(scene.goal, dtype=np.float64)
         self._sight = self.grid.free(config.sight_inflate_m)
         self._route_free = self.grid.free(config.inflate_m)

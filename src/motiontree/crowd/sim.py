@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from motiontree.control.autopilot import Autopilot, NavGrid
+from motiontree.control.autopilot import Autopilot, shared_grid
 from motiontree.control.config import (
     AUTOPILOT_DEFAULTS,
     CONTROL_DEFAULTS,
@@ -115,7 +115,7 @@ class Crowd:
         self.autopilot_config = autopilot_config
         self.world = TimedWorld(CollisionWorld(scene.boxes, scene.bounds), scene.moving)
         self.board = Board(n_avatars, self.world, graph.clipset, config)
-        self.grid = NavGrid.from_scene(scene, autopilot_config)
+        self.grid = shared_grid(scene, autopilot_config)
         self.reach = Reachability(self.grid, autopilot_config)
         self._free = self.grid.free(autopilot_config.inflate_m)
         self._free_cells = np.argwhere(self._free)
