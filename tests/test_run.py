@@ -19,6 +19,7 @@ from motiontree.control import (
     read_commands,
     read_trajectory,
     run_headless,
+    trajectory_collisions,
 )
 from motiontree.control.cameras import region_depth
 from motiontree.errors import InputError
@@ -279,3 +280,31 @@ def test_path_replay_plays_the_same_clips_with_a_smaller_budget():
     for c in ("root_x", "root_z", "heading"):
         assert np.allclose(again.trajectory[c][:n], first.trajectory[c], atol=1e-4)
     assert again.summary["mean_tree_size"] < first.summary["mean_tree_size"]
+
+
+def _rows_hit_numpy(lo: np.ndarray, hi: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Oracle for the compiled independent checker: all rows against all boxes at once."""
+    overlap = np.all((lo[:, None, :] < boxes[None, :, 3:]) & (boxes[None, :, :3] < hi[:, None, :]),
+                     axis=2)
+    return overlap.any(axis=1)
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 60), st.integers(0, 40))
+def test_trajectory_collisions_matches_all_rows_against_all_boxes(seed, n_rows, n_boxes):
+    """The independent checker flags exactly the rows whose box overlaps a scene box with
+    positive volume (touching faces do not count), and the rows that leave the floor."""
+    rng = np.random.default_rng(seed)
+    lo = np.round(rng.uniform(-1.0, 9.0, size=(n_rows, 3)), 1)
+    hi = lo + np.round(rng.uniform(0.0, 2.0, size=(n_rows, 3)), 1)
+    b_lo = np.round(rng.uniform(-1.0, 9.0, size=(n_boxes, 3)), 1)
+    boxes = np.hstack((b_lo, b_lo + np.round(rng.uniform(0.0, 3.0, size=(n_boxes, 3)), 1)))
+    traj = {f"aabb_min_{a}": lo[:, k].astype(np.float32) for k, a in enumerate("xyz")}
+    traj |= {f"aabb_max_{a}": hi[:, k].astype(np.float32) for k, a in enumerate("xyz")}
+    bounds = np.array([0.0, 0.0, 8.0, 8.0])
+    hit, out = trajectory_collisions(traj, boxes, bounds)
+    lo64 = np.stack([traj[f"aabb_min_{a}"] for a in "xyz"], axis=1).astype(np.float64)
+    hi64 = np.stack([traj[f"aabb_max_{a}"] for a in "xyz"], axis=1).astype(np.float64)
+    assert np.array_equal(hit, _rows_hit_numpy(lo64, hi64, boxes.reshape(-1, 6)))
+    assert np.array_equal(out, (lo64[:, 0] < 0) | (lo64[:, 2] < 0) | (hi64[:, 0] > 8)
+                          | (hi64[:, 2] > 8))

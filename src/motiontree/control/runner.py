@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from motiontree.control.autopilot import Autopilot
 from motiontree.control.budget import BudgetSpec
@@ -106,20 +107,34 @@ def trajectory_collisions(
     """Rows whose avatar box overlaps an obstacle, and rows whose box leaves the floor.
 
     ``boxes (B, 6)`` and ``bounds (4,)`` in metres; returns two ``(N,)`` bool arrays. Overlap
-    needs positive volume (strict inequalities), as in the collision query.
+    needs positive volume (strict inequalities), as in the collision query. The check is
+    independent of the planner's: every row against every box, no grid, no broad phase.
     """
     lo = np.stack([trajectory[f"aabb_min_{a}"] for a in "xyz"], axis=1).astype(np.float64)
     hi = np.stack([trajectory[f"aabb_max_{a}"] for a in "xyz"], axis=1).astype(np.float64)
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
-    hit = np.zeros(len(lo), dtype=bool)
-    step = max(1, 2_000_000 // max(1, len(boxes)))
-    for r in range(0, len(lo), step):
-        a, b = lo[r : r + step, None, :], hi[r : r + step, None, :]
-        overlap = np.all((a < boxes[None, :, 3:]) & (boxes[None, :, :3] < b), axis=2)
-        hit[r : r + step] = overlap.any(axis=1)
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 6)
+    hit = _rows_hit(np.ascontiguousarray(lo), np.ascontiguousarray(hi), boxes)
     bd = np.asarray(bounds, dtype=np.float64)
     out = (lo[:, 0] < bd[0]) | (lo[:, 2] < bd[1]) | (hi[:, 0] > bd[2]) | (hi[:, 2] > bd[3])
     return hit, out
+
+
+@njit(cache=True, nogil=True)
+def _rows_hit(lo: np.ndarray, hi: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """``(N,)`` bool: row ``r``'s box ``lo[r]..hi[r]`` overlaps one of ``boxes`` with positive
+    volume. Every row against every box until the first overlap (a map's few thousand boxes
+    against a run's few thousand rows take milliseconds)."""
+    n = lo.shape[0]
+    hit = np.zeros(n, dtype=np.bool_)
+    for r in range(n):
+        ax0, ay0, az0 = lo[r, 0], lo[r, 1], lo[r, 2]
+        ax1, ay1, az1 = hi[r, 0], hi[r, 1], hi[r, 2]
+        for b in range(boxes.shape[0]):
+            if (ax0 < boxes[b, 3] and boxes[b, 0] < ax1 and ay0 < boxes[b, 4]
+                    and boxes[b, 1] < ay1 and az0 < boxes[b, 5] and boxes[b, 2] < az1):
+                hit[r] = True
+                break
+    return hit
 
 
 def _load(scene: Scene | str, graph: MotionGraph | str) -> tuple[Scene, MotionGraph]:
