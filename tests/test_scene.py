@@ -320,6 +320,50 @@ def test_each_problem_is_found_and_listed():
     assert any("the name is used twice" in m for m in msgs)
 
 
+
+def _camera_problems_one_by_one(cams) -> list[str]:
+    """Oracle for the camera checks: each camera on its own, in order, as a reader would."""
+    out: list[str] = []
+    seen: set[str] = set()
+    for cam in cams:
+        label = f"camera {cam.name!r}"
+        if cam.name in seen:
+            out.append(f"{label}: the name is used twice")
+        seen.add(cam.name)
+        values = np.concatenate((cam.position, cam.target, cam.region, [cam.fov_deg]))
+        if not np.all(np.isfinite(values)):
+            out.append(f"{label}: numbers must be finite")
+            continue
+        if not 0.0 < cam.fov_deg < 180.0:
+            out.append(f"{label}: fov_deg")
+        if np.allclose(cam.position, cam.target):
+            out.append(f"{label}: position and target are the same point")
+        r = cam.region
+        if not (r[0] < r[2] and r[1] < r[3]):
+            out.append(f"{label}: region")
+    return out
+
+
+_cam_values = st.sampled_from([0.0, 1.0, 5.0, 5.0 + 1e-9, -2.0, 179.9, 180.0, math.nan,
+                               math.inf])
+
+
+@settings(max_examples=150)
+@given(st.lists(st.tuples(st.sampled_from("abc"), st.lists(_cam_values, min_size=11,
+                                                           max_size=11)), max_size=8))
+def test_camera_checks_report_what_checking_each_camera_alone_reports(specs):
+    """Names used twice, numbers not finite, a field of view outside (0, 180), position on
+    the target and an empty region: the same problems in the same order as checking each
+    camera by itself, however many cameras the scene has."""
+    cams = tuple(Camera(name, v[0:3], v[3:6], v[6], v[7:11]) for name, v in specs)
+    t = _scene([], start=(5.0, 5.0, 0.0), goal=(7.0, 7.0, 1.0))
+    got = [m.split(": ", 1)[1] for m in validate_scene(t.with_cameras(cams))
+           if "camera '" in m]
+    want = _camera_problems_one_by_one(cams)
+    assert len(got) == len(want)
+    for g, w in zip(got, want, strict=True):
+        assert g.startswith(w)
+
 def test_standing_person_touching_a_face_is_free_and_overhead_boxes_ignored():
     """A start exactly 0.3 m from a wall is fine, 0.29 m is not; a box above 1.8 m never hits."""
     wall = [1.0, 0.0, 0.0, 2.0, 2.5, 10.0]

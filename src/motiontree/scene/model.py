@@ -373,24 +373,44 @@ def scene_problems(scene: Scene, defaults: SceneDefaults = DEFAULTS) -> list[Pro
             out.append(Problem(f"goal ({_fmt(gx)}, {_fmt(gz)}) is inside {_box_name(scene, i)}",
                                lines.goal))
 
-    seen: set[str] = set()
-    for k, cam in enumerate(scene.cameras):
-        line = lines.cameras[k] if k < len(lines.cameras) else None
-        label = f"camera {cam.name!r}"
-        if cam.name in seen:
-            out.append(Problem(f"{label}: the name is used twice", line))
-        seen.add(cam.name)
-        values = np.concatenate((cam.position, cam.target, cam.region, [cam.fov_deg]))
-        if not np.all(np.isfinite(values)):
-            out.append(Problem(f"{label}: numbers must be finite", line))
-            continue
-        if not 0.0 < cam.fov_deg < 180.0:
-            out.append(Problem(f"{label}: fov_deg {_fmt(cam.fov_deg)} must be in (0, 180)", line))
-        if np.allclose(cam.position, cam.target):
-            out.append(Problem(f"{label}: position and target are the same point", line))
-        r = cam.region
-        if not (r[0] < r[2] and r[1] < r[3]):
-            out.append(Problem(f"{label}: region {_fmt_rect(r)} must have min < max", line))
+    # Maps bring a camera per region (thousands on a large map): the checks run on arrays and
+    # only the cameras with a problem are visited one by one, in order.
+    cams = scene.cameras
+    if cams:
+        pos = np.array([c.position for c in cams], dtype=np.float64).reshape(-1, 3)
+        tgt = np.array([c.target for c in cams], dtype=np.float64).reshape(-1, 3)
+        reg = np.array([c.region for c in cams], dtype=np.float64).reshape(-1, 4)
+        fov = np.array([c.fov_deg for c in cams], dtype=np.float64)
+        finite = (np.all(np.isfinite(pos), axis=1) & np.all(np.isfinite(tgt), axis=1)
+                  & np.all(np.isfinite(reg), axis=1) & np.isfinite(fov))
+        with np.errstate(invalid="ignore"):
+            bad_fov = ~((0.0 < fov) & (fov < 180.0))
+            # np.allclose's test, camera by camera (rtol 1e-5, atol 1e-8).
+            same = np.all(np.abs(pos - tgt) <= 1e-8 + 1e-5 * np.abs(tgt), axis=1)
+            bad_region = ~((reg[:, 0] < reg[:, 2]) & (reg[:, 1] < reg[:, 3]))
+        seen: set[str] = set()
+        twice = np.zeros(len(cams), dtype=bool)
+        for k, cam in enumerate(cams):
+            twice[k] = cam.name in seen
+            seen.add(cam.name)
+        bad = twice | ~finite | bad_fov | same | bad_region
+        for k in np.flatnonzero(bad).tolist():
+            cam = cams[k]
+            line = lines.cameras[k] if k < len(lines.cameras) else None
+            label = f"camera {cam.name!r}"
+            if twice[k]:
+                out.append(Problem(f"{label}: the name is used twice", line))
+            if not finite[k]:
+                out.append(Problem(f"{label}: numbers must be finite", line))
+                continue
+            if bad_fov[k]:
+                out.append(Problem(f"{label}: fov_deg {_fmt(cam.fov_deg)} must be in (0, 180)",
+                                   line))
+            if same[k]:
+                out.append(Problem(f"{label}: position and target are the same point", line))
+            if bad_region[k]:
+                out.append(Problem(f"{label}: region {_fmt_rect(cam.region)} must have min < max",
+                                   line))
     return out
 
 
