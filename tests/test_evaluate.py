@@ -36,7 +36,6 @@ from motiontree.experiments.evaluate import (
 from motiontree.experiments.evaluate.planners import planner_run_kwargs
 from motiontree.experiments.metrics import (
     clip_slides,
-    collision_frames,
     command_adherence,
     crouch_fraction,
     foot_contacts,
@@ -293,20 +292,18 @@ def test_a_known_collision_and_a_touch():
     ])
     boxes = np.array([[0.5, 0.0, 0.5, 2.0, 1.0, 2.0]])
     traj = _traj(4, aabb=aabb)
-    hit, out = collision_frames(traj, boxes, np.array([-1.0, -1.0, 6.0, 6.0]))
+    hit, out = trajectory_collisions(traj, boxes, np.array([-1.0, -1.0, 6.0, 6.0]))
     assert hit.tolist() == [True, False, False, False]
     assert out.tolist() == [False, False, True, False]
 
 
 @given(aabb_rows_and_boxes())
-def test_collision_check_agrees_with_the_runners_own(case):
-    """The metrics' collision check and the runner's give the same frames (two independent
-    implementations of the open-interval overlap)."""
+def test_collision_check_agrees_with_a_brute_force_loop(case):
+    """The independent check flags exactly the frames a loop over every frame and box finds
+    (open-interval overlap)."""
     cols, boxes = case
     bounds = np.array([0.5, 0.5, 5.0, 5.0])
-    ours = collision_frames(cols, boxes, bounds)
-    theirs = trajectory_collisions(cols, boxes, bounds)
-    assert np.array_equal(ours[0], theirs[0]) and np.array_equal(ours[1], theirs[1])
+    ours = trajectory_collisions(cols, boxes, bounds)
     for i in range(len(ours[0])):
         lo = [cols[f"aabb_min_{a}"][i] for a in "xyz"]
         hi = [cols[f"aabb_max_{a}"][i] for a in "xyz"]
@@ -410,7 +407,7 @@ def test_canned_and_greedy_drive_the_same_frame_loop_without_collisions():
     assert greedy.summary["max_tree_size"] <= 1 + max(
         len(GRAPH.successors(c)) for c in range(GRAPH.clipset.n_clips))
     for r in (canned, greedy):
-        hit, out = collision_frames(r.trajectory, scene.boxes, scene.bounds)
+        hit, out = trajectory_collisions(r.trajectory, scene.boxes, scene.bounds)
         assert not hit.any() and not out.any()
 
 
@@ -669,7 +666,7 @@ def test_mm_blind_collisions_come_from_its_trajectory():
     for name in ("mm-blind", "mm"):
         res = run_headless(scene, GRAPH, commands=recs, stop_at_goal=False,
                            **planner_run_kwargs(name))
-        hit, _ = collision_frames(res.trajectory, scene.boxes, scene.bounds)
+        hit, _ = trajectory_collisions(res.trajectory, scene.boxes, scene.bounds)
         m = problem_metrics(res.trajectory, res.commands, goal=scene.goal, boxes=scene.boxes,
                             bounds=scene.bounds, optimal_m=4.0, walk_speed_mps=1.32,
                             crouch_clips=frozenset())
@@ -694,7 +691,7 @@ def test_evaluate_paths_repeats_the_evaluations_runs(tmp_path, cli):
         s = pp.summaries[r["planner"]]
         assert s["reached_goal"] == r["reached"]
         assert s["time_to_goal_s"] == pytest.approx(r["time_to_goal_s"])
-        hit, _ = collision_frames(pp.trajectories[r["planner"]], pp.scene.boxes,
+        hit, _ = trajectory_collisions(pp.trajectories[r["planner"]], pp.scene.boxes,
                                   pp.scene.bounds)
         assert int(hit.sum()) == r["collision_frames"]
     out = tmp_path / "paths.png"

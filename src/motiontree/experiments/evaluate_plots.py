@@ -156,8 +156,8 @@ def plot_paths(paths: Any, out: str | Path, margin_m: float = 4.0) -> Path:
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle
 
+    from motiontree.control import trajectory_collisions
     from motiontree.experiments.figures import _save, _top_axes, draw_walls
-    from motiontree.experiments.metrics import collision_frames
 
     scene = paths.scene
     xs = np.concatenate([t["root_x"] for t in paths.trajectories.values()])
@@ -176,7 +176,7 @@ def plot_paths(paths: Any, out: str | Path, margin_m: float = 4.0) -> Path:
         dt = float(t["t"][1] - t["t"][0]) if len(t["t"]) > 1 else 1.0 / 30.0
         every = max(1, int(round(1.0 / dt)))
         ax.plot(t["root_x"][::every], t["root_z"][::every], "o", color=colour, ms=2.0)
-        hit, out_of = collision_frames(t, scene.boxes, scene.bounds)
+        hit, out_of = trajectory_collisions(t, scene.boxes, scene.bounds)
         bad = hit | out_of
         ax.plot(t["root_x"][bad], t["root_z"][bad], "x", color="#d62728", ms=3.0, mew=0.8)
         stops = np.asarray(t["forced_stop"], dtype=bool)

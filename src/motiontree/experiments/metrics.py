@@ -74,6 +74,8 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from motiontree.control.runner import trajectory_collisions
+
 if TYPE_CHECKING:
     from motiontree.graph.build.takes import BuildTake
     from motiontree.motion.clip import ClipSet
@@ -398,29 +400,6 @@ def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: F
     return out
 
 
-def collision_frames(trajectory: dict[str, np.ndarray], boxes: np.ndarray,
-                     bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(N,)`` bool frames whose avatar AABB overlaps an obstacle, and ``(N,)`` bool frames
-    whose AABB leaves the floor ``bounds (4,) = (minx, minz, maxx, maxz)``.
-
-    ``boxes (B, 6)`` metres. Overlap uses open intervals: touching faces are free.
-    """
-    lo = np.stack([trajectory[f"aabb_min_{a}"] for a in "xyz"], axis=1).astype(np.float64)
-    hi = np.stack([trajectory[f"aabb_max_{a}"] for a in "xyz"], axis=1).astype(np.float64)
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
-    hit = np.zeros(len(lo), dtype=bool)
-    if len(b):
-        # Chunks keep the (rows, boxes, 3) comparison to a few million entries.
-        rows = max(1, 1_000_000 // len(b))
-        for r in range(0, len(lo), rows):
-            a0, a1 = lo[r : r + rows, None, :], hi[r : r + rows, None, :]
-            inter = (a0 < b[None, :, 3:]) & (b[None, :, :3] < a1)
-            hit[r : r + rows] = np.any(np.all(inter, axis=2), axis=1)
-    bd = np.asarray(bounds, dtype=np.float64).reshape(4)
-    out = (lo[:, 0] < bd[0]) | (lo[:, 2] < bd[1]) | (hi[:, 0] > bd[2]) | (hi[:, 2] > bd[3])
-    return hit, out
-
-
 def time_to_goal(trajectory: dict[str, np.ndarray], goal: Sequence[float]) -> float | None:
     """Time (seconds) of the first frame whose root is inside the goal circle ``(x, z, r)``
     (rim included), or ``None``."""
@@ -514,7 +493,7 @@ def problem_metrics(
     optimal_s = optimal_m / walk_speed_mps if walk_speed_mps > 0 else math.nan
     ratio = reached_t / optimal_s if reached_t is not None and optimal_s > 0 else math.nan
     stops = int(np.sum(trajectory["forced_stop"])) if n else 0
-    hit, out = collision_frames(trajectory, boxes, bounds)
+    hit, out = trajectory_collisions(trajectory, boxes, bounds)
     adherence, adherence_n = command_adherence(trajectory, held, config)
     lat = response_latencies(trajectory, held, config)
     slides = np.zeros(0)
