@@ -548,3 +548,34 @@ def test_unknown_controller_is_refused():
     """A controller outside fmt, mm, mm-blind is an input error naming the choices."""
     with pytest.raises(InputError, match="unknown controller 'mx'.*fmt, mm, mm-blind"):
         Session("builtin:open", controller="mx")
+
+
+def test_window_loop_counts_the_trees_drawing_in_the_next_frames_other_work(viewer,
+                                                                           monkeypatch):
+    """On screen, the tree grown in a frame is drawn at the start of the next, before that
+    frame's other work is measured for the planner's budget: a slow drawing shows up in the
+    time the planner is told has gone, instead of making the frame run over."""
+    seen: list[float] = []
+    real_tick = viewer.session.tick
+
+    def tick(dt_s: float, other_work_s: float):
+        seen.append(other_work_s)
+        return real_tick(dt_s, other_work_s)
+
+    drawn: list[int] = []
+
+    def slow_drawing(force: bool = True) -> None:
+        drawn.append(len(seen))
+        time.sleep(0.05)
+
+    monkeypatch.setattr(viewer.session, "tick", tick)
+    monkeypatch.setattr(viewer, "_update_overlay", slow_drawing)
+    monkeypatch.setattr(viewer, "_overlay_pending", False)
+    monkeypatch.setattr(viewer, "_last_plan_end", None)
+    monkeypatch.setattr(viewer, "_last_start", None)
+    task = type("Task", (), {"cont": 1})()
+    for _ in range(3):
+        assert viewer._frame_task(task) == 1
+    # Offscreen the tree is due every frame: drawn before the 2nd and 3rd ticks, not after.
+    assert drawn == [1, 2]
+    assert seen[1] >= 0.05 and seen[2] >= 0.05
