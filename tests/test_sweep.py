@@ -348,6 +348,23 @@ def test_an_interrupted_sweep_resumes_and_force_starts_over(maps, reference, tmp
     assert (out / "notes.txt").read_text() == "mine"
 
 
+
+def test_a_groups_statistics_runs_start_once_its_fmt1_runs_are_in(maps, reference, tmp_path):
+    """fmt3's statistics come from its group's fmt1 runs; its runs then go ahead of the other
+    groups' queued runs, so a sweep stopped after one group's worth of rows has all of that
+    group's planners (not the next group's first runs)."""
+    plan = plan_sweep([str(maps)], _config())
+    per_group = ROWS // len(plan.groups)
+    outcome = run_sweep(plan, open_table(tmp_path), InlineExecutor(), max_runs=per_group)
+    assert outcome.ran == per_group
+    rows = _table(tmp_path / "results.csv")
+    first = plan.groups[0]
+    assert {(r["map"], r["budget"]) for r in rows} == {(Path(first.plan.map_path).name,
+                                                        first.budget.label)}
+    assert sorted(r["planner"] for r in rows) == sorted(PLANNERS.split(",") * 2)
+    assert all(_by_key([r]).popitem()[1] == reference[tuple(r[c] for c in KEY_COLUMNS)]
+               for r in rows)
+
 def test_the_table_header_is_the_sweep_columns_with_the_graph(maps, tmp_path, cli):
     """The table starts with its header; every row names its scenario, budget and graph."""
     code, _, err = cli("sweep", "--maps", str(maps / "b.map"), "--planners", "canned",

@@ -387,7 +387,8 @@ def run_sweep(
 
     A group whose fmt3/fmt4 rows are missing runs all its fmt1 runs (again, if their rows are
     there) for the statistics, and then its fmt3/fmt4 runs. Runs are sent to ``executor``
-    all at once; a group's fmt3/fmt4 runs when its last fmt1 run is in.
+    all at once; a group's fmt3/fmt4 runs are sent when its last fmt1 run is in, at a higher
+    priority than the runs still queued, so they start next.
     """
     kept = sum(1 for g in plan.groups for i in range(len(g.plan.problems))
                for n in g.plan.planners if g.key(i, n) in table.keys)
@@ -398,7 +399,7 @@ def run_sweep(
     later: dict[int, list[tuple[int, str]]] = {}
     warmed = False
 
-    def submit(gi: int, i: int, name: str, stats: Any) -> None:
+    def submit(gi: int, i: int, name: str, stats: Any, priority: int = 0) -> None:
         nonlocal warmed
         g = plan.groups[gi]
         setup = g.setup
@@ -409,7 +410,7 @@ def run_sweep(
         where = (setup.map_path, setup.cell_m)
         if where not in shared:
             shared[where] = executor.share(setup)
-        ticket = executor.submit(setup, shared[where], job)
+        ticket = executor.submit(setup, shared[where], job, priority)
         pending[ticket] = (gi, i, name, name in g.plan.planners)
 
     total = 0
@@ -451,9 +452,11 @@ def run_sweep(
                 from motiontree.scene.formats import read_movingai_map
 
                 bounds = read_movingai_map(p.map_path, p.config.cell_m).bounds.tolist()
+                # Ahead of the other groups' first runs, so that a sweep stopped half way
+                # has every planner of the groups it finished.
                 for j, n in later.pop(gi):
                     submit(gi, j, n, _leave_one_out_stats(choices[gi], j, p.clip_names,
-                                                          bounds, p.config.cell_m))
+                                                          bounds, p.config.cell_m), priority=1)
     table.close()
     rows = _ordered(plan, open_table(table.path.parent).rows)
     return SweepOutcome(ran, kept, plan.rows - kept - ran, rows, sweep_summary(rows, plan))

@@ -70,8 +70,9 @@ class Executor(Protocol):
         """The shared context of ``setup``, built here and sent to the workers once."""
         ...
 
-    def submit(self, setup: Setup, shared: Any, job: Job) -> int:
-        """Queue ``job`` with the context ``shared`` (from ``share``); returns its ticket."""
+    def submit(self, setup: Setup, shared: Any, job: Job, priority: int = 0) -> int:
+        """Queue ``job`` with the context ``shared`` (from ``share``); returns its ticket.
+        A job of higher ``priority`` starts before every queued job of lower priority."""
         ...
 
     def completed(self) -> Iterator[tuple[int, Result]]:
@@ -91,9 +92,12 @@ class InlineExecutor:
     def share(self, setup: Setup) -> Any:
         return SharedContext(load_context(setup))
 
-    def submit(self, setup: Setup, shared: Any, job: Job) -> int:
+    def submit(self, setup: Setup, shared: Any, job: Job, priority: int = 0) -> int:
         ticket = next(self._tickets)
-        self._queue.append((ticket, setup, shared, job))
+        if priority > 0:
+            self._queue.appendleft((ticket, setup, shared, job))
+        else:
+            self._queue.append((ticket, setup, shared, job))
         return ticket
 
     def completed(self) -> Iterator[tuple[int, Result]]:
@@ -118,7 +122,7 @@ class DaskExecutor:
         self.warm_cache = local
         self._config = config
         self._running = as_completed()
-        self._jobs: dict[Any, tuple[int, Setup, _Shared, Job, int]] = {}
+        self._jobs: dict[Any, tuple[int, Setup, _Shared, Job, int, int]] = {}
         self._tickets = itertools.count()
         # Keys are global on a scheduler: another client's runs must never share ours.
         self._prefix = f"motiontree-run-{uuid.uuid4().hex}"
@@ -130,20 +134,21 @@ class DaskExecutor:
         return self.client.scatter(SharedContext(load_context(setup)), broadcast=True,
                                    hash=False)
 
-    def _send(self, ticket: int, setup: Setup, shared: _Shared, job: Job, tries: int) -> None:
+    def _send(self, ticket: int, setup: Setup, shared: _Shared, job: Job, tries: int,
+              priority: int) -> None:
         future = self.client.submit(run_job_guarded, setup, shared.future, job, pure=False,
-                                    key=f"{self._prefix}-{ticket}-{tries}")
-        self._jobs[future] = (ticket, setup, shared, job, tries)
+                                    key=f"{self._prefix}-{ticket}-{tries}", priority=priority)
+        self._jobs[future] = (ticket, setup, shared, job, tries, priority)
         self._running.add(future)
 
-    def submit(self, setup: Setup, shared: Any, job: Job) -> int:
+    def submit(self, setup: Setup, shared: Any, job: Job, priority: int = 0) -> int:
         ticket = next(self._tickets)
-        self._send(ticket, setup, shared, job, 0)
+        self._send(ticket, setup, shared, job, 0, priority)
         return ticket
 
     def completed(self) -> Iterator[tuple[int, Result]]:
         for future in self._running:
-            ticket, setup, shared, job, tries = self._jobs.pop(future)
+            ticket, setup, shared, job, tries, priority = self._jobs.pop(future)
             if future.status == "finished":
                 result = future.result()
                 future.release()
@@ -159,7 +164,7 @@ class DaskExecutor:
                 # The context dies with the last worker holding it: send it again if so.
                 if shared.future.status != "finished":
                     shared.future = self._scatter(shared.setup)
-                self._send(ticket, setup, shared, job, tries + 1)
+                self._send(ticket, setup, shared, job, tries + 1, priority)
                 continue
             yield ticket, crash_row(setup, job, why)
 
