@@ -579,3 +579,30 @@ def test_window_loop_counts_the_trees_drawing_in_the_next_frames_other_work(view
     # Offscreen the tree is due every frame: drawn before the 2nd and 3rd ticks, not after.
     assert drawn == [1, 2]
     assert seen[1] >= 0.05 and seen[2] >= 0.05
+
+
+def test_window_loop_counts_a_ticks_own_work_not_its_growth(viewer, monkeypatch):
+    """The time a tick spends besides growing (stepping, choosing, posing) is carried into
+    the next frame's other work; the growth itself is not, whether one tree grew or a whole
+    crowd's did (a crowd's growth is the sum of its trees')."""
+    from motiontree.viewer.session import FrameStats
+
+    real_tick = viewer.session.tick
+
+    def tick(dt_s: float, other_work_s: float):
+        t0 = time.perf_counter()
+        state = real_tick(dt_s, other_work_s)
+        time.sleep(max(0.0, 0.060 - (time.perf_counter() - t0)))
+        # As if 50 ms of the 60 had been growth on the spare time, and 10 ms the tick's own.
+        viewer.session.last_stats = FrameStats(False, 0.060, 0, 0.050, 1000)
+        return state
+
+    monkeypatch.setattr(viewer.session, "tick", tick)
+    monkeypatch.setattr(viewer, "_tick_extra_s", 0.0)
+    monkeypatch.setattr(viewer, "_last_plan_end", None)
+    monkeypatch.setattr(viewer, "_last_start", None)
+    task = type("Task", (), {"cont": 1})()
+    for _ in range(25):
+        viewer._frame_task(task)
+    # About 10 ms; far below the 60 ms tick, of which the growth is not counted.
+    assert 0.006 < viewer._tick_extra_s < 0.040

@@ -203,7 +203,7 @@ class ViewerApp(ShowBase):
         self._last_start: float | None = None
         self._last_plan_end: float | None = None
         self._overlay_pending = False  # the on-screen loop redraws the tree next frame
-        self._tick_extra_s = 0.0  # smoothed: a tick's time beyond the growth it granted
+        self._tick_extra_s = 0.0  # smoothed: a tick's time beyond its growth
         if not offscreen:
             self._gamepad = Gamepad(self)
             self.taskMgr.add(self._frame_task, "motiontree-frame")
@@ -555,9 +555,10 @@ class ViewerApp(ShowBase):
         t_tick = time.perf_counter()
         state = self.session.tick(dt, other + self._tick_extra_s)
         self._last_plan_end = time.perf_counter()
-        granted = getattr(self.session.driver.last_budget, "seconds", None)
-        if state is not None and granted is not None and state.report.reason is GrowStop.BUDGET:
-            extra = max(0.0, self._last_plan_end - t_tick - float(granted))
+        stats = self.session.last_stats
+        if state is not None and stats is not None and not stats.deterministic:
+            # The tick's time less the growth it did (the whole crowd's, in a crowd).
+            extra = max(0.0, self._last_plan_end - t_tick - float(stats.used_s))
             self._tick_extra_s += 0.2 * (min(extra, self.session.interval_s) - self._tick_extra_s)
         self.draw(state, overlay=False)
         if state is not None and self._overlay_due(state.frame):
