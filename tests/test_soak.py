@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import shutil
 import subprocess
 import sys
 import time
+import weakref
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +21,7 @@ from scipy import ndimage
 
 from motiontree.control import (
     AUTOPILOT_DEFAULTS,
+    CONTROL_DEFAULTS,
     Autopilot,
     BudgetSpec,
     read_commands,
@@ -26,6 +30,7 @@ from motiontree.control import (
     trajectory_collisions,
     write_trajectory,
 )
+from motiontree.control.heap import HeapSettler
 from motiontree.control.roam import Roamer
 from motiontree.control.runner import FRAME_LOG_COLUMNS, run_to_files
 from motiontree.errors import InputError
@@ -132,6 +137,58 @@ def test_realtime_sleeps_to_the_frame_interval_and_logs_each_frame(tmp_path: Pat
     assert f["frames"] == s["frames"]
     assert 0 < f["p50_ms"] <= f["p99_ms"] <= f["max_ms"]
     assert s["realtime"] is True
+
+
+@pytest.fixture
+def unfrozen_heap():
+    """Leave the collector as the test found it (a paced run freezes the heap)."""
+    gc.unfreeze()
+    yield
+    gc.unfreeze()
+
+
+def test_a_paced_run_freezes_the_heap_once_start_up_is_over(tmp_path: Path,
+                                                           unfrozen_heap: None) -> None:
+    """At ``settle_heap_s`` a real-time run collects once and freezes the survivors, so no
+    later full collection walks the graph, scene and tree; unpaced runs leave the heap alone,
+    and the frozen run still produces the same trajectory as an unpaced one."""
+    cfg = replace(CONTROL_DEFAULTS, settle_heap_s=0.5)
+    paced = run_to_files("builtin:maze", GRAPH, tmp_path / "paced", budget=TESTS,
+                         autopilot=True, seconds=1.0, realtime=True, control_config=cfg)
+    frozen = gc.get_freeze_count()
+    assert frozen > 10_000  # the graph's, scene's and planner's objects at least
+    gc.unfreeze()
+    plain = run_to_files("builtin:maze", GRAPH, tmp_path / "plain", budget=TESTS,
+                         autopilot=True, seconds=1.0, control_config=cfg)
+    assert gc.get_freeze_count() == 0
+    assert paced["frames"] == plain["frames"]
+    assert ((tmp_path / "paced" / "trajectory.csv").read_bytes()
+            == (tmp_path / "plain" / "trajectory.csv").read_bytes())
+
+
+def test_the_heap_settler_settles_once_and_reset_lets_old_cycles_go(unfrozen_heap: None) -> None:
+    """The settler freezes the first time its clock reaches ``after_s`` and never again;
+    ``reset`` (a new scene) unfreezes, so a reference cycle left from before is collected."""
+
+    class Node:
+        pass
+
+    a, b = Node(), Node()
+    a.other, b.other = b, a
+    gone = weakref.ref(a)
+    never = HeapSettler(None)
+    assert not never.update(1e9) and gc.get_freeze_count() == 0
+    h = HeapSettler(2.0)
+    assert not h.update(1.9) and not h.done
+    assert h.update(2.0) and h.done and h.frozen == gc.get_freeze_count() > 0
+    assert not h.update(3.0)
+    del a, b
+    gc.collect()
+    assert gone() is not None  # frozen: the collector does not look at it
+    h.reset()
+    assert gc.get_freeze_count() == 0 and not h.done
+    gc.collect()
+    assert gone() is None
 
 
 def test_a_failed_streamed_run_leaves_the_folder_as_it_was(tmp_path: Path) -> None:

@@ -46,6 +46,9 @@ class ControlConfig:
     draw_joints: bool = True
     # Frame-time statistics leave out this much start-up (compiling the kernels, first tree).
     startup_s: float = 5.0
+    # A paced loop (real time, the window) collects garbage once this far into start-up and
+    # freezes what survived (``motiontree.control.heap``); None leaves the collector alone.
+    settle_heap_s: float | None = 3.0
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,7 @@ from motiontree.control.driver import (
     LogCommands,
     columns_to_arrays,
 )
+from motiontree.control.heap import HeapSettler
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.control.roam import Roamer
 from motiontree.errors import InputError
@@ -517,6 +518,7 @@ def run_to_files(
         frame_start = wall0
         due = wall0
         other = 0.0
+        settler = HeapSettler(control_config.settle_heap_s if realtime else None)
         k = 0
         for k in range(max_frames):
             st = driver.tick(dt, other_work_s=other)
@@ -529,6 +531,7 @@ def run_to_files(
             if progress is not None and k % every == 0:
                 progress(k, max_frames)
             done_at_goal = roamer is None and driver.goal_now
+            settler.update((k + 1) * dt)
             before_sleep = time.perf_counter()
             if realtime:
                 # Frames start on a fixed schedule (one interval apart); a frame later than a

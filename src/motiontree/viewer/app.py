@@ -45,6 +45,7 @@ from panda3d.core import (
 )
 
 from motiontree.control import FrameState
+from motiontree.control.heap import HeapSettler
 from motiontree.errors import InputError
 from motiontree.planner import GrowStop
 from motiontree.viewer.avatar import Avatar, Figures
@@ -199,6 +200,10 @@ class ViewerApp(ShowBase):
         self._gamepad: Gamepad | None = None
         self._bind_keys()
         self.session: Session = session
+        # On screen, garbage is collected once start-up is over and the survivors frozen
+        # (``motiontree.control.heap``), so no full collection lands in a frame later.
+        self._heap = HeapSettler(None if offscreen else session.control_config.settle_heap_s)
+        self._built_at = time.perf_counter()
         self._build(session)
         self._last_start: float | None = None
         self._last_plan_end: float | None = None
@@ -216,6 +221,9 @@ class ViewerApp(ShowBase):
         self.pipeList.append(self.pipe)
 
     def _build(self, session: Session) -> None:
+        if hasattr(self, "_heap"):
+            self._heap.reset()
+            self._built_at = time.perf_counter()
         self.world.getChildren().detach()
         cfg = self.viewer_config
         gamma = _LIT_GAMMA.get(self.display_name, 1.0)
@@ -565,6 +573,7 @@ class ViewerApp(ShowBase):
             self._overlay_pending = True
         if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
             self.request_quit()
+        self._heap.update(time.perf_counter() - self._built_at)
         finished_early = state is None or state.report.reason is not GrowStop.BUDGET
         if finished_early:
             rest = self.session.interval_s - (time.perf_counter() - now)
