@@ -5,6 +5,7 @@ deterministic runs."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from motiontree.crowd import (
+    CROWD_DEFAULTS,
     Board,
     Crowd,
     FrameShares,
@@ -112,6 +114,19 @@ def test_two_avatars_walking_head_on_never_overlap(offset_m):
     gap = np.hypot(a["root_x"] - b["root_x"], a["root_z"] - b["root_z"])
     assert gap.min() < 2.5  # they did meet
     assert a["root_x"].max() > 10.0 and b["root_x"].min() < 16.0  # both walked into it
+
+
+def test_an_avatar_that_stays_at_its_goal_counts_it_once():
+    """Without new goals an avatar that arrives stays, and its goal counts once, not once
+    for every frame it stands there."""
+    starts = np.array([[2.5, 4.5, math.pi / 2]])
+    crowd = Crowd(load_scene(CORRIDOR), GRAPH, 1, np.random.default_rng(0), starts=starts,
+                  goals=np.array([[5.5, 4.5]]), config=replace(CROWD_DEFAULTS, new_goals=False))
+    crowd.run(20.0, tests=200)
+    tr = crowd.trajectories()[0]
+    at_goal = np.hypot(tr["root_x"] - 5.5, tr["root_z"] - 4.5) <= crowd.scene.goal[2]
+    assert at_goal.sum() > 30  # it arrived and stood there for a second at least
+    assert crowd.summary()["goals_reached_per_avatar"] == [1]
 
 
 def test_urgency_order_puts_the_soonest_clip_end_first():

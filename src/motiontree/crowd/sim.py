@@ -302,9 +302,11 @@ class Crowd:
         self.frame_s.append(time.perf_counter() - wall0)
 
     def _arrived(self, av: Avatar, pose: np.ndarray) -> None:
-        av.goals_reached += 1
         if not self.config.new_goals:
+            # It stays at its goal, which counts once (not once for every frame there).
+            av.goals_reached = 1
             return
+        av.goals_reached += 1
         if self._problems is not None:
             goals = self._problems[1]
             g = np.asarray(goals[self._next_problem % len(goals), :2], dtype=np.float64)
