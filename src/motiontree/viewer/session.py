@@ -54,7 +54,7 @@ from motiontree.control import (
     run_headless,
     stick_to_command,
 )
-from motiontree.control.autopilot import NavGrid, plan_route
+from motiontree.control.autopilot import plan_route, shared_grid
 from motiontree.control.config import AutopilotConfig
 from motiontree.control.recording import CommandRecord, save_commands
 from motiontree.crowd import CROWD_DEFAULTS, Crowd, CrowdConfig, FrameShares
@@ -122,7 +122,7 @@ def crowd_places(scene: Scene, n: int, rng: np.random.Generator,
     autopilot's grid at least ``start_separation_m`` from every start, each with a goal at
     least ``goal_min_distance_m`` away that its route reaches. ``InputError`` when the scene
     has no room for that many."""
-    grid = NavGrid.from_scene(scene, autopilot_config)
+    grid = shared_grid(scene, autopilot_config)
     cells = np.argwhere(grid.free(autopilot_config.inflate_m))
     if len(cells) == 0:
         raise InputError("the scene has no free floor for a crowd", scene.source or None)
