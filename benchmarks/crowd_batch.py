@@ -73,14 +73,19 @@ def table_row(spec: str, rows: list[dict]) -> str:
 
 
 def summarize(paths: list[str]) -> None:
-    """Print the batch table of every run in the JSON lines files ``paths``, per scene."""
+    """Print the batch table of every run in the JSON lines files ``paths``, per scene (and
+    strategy, when not the default)."""
     by_scene: dict[str, list[dict]] = {}
     for path in paths:
         with open(path, encoding="utf-8") as f:
             for line in f:
                 if line.strip():
                     r = json.loads(line)
-                    by_scene.setdefault(r["scene"], []).append(r)
+                    # Runs of another strategy than the default (command) form their own row.
+                    label = r["scene"]
+                    if r.get("strategy", "command") != "command":
+                        label += f" ({r['strategy']})"
+                    by_scene.setdefault(label, []).append(r)
     print(TABLE_HEAD)
     for spec, rows in by_scene.items():
         print(table_row(spec, rows))
@@ -97,6 +102,7 @@ def main() -> None:
     ap.add_argument("--avatars", type=int, default=8)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--tests", type=int, default=100, help="tests per avatar per frame")
+    ap.add_argument("--strategy", default="1", help="every tree's strategy (number or name)")
     ap.add_argument("--out", help="JSON lines, one summary per run")
     ap.add_argument("--scen", help="Moving AI .scen file for the .map scene it names")
     ap.add_argument("--summarize", nargs="+", metavar="JSONL",
@@ -130,7 +136,7 @@ def main() -> None:
                     shifted = (np.roll(problems[0], k, axis=0), np.roll(problems[1], k, axis=0))
                 run = run_crowd(scene, graph, args.avatars, args.seconds,
                                 tests=args.tests * args.avatars, seed=seed, starts=starts,
-                                goals=goals, problems=shifted)
+                                goals=goals, problems=shifted, strategy=args.strategy)
                 s = run.summary
                 s["scene"] = spec
                 if shifted is not None:

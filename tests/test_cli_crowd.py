@@ -50,6 +50,7 @@ def test_crowd_runs_with_test_budgets_replay_exactly(cli: Cli, tmp_path: Path):
     (("--budget-ms", "5"), "choose one budget"),
     (("--seconds", "-1"), "--seconds"),
     (("--seed", "-3"), "--seed"),
+    (("--strategy", "sideways"), "unknown strategy 'sideways'"),
 ])
 def test_bad_options_are_one_line_errors(cli: Cli, tmp_path: Path, extra, message):
     """Bad options print one ``error:`` line and exit with code 2."""
@@ -57,6 +58,24 @@ def test_bad_options_are_one_line_errors(cli: Cli, tmp_path: Path, extra, messag
     assert res.code == 2
     lines = res.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+
+
+def test_a_crowd_steers_with_the_strategy_asked_for(cli: Cli, tmp_path: Path):
+    """``--strategy`` reaches every tree: the summary names it and the graph played (the
+    trajectory strategy plays the graph's decision points), and its runs replay exactly and
+    differ from the default strategy's."""
+    runs = {}
+    for name in ("trajectory", "trajectory", "1"):
+        out = tmp_path / f"{name}-{len(runs)}"
+        res = cli(*_RUN, "--strategy", name, "--out", str(out))
+        assert res.code == 0, res.err
+        runs[len(runs)] = (json.loads((out / "summary.json").read_text()),
+                           (out / "trajectory.csv").read_bytes())
+    (s5, t5), (s5b, t5b), (s1, t1) = runs.values()
+    assert s5["strategy"] == "trajectory" and s1["strategy"] == "command"
+    assert s5["graph"] == "builtin:default-segments" and s1["graph"] == "builtin:default"
+    assert t5 == t5b and t5 != t1
+    assert s5["collision_frames"] == 0
 
 
 def test_existing_outputs_need_force(cli: Cli, tmp_path: Path):

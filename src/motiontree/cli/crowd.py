@@ -22,6 +22,9 @@ def crowd(
     avatars: int = typer.Option(..., "--avatars", help="How many avatars, each with its own "
                                 "tree, sent to random reachable goals."),
     graph: str = typer.Option("builtin:default", "--graph", help="Motion graph spec."),
+    strategy: str = typer.Option("1", "--strategy", help="Every tree's exploration strategy "
+                                 "0-5 or its name (default 1, command; 5, trajectory, plays "
+                                 "the decision points and costs more CPU: docs/CROWDS.md)."),
     seconds: float = typer.Option(60.0, "--seconds", help="Simulated time to run."),
     budget_tests: int | None = typer.Option(None, "--budget-tests",
                                             help="Feasibility tests per frame for the whole "
@@ -48,6 +51,9 @@ def crowd(
         raise InputError(f"--avatars must be between 1 and {MAX_AVATARS}, got {avatars}")
     run_length_option(seconds, 1000.0 / 30.0)
     seed_option(seed)
+    from motiontree.planner.strategies import get_strategy
+
+    chosen = get_strategy(strategy)
     if budget_ms is not None:
         float_option(budget_ms, "--budget-ms", 0.0, 1e4, unit="ms")
     if budget_tests is not None and budget_tests < 0:
@@ -65,7 +71,7 @@ def crowd(
         problems = (starts, goals[:, :2])
     the_graph = load_graph(graph)
     run = run_crowd(the_scene, the_graph, avatars, seconds, tests=tests, budget_ms=budget_ms,
-                    seed=seed, problems=problems)
+                    seed=seed, problems=problems, strategy=chosen.number)
     run.summary["scene"] = scene
     if scen is not None:
         run.summary["scen"] = str(scen)

@@ -25,6 +25,7 @@ from motiontree.crowd.sim import Crowd
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph
 from motiontree.io import replacing
+from motiontree.planner.strategies import get_strategy
 from motiontree.scene import Scene
 
 CROWD_FILES = ("trajectory.csv", "summary.json")
@@ -43,18 +44,22 @@ def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, 
               interval_s: float = 1.0 / 30.0, config: CrowdConfig = CROWD_DEFAULTS,
               starts: np.ndarray | None = None, goals: np.ndarray | None = None,
               problems: tuple[np.ndarray, np.ndarray] | None = None,
+              strategy: int | str = 1,
               progress: Callable[[int, int], None] | None = None) -> CrowdRun:
     """Place ``n_avatars`` in ``scene`` (at ``starts (N, 3)`` with first goals ``goals (N, 2)``
     when given, at the starts of ``problems`` (starts ``(P, 3)``, goals ``(P, 2)``, see
     ``Crowd``) when given, else at random ones from ``seed``) and run them for
     ``seconds`` with a frame budget of ``tests`` tests or ``budget_ms`` milliseconds (one of
-    them) shared by the scheduler; collisions in the summary come from the trajectories."""
+    them) shared by the scheduler, every tree exploring with ``strategy`` (default 1, the
+    paper's command matching; a timed one plays the graph's decision points); collisions in
+    the summary come from the trajectories."""
     if (tests is None) == (budget_ms is None):
         raise ValueError("give the frame a test budget or a time budget (exactly one)")
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     crowd = Crowd(scene, graph, n_avatars, np.random.default_rng(seed), interval_s=interval_s,
-                  config=config, starts=starts, goals=goals, problems=problems)
+                  config=config, starts=starts, goals=goals, problems=problems,
+                  strategy=strategy)
     place_s = time.perf_counter() - wall0
     place_cpu_s = time.process_time() - cpu0
     frames = int(math.floor(seconds / interval_s + 1e-9)) + 1
@@ -74,6 +79,8 @@ def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, 
         "budget": ({"kind": "tests", "tests_per_frame": tests} if tests is not None
                    else {"kind": "fixed_time", "budget_ms": budget_ms}),
         "interval_ms": 1e3 * interval_s,
+        "strategy": get_strategy(strategy).name,
+        "graph": crowd.graph.source or crowd.graph.name,
         "place_s": place_s,
         "place_cpu_s": place_cpu_s,
         "cpu_ms_per_frame": 1e3 * run_cpu_s / frames,

@@ -43,7 +43,9 @@ from motiontree.crowd.goals import Reachability
 from motiontree.crowd.scheduler import FrameShares, urgency_order
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph
+from motiontree.graph.segments import with_decision_points
 from motiontree.planner import Budget, Planner, PlannerConfig, TestBudget
+from motiontree.planner.strategies import get_strategy
 from motiontree.scene import Scene
 from motiontree.scene.collision import CollisionWorld
 from motiontree.scene.timed import TimedWorld, crowd_collisions
@@ -104,6 +106,9 @@ class Crowd:
     ) -> None:
         if n_avatars < 1:
             raise InputError(f"a crowd needs at least one avatar, got {n_avatars}")
+        if get_strategy(strategy).timed:
+            # A strategy that decides every few tenths of a second needs the decision points.
+            graph = with_decision_points(graph)
         self.scene = scene
         self.graph = graph
         self.config = config
