@@ -317,6 +317,32 @@ def run_soak(args: argparse.Namespace) -> int:
     return finish(out, args.kind, rss, frame_log, interval_ms, cfg, wall, " ".join(cmd))
 
 
+def late_causes(clock_s: np.ndarray, frame_ms: np.ndarray, cpu_ms: np.ndarray,
+                switches: np.ndarray, limit_ms: float, cfg: SoakConfig = SOAK
+                ) -> dict[str, object]:
+    """Sort the late frames after start-up by what the main thread did in them: the thread
+    itself computed for longer than the limit (``late_cpu_over_limit``); it computed less and
+    the scheduler took its core away at least once (``late_preempted``); it computed less
+    and was never preempted, so it waited (on a sleep, the disk, a renderer's threads:
+    ``late_waited``). Also the frame CPU time's p99 and maximum after start-up."""
+    after = clock_s >= cfg.startup_s
+    late = after & (frame_ms > limit_ms)
+    own = late & (cpu_ms > limit_ms)
+    pre = late & ~own & (switches > 0)
+    cpu = cpu_ms[after]
+    return {
+        "late_cpu_over_limit": int(np.sum(own)),
+        "late_preempted": int(np.sum(pre)),
+        "late_waited": int(np.sum(late & ~own & ~pre)),
+        "late_cpu_ms": [round(float(c), 1) for c in cpu_ms[late]],
+        "late_switches": [int(c) for c in switches[late]],
+        "frame_cpu_p99_ms": float(np.percentile(cpu, 99)) if len(cpu) else None,
+        "frame_cpu_max_ms": float(np.max(cpu)) if len(cpu) else None,
+        "frames_preempted_pct": 100.0 * float(np.mean(switches[after] > 0)) if len(cpu)
+        else None,
+    }
+
+
 def finish(out: Path, kind: str, rss: list[tuple[float, float, float]], frame_log: Path,
            interval_ms: float, cfg: SoakConfig, wall: float, command: str) -> int:
     wall_s, frame_ms, cols = read_frames(frame_log)
@@ -348,6 +374,9 @@ def finish(out: Path, kind: str, rss: list[tuple[float, float, float]], frame_lo
         v["frames_over_limit_without_player"] = int(np.sum(after & (own > limit)))
         v["player_max_ms"] = float(np.max(cols["source_ms"]))
         v["planner_overrun_max_ms"] = float(np.max(cols["overrun_ms"][after]))
+    if "cpu_ms" in cols and len(wall_s):
+        v.update(late_causes(clock_s, frame_ms, cols["cpu_ms"], cols["switches"],
+                             float(v["frame_limit_ms"]), cfg))  # type: ignore[arg-type]
     v.update(kind=kind, wall_s=wall, command=command, config=asdict(cfg), **extra)
     (out / "verdict.json").write_text(json.dumps(v, indent=2) + "\n", encoding="utf-8")
     title = (f"{kind}: RSS {v.get('rss_reference_mb', float('nan')):.0f} MB after 1 min, "
@@ -371,6 +400,10 @@ def print_verdict(v: dict[str, object]) -> None:
           f"{v['startup_s']:.0f} s of start-up "
           f"({v['frames_over_limit_pct']:.3f} %); p50 {v['frame_p50_ms']:.1f} ms, p99 "
           f"{v['frame_p99_ms']:.1f} ms, max {v['frame_max_ms']:.1f} ms")
+    if "late_cpu_over_limit" in v:
+        print(f"            by CPU time: {v['late_cpu_over_limit']} computed past the limit, "
+              f"{v['late_preempted']} preempted, {v['late_waited']} waited; frame CPU p99 "
+              f"{v['frame_cpu_p99_ms']:.1f} ms, max {v['frame_cpu_max_ms']:.1f} ms")
     if "late_work_over_limit" in v:
         print(f"            late: {v['late_work_over_limit']} by the frame's own work, "
               f"{v['late_woke_late']} woke up late (a busy machine); "

@@ -530,11 +530,51 @@ def test_driver_budget_sees_the_callers_work_and_its_own():
                       clock=lambda: now[0])
     drv.tick(1 / 30, other_work_s=0.01)
     assert seen == [pytest.approx(0.014)]
-    assert planner.budgets[-1] is drv.last_budget
+    assert planner.budgets[-1] == drv.last_budget
     drv_no_clock = FrameDriver(ctrl, policy, _ClockedSource(now, 0.004), step_s=1 / 30,
                                clock=None)
     drv_no_clock.tick(1 / 30, other_work_s=0.01)
     assert seen[-1] == 0.01
+
+
+class _SlowChoicePlanner(ScriptedPlanner):
+    """Choosing the next clip takes ``choose_s`` of the fake clock ``now``; ``chose[k]`` says
+    whether the step of the ``k``-th growth chose one."""
+
+    def __init__(self, clipset, now: list[float], choose_s: float) -> None:
+        super().__init__(clipset, [1])
+        self.now, self.choose_s = now, choose_s
+        self.chose: list[bool] = []
+        self._chose = False
+
+    def select_next(self, force_clip=None):
+        self.now[0] += self.choose_s
+        self._chose = True
+        return super().select_next(force_clip)
+
+    def grow(self, budget):
+        self.chose.append(self._chose)
+        self._chose = False
+        return super().grow(budget)
+
+
+@pytest.mark.parametrize("choose_s, grown_s", [(0.012, 0.018), (0.05, 0.0)])
+def test_a_deadline_counts_from_the_start_of_the_step(choose_s, grown_s):
+    """The time a step spends choosing the next clip comes out of its deadline, so growth gets
+    only what is left (none when the choice took longer than the whole deadline); a step that
+    chooses nothing hands growth the deadline as it is."""
+    cs = toy_clipset()
+    now = [5.0]
+    planner = _SlowChoicePlanner(cs, now, choose_s)
+    ctrl = Controller(SimpleNamespace(clipset=cs, blend_frames=None), toy_scene(), planner)
+    for _ in range(60):
+        ctrl.step(np.zeros(2), Deadline(0.03, clock=lambda: now[0]), 1 / 30)
+    given = [b.seconds for b in planner.budgets]
+    changed = [g for g, c in zip(given, planner.chose, strict=True) if c]
+    plain = [g for g, c in zip(given, planner.chose, strict=True) if not c]
+    assert len(changed) >= 2 and plain
+    assert changed == pytest.approx([grown_s] * len(changed))
+    assert plain == pytest.approx([0.03] * len(plain))
 
 
 def test_driver_records_from_where_recording_starts():

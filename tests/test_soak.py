@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import importlib.util
 import json
 import os
 import shutil
@@ -137,6 +138,14 @@ def test_realtime_sleeps_to_the_frame_interval_and_logs_each_frame(tmp_path: Pat
     assert f["frames"] == s["frames"]
     assert 0 < f["p50_ms"] <= f["p99_ms"] <= f["max_ms"]
     assert s["realtime"] is True
+    # The thread's CPU time over a frame: some work in every frame, never more than the
+    # frame's wall-clock length (the sleep costs none); the switch count is a count.
+    cols = {c: np.array([float(r.split(",")[i]) for r in rows[1:]])
+            for i, c in enumerate(rows[0].split(","))}
+    assert np.all(cols["cpu_ms"] > 0.0)
+    assert np.all(cols["cpu_ms"][1:] <= cols["frame_ms"][1:] + 1.0)
+    assert np.mean(cols["cpu_ms"][1:] < 0.9 * cols["frame_ms"][1:]) > 0.5  # mostly asleep
+    assert np.all(cols["switches"] >= 0) and np.all(cols["switches"] % 1 == 0)
 
 
 @pytest.fixture
@@ -253,8 +262,35 @@ def _check_soak_outputs(out: Path, kind: str) -> dict:
     assert v["collisions"] == 0 and v["collisions_ok"] is True
     assert isinstance(v["frames_ok"], bool)
     assert v["frame_limit_ms"] == pytest.approx(2e3 / 30)
+    late = v["late_cpu_over_limit"] + v["late_preempted"] + v["late_waited"]
+    assert late == v["frames_over_limit"]
+    assert 0.0 < v["frame_cpu_p99_ms"] <= v["frame_cpu_max_ms"]
     assert (out / "soak.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     return v
+
+
+def _soak_module():
+    spec = importlib.util.spec_from_file_location("soak", ROOT / "benchmarks" / "soak.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("soak", mod)  # its dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_late_frames_are_sorted_by_what_the_thread_did() -> None:
+    """A late frame whose thread computed past the limit is its own; one that computed less
+    and lost its core is preempted; one that did neither waited. Start-up is left out."""
+    soak = _soak_module()
+    clock = np.array([1.0, 6.0, 7.0, 8.0, 9.0, 10.0])
+    frame = np.array([90.0, 70.0, 80.0, 75.0, 30.0, 33.0])
+    cpu = np.array([85.0, 68.0, 20.0, 10.0, 29.0, 20.0])
+    switches = np.array([0, 0, 3, 0, 1, 0])
+    v = soak.late_causes(clock, frame, cpu, switches, 2e3 / 30)
+    assert (v["late_cpu_over_limit"], v["late_preempted"], v["late_waited"]) == (1, 1, 1)
+    assert v["late_cpu_ms"] == [68.0, 20.0, 10.0] and v["late_switches"] == [0, 3, 0]
+    assert v["frame_cpu_max_ms"] == 68.0
+    assert v["frames_preempted_pct"] == pytest.approx(40.0)
 
 
 def test_soak_driver_samples_memory_and_checks_a_short_run(tmp_path: Path) -> None:

@@ -62,12 +62,13 @@ def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) 
 
 
 FRAME_LOG_COLUMNS = ("frame", "wall_s", "frame_ms", "t", "root_x", "root_z", "collision",
-                     "out_of_bounds", "forced_stop")
+                     "out_of_bounds", "forced_stop", "cpu_ms", "switches")
 
 
 class _FrameLog:
     """One CSV row per frame shown (``FRAME_LOG_COLUMNS``): the frame's wall-clock length as
-    the player saw it (milliseconds, start to start) and whether the avatar's box overlaps a
+    the player saw it (milliseconds, start to start), the main thread's CPU time and
+    involuntary context switches over the same span, and whether the avatar's box overlaps a
     scene box or leaves the floor, by the independent checker of headless runs. Written as
     frames go to the open file ``f``; totals are kept for the summary."""
 
@@ -98,7 +99,9 @@ class _FrameLog:
         self.writer.writerow((state.frame, repr(time.perf_counter() - self.t0),
                               repr(1e3 * float(viewer.frame_s[-1])), repr(float(state.t)),
                               repr(float(r[0])), repr(float(r[2])), int(hit[0]), int(out[0]),
-                              int(state.forced_stop)))
+                              int(state.forced_stop),
+                              repr(1e3 * float(viewer.frame_cpu_s[-1])),
+                              int(viewer.frame_switches[-1])))
         self.rows += 1
         return task.cont
 

@@ -11,7 +11,9 @@ Glossary:
   2. when the root clip has played out, asks the planner for the next clip and starts it where
      the old one ended (time past the old clip's end carries into the new one);
   3. lets the camera rig follow the avatar;
-  4. grows the tree within the frame's budget (the frame's spare time, or a test count);
+  4. grows the tree within the frame's budget (the frame's spare time, or a test count); a
+     ``Deadline`` counts from the start of the step, so the work of steps 1-3 (choosing a
+     clip and re-rooting the tree can take a frame's worth) comes out of it;
   5. reports the pose to draw.
 - Forced stop: the planner had no feasible child and put a stop/idle clip on (``FALLBACK``).
   Hold: nothing at all was feasible, the avatar holds its last frame and the planner is asked
@@ -38,6 +40,7 @@ from motiontree.control.playback import Playback
 from motiontree.errors import InputError
 from motiontree.planner import (
     Budget,
+    Deadline,
     GrowReport,
     InterruptingPlanner,
     Selection,
@@ -126,6 +129,8 @@ class Controller:
         self.frame = 0
         self.t = 0.0
         self.forced_stops = 0
+        # Seconds of the last step before its growth (set under a Deadline only).
+        self.last_pre_grow_s = 0.0
         self.hold_frames = 0
         self.last: FrameState | None = None
 
@@ -201,6 +206,7 @@ class Controller:
         ``config.blend_frames``. Every selection's clip starts at its ``frame``, and the
         avatar box is always the shown frame's.
         """
+        step_start = budget.clock() if isinstance(budget, Deadline) else 0.0
         cmd = np.asarray(command_cam, dtype=np.float64).reshape(2)
         pb = self.playback
         first = self.last is None
@@ -272,6 +278,12 @@ class Controller:
         switched = self.rig.update(float(sample.ground[0]), float(sample.ground[1]))
         if switched:
             events.append("camera_switched")
+        if isinstance(budget, Deadline):
+            # The deadline is the step's: what it spent choosing and re-rooting is not the
+            # growth's to spend again (else a frame that changes clip runs over by that much).
+            self.last_pre_grow_s = budget.clock() - step_start
+            budget = Deadline(max(0.0, budget.seconds - self.last_pre_grow_s),
+                              clock=budget.clock)
         report = self.planner.grow(budget)
 
         state = FrameState(

@@ -61,6 +61,7 @@ from motiontree.control.driver import (
 from motiontree.control.heap import HeapSettler
 from motiontree.control.recording import CommandLog, CommandRecord, write_commands
 from motiontree.control.roam import Roamer
+from motiontree.control.usage import ThreadUsage
 from motiontree.errors import InputError
 from motiontree.graph import MotionGraph, load_graph
 from motiontree.graph.segments import with_decision_points
@@ -401,7 +402,8 @@ def _summary(tally: _Tally, times: _FrameTimes, driver: FrameDriver, ctrl: Contr
 
 
 FRAME_LOG = "frames.csv"
-FRAME_LOG_COLUMNS = ("frame", "wall_s", "frame_ms", "work_ms", "overrun_ms", "source_ms")
+FRAME_LOG_COLUMNS = ("frame", "wall_s", "frame_ms", "work_ms", "overrun_ms", "source_ms",
+                     "cpu_ms", "switches")
 
 
 class _TimedSource:
@@ -519,6 +521,7 @@ def run_to_files(
         due = wall0
         other = 0.0
         settler = HeapSettler(control_config.settle_heap_s if realtime else None)
+        usage = ThreadUsage()
         k = 0
         for k in range(max_frames):
             st = driver.tick(dt, other_work_s=other)
@@ -546,11 +549,12 @@ def run_to_files(
             times.work_s[k] = work_end - frame_start
             times.n = k + 1
             if frame_w is not None:
+                cpu_s, switches = usage.lap()
                 frame_w.writerow((k, repr(frame_start - wall0),
                                   repr(1e3 * float(times.frame_s[k])),
                                   repr(1e3 * float(times.work_s[k])),
                                   repr(1e3 * float(st.report.overrun_s)),
-                                  repr(1e3 * source.last_s)))
+                                  repr(1e3 * source.last_s), repr(1e3 * cpu_s), switches))
             # The bookkeeping after the frame's growth is the next frame's other work.
             other = before_sleep - work_end
             frame_start = now

@@ -3,7 +3,8 @@
 Two kinds, both immutable values:
 - ``TestBudget(n)``: at most ``n`` feasibility tests (one test = one clip at one pose). The
   tree then depends on nothing but its inputs, so runs replay bit for bit.
-- ``Deadline(seconds, clock)``: wall-clock time from the moment growth starts. ``clock`` is
+- ``Deadline(seconds, clock)``: wall-clock time from the moment growth starts (the frame
+  loop, ``Controller.step``, hands growth what is left of the frame's deadline). ``clock`` is
   any function returning seconds (``time.perf_counter`` by default) so tests can inject a
   fake one.
 """

@@ -46,6 +46,7 @@ from panda3d.core import (
 
 from motiontree.control import FrameState
 from motiontree.control.heap import HeapSettler
+from motiontree.control.usage import ThreadUsage
 from motiontree.errors import InputError
 from motiontree.planner import GrowStop
 from motiontree.viewer.avatar import Avatar, Figures
@@ -188,6 +189,11 @@ class ViewerApp(ShowBase):
         # On screen: wall-clock time of each recent frame (the last ``frame_history``), and
         # the count and sum over all frames for the mean frame rate.
         self.frame_s: deque[float] = deque(maxlen=max(1, config.frame_history))
+        # ...and what each cost the main thread (CPU seconds, involuntary context switches:
+        # ``motiontree.control.usage``), over the same start-to-start spans.
+        self.frame_cpu_s: deque[float] = deque(maxlen=max(1, config.frame_history))
+        self.frame_switches: deque[int] = deque(maxlen=max(1, config.frame_history))
+        self._usage = ThreadUsage()
         self.frames_shown = 0
         self.frame_total_s = 0.0
         self.quit_requested = False
@@ -540,8 +546,11 @@ class ViewerApp(ShowBase):
         now = time.perf_counter()
         dt = 0.0 if self._last_start is None else now - self._last_start
         self._last_start = now
+        cpu_s, switches = self._usage.lap()
         if dt > 0:
             self.frame_s.append(dt)
+            self.frame_cpu_s.append(cpu_s)
+            self.frame_switches.append(switches)
             self.frames_shown += 1
             self.frame_total_s += dt
             inst = 1.0 / dt
@@ -565,8 +574,12 @@ class ViewerApp(ShowBase):
         self._last_plan_end = time.perf_counter()
         stats = self.session.last_stats
         if state is not None and stats is not None and not stats.deterministic:
-            # The tick's time less the growth it did (the whole crowd's, in a crowd).
-            extra = max(0.0, self._last_plan_end - t_tick - float(stats.used_s))
+            # The tick's time less the growth it did (the whole crowd's, in a crowd) and, for
+            # one avatar, less the step's work before its growth, which the controller already
+            # takes out of the growth's deadline.
+            pre = 0.0 if self.session.crowd is not None else \
+                self.session.controller.last_pre_grow_s
+            extra = max(0.0, self._last_plan_end - t_tick - float(stats.used_s) - pre)
             self._tick_extra_s += 0.2 * (min(extra, self.session.interval_s) - self._tick_extra_s)
         self.draw(state, overlay=False)
         if state is not None and self._overlay_due(state.frame):
