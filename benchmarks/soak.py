@@ -377,6 +377,16 @@ def finish(out: Path, kind: str, rss: list[tuple[float, float, float]], frame_lo
     if "cpu_ms" in cols and len(wall_s):
         v.update(late_causes(clock_s, frame_ms, cols["cpu_ms"], cols["switches"],
                              float(v["frame_limit_ms"]), cfg))  # type: ignore[arg-type]
+    if "task_ms" in cols and len(wall_s):
+        # Where the window's late frames went: the frame task's parts, and the rest of the
+        # frame (Panda3D rendering and swapping), for the first 50 of them.
+        late = (clock_s >= cfg.startup_s) & (frame_ms > float(v["frame_limit_ms"]))  # type: ignore[arg-type]
+        parts = ("overlay_ms", "tick_ms", "draw_ms", "task_ms")
+        v["late_parts_ms"] = [
+            {"t_s": round(float(clock_s[i]), 2), "frame_ms": round(float(frame_ms[i]), 1),
+             **{p: round(float(cols[p][i]), 1) for p in parts},
+             "render_ms": round(float(frame_ms[i] - cols["task_ms"][i]), 1)}
+            for i in np.flatnonzero(late)[:50]]
     v.update(kind=kind, wall_s=wall, command=command, config=asdict(cfg), **extra)
     (out / "verdict.json").write_text(json.dumps(v, indent=2) + "\n", encoding="utf-8")
     title = (f"{kind}: RSS {v.get('rss_reference_mb', float('nan')):.0f} MB after 1 min, "

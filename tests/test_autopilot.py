@@ -198,6 +198,52 @@ def test_segments_clear_matches_sampling_every_segment_at_once(seed, k, blocked_
     assert np.array_equal(got, _segments_clear_numpy(g, free, p0, p1))
 
 
+def _route_target_numpy(grid, free, route, cum, progress, p, lookahead_m, reach_m):
+    """Oracle for the compiled route following: ``(progress offset of the nearest point,
+    its distance, target index)`` computed on whole arrays, with every sight line tested."""
+    end = int(np.searchsorted(cum, cum[progress] + lookahead_m, side="right"))
+    end = max(end, min(progress + 2, len(route)))
+    d = np.hypot(route[progress:end, 0] - p[0], route[progress:end, 1] - p[1])
+    k = int(np.argmin(d))
+    q0 = progress + k
+    end = max(int(np.searchsorted(cum, cum[q0] + lookahead_m, side="right")), q0 + 1)
+    idx = np.arange(q0, end)[::-1][::2][::-1]
+    ok = _segments_clear_numpy(grid, free, p, route[idx])
+    if ok.any():
+        target = int(idx[np.flatnonzero(ok)[-1]])
+    else:
+        target = min(int(np.searchsorted(cum, cum[q0] + reach_m)), len(route) - 1)
+    return k, float(d[k]), target
+
+
+@settings(max_examples=200)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 60), st.floats(0.0, 0.5))
+def test_route_following_matches_the_array_formulation(seed, n_points, blocked_share):
+    """The compiled nearest-point and line-of-sight target of the autopilot agree with the
+    array formulation, index for index, on random routes (repeated points included), grids
+    and positions on and off the route."""
+    from motiontree.control.autopilot import _nearest_ahead, _sight_target
+
+    rng = np.random.default_rng(seed)
+    nx, nz = rng.integers(2, 40, size=2)
+    blocked = rng.random((nx, nz)) < blocked_share
+    g = NavGrid(np.array([-1.0, 0.5]), 0.25, blocked, np.zeros((nx, nz)))
+    free = ~blocked
+    steps = rng.normal(0.0, 0.3, size=(n_points, 2)) * (rng.random((n_points, 1)) > 0.1)
+    route = np.cumsum(steps, axis=0) + rng.uniform(0.0, 6.0, size=2)
+    seg = np.hypot(*np.diff(route, axis=0).T) if n_points > 1 else np.zeros(0)
+    cum = np.concatenate(([0.0], np.cumsum(seg)))
+    progress = int(rng.integers(0, n_points))
+    p = route[progress] + rng.normal(0.0, 1.0, size=2)
+    look, reach = float(rng.uniform(0.5, 5.0)), float(rng.uniform(0.1, 1.5))
+    k, d, want = _route_target_numpy(g, free, route, cum, progress, p, look, reach)
+    got_k, got_d = _nearest_ahead(route, cum, progress, float(p[0]), float(p[1]), look)
+    assert (got_k, got_d) == (k, d)
+    got = _sight_target(route, cum, progress + k, float(p[0]), float(p[1]), look, reach, free,
+                        -1.0, 0.5, 0.25)
+    assert got == want
+
+
 def _room(boxes, bounds=(0, 0, 10, 10)):
     return np.array(boxes, dtype=np.float64).reshape(-1, 6), np.array(bounds, dtype=np.float64)
 

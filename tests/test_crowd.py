@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from motiontree.crowd import (
@@ -235,3 +235,85 @@ def test_joined_commitments_are_the_boxes_one_after_the_other():
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
         assert not getattr(got, name).flags.writeable
     assert TimedBoxes.concat([]).n_boxes == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 5), min_size=0, max_size=8, unique=True), st.integers(0, 2**31))
+def test_the_board_joins_commitments_as_they_were_published(ids, seed):
+    """``Board.others`` gives, for any avatars in any order, their published boxes one after
+    the other, exactly as the commitments were made (clips of different lengths, recommitted
+    over shorter and longer ones), read-only."""
+    from motiontree.scene.timed import TimedBoxes
+
+    rng = np.random.default_rng(seed)
+    crowd = Crowd(load_scene("builtin:maze"), GRAPH, 6, np.random.default_rng(2))
+    board = crowd.board
+    cs = GRAPH.clipset
+    for a in rng.integers(0, 6, size=10):
+        clip = int(rng.integers(0, cs.n_clips))
+        board.commit(int(a), clip, np.array([*rng.uniform(0, 10, 2), rng.uniform(-3, 3)]),
+                     float(rng.uniform(0, 5)))
+    got = board.others(np.array(ids, dtype=np.int64))
+    want = TimedBoxes.concat([board.published[i] for i in ids])
+    for name in ("boxes", "t_start", "t_end"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        assert not getattr(got, name).flags.writeable
+
+
+def test_out_of_time_only_avatars_that_choose_catch_up_with_their_neighbours():
+    """Once a time budget's frame is used up, an avatar whose clip goes on neither grows nor
+    brings its tree up to date with its neighbours (it stays due); one whose clip ends is
+    brought up to date first. A frame with a test budget brings every avatar up to date."""
+    now = [0.0]
+    crowd = Crowd(load_scene("builtin:maze"), GRAPH, 6, np.random.default_rng(2))
+    for _ in range(30):
+        crowd.step(FrameShares(6, tests=600))
+    assert FrameShares(6, seconds=0.0, clock=lambda: now[0]).out_of_time
+    assert not FrameShares(6, tests=6).out_of_time
+    synced: list[int] = []
+    sync = crowd._sync
+
+    def watched(av):  # noqa: ANN001, ANN202
+        synced.append(av.index)
+        return sync(av)
+
+    crowd._sync = watched  # type: ignore[method-assign]
+    put_off = chose = 0
+    for _ in range(90):
+        t = crowd.frame * crowd.dt
+        choosing = {a for a, av in enumerate(crowd.avatars) if crowd._chooses(av, t)}
+        synced.clear()
+        crowd.step(FrameShares(6, seconds=0.0, clock=lambda: now[0]))
+        assert set(synced) == choosing
+        assert all(av.driver.last.report.tests == 0 for av in crowd.avatars)
+        put_off += 6 - len(choosing)
+        chose += sum(1 for av in crowd.avatars if av.driver.last.started)
+    assert put_off > 0 and chose > 0
+    synced.clear()
+    crowd.step(FrameShares(6, tests=600))
+    assert sorted(synced) == list(range(6))
+
+
+def test_a_crowd_run_freezes_the_heap_after_start_up_and_unfreezes_it_after():
+    """``run_crowd`` keeps full collections out of its frames from ``settle_heap_s`` on (the
+    survivors frozen, as a paced loop does) and leaves the collector as it found it."""
+    import gc
+
+    from motiontree.crowd.output import run_crowd
+
+    gc.unfreeze()
+    frozen: list[int] = []
+    real_step = Crowd.step
+
+    def step(self, shares):  # noqa: ANN001, ANN202
+        frozen.append(gc.get_freeze_count())
+        return real_step(self, shares)
+
+    Crowd.step = step  # type: ignore[method-assign]
+    try:
+        run_crowd(load_scene("builtin:maze"), GRAPH, 2, 4.0, tests=200)
+    finally:
+        Crowd.step = real_step  # type: ignore[method-assign]
+    settle = int(round(3.0 * 30))
+    assert frozen[:settle] == [0] * settle and min(frozen[settle + 1:]) > 10_000
+    assert gc.get_freeze_count() == 0

@@ -62,13 +62,15 @@ def _summary_table(title: str, s: dict[str, Any], extra: list[tuple[str, str]]) 
 
 
 FRAME_LOG_COLUMNS = ("frame", "wall_s", "frame_ms", "t", "root_x", "root_z", "collision",
-                     "out_of_bounds", "forced_stop", "cpu_ms", "switches")
+                     "out_of_bounds", "forced_stop", "cpu_ms", "switches", "overlay_ms",
+                     "tick_ms", "draw_ms", "task_ms")
 
 
 class _FrameLog:
     """One CSV row per frame shown (``FRAME_LOG_COLUMNS``): the frame's wall-clock length as
-    the player saw it (milliseconds, start to start), the main thread's CPU time and
-    involuntary context switches over the same span, and whether the avatar's box overlaps a
+    the player saw it (milliseconds, start to start), where it went (``FrameCost``: the main
+    thread's CPU time and involuntary context switches over the same span, and the frame
+    task's parts in milliseconds), and whether the avatar's box overlaps a
     scene box or leaves the floor, by the independent checker of headless runs. Written as
     frames go to the open file ``f``; totals are kept for the summary."""
 
@@ -99,11 +101,15 @@ class _FrameLog:
         self.writer.writerow((state.frame, repr(time.perf_counter() - self.t0),
                               repr(1e3 * float(viewer.frame_s[-1])), repr(float(state.t)),
                               repr(float(r[0])), repr(float(r[2])), int(hit[0]), int(out[0]),
-                              int(state.forced_stop),
-                              repr(1e3 * float(viewer.frame_cpu_s[-1])),
-                              int(viewer.frame_switches[-1])))
+                              int(state.forced_stop), *_cost_row(viewer.frame_costs[-1])))
         self.rows += 1
         return task.cont
+
+
+def _cost_row(c: Any) -> tuple[str | int, ...]:
+    """A ``FrameCost`` as frame log fields (milliseconds)."""
+    return (repr(1e3 * c.cpu_s), int(c.switches), repr(1e3 * c.overlay_s),
+            repr(1e3 * c.tick_s), repr(1e3 * c.draw_s), repr(1e3 * c.task_s))
 
 
 def _play_window(session: Session, title: str, seconds: float | None = None,

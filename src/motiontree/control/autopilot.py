@@ -336,21 +336,65 @@ def _segments_clear(free: np.ndarray, ox: float, oz: float, cell: float, x0: flo
                     p1: np.ndarray, n: int) -> np.ndarray:
     """``segments_clear`` with ``n`` samples a segment, at ``k / (n - 1)`` of its length (the
     last exactly at its end), each segment given up at its first blocked sample."""
-    nx, nz = free.shape
     out = np.ones(len(p1), dtype=np.bool_)
-    step = 1.0 / (n - 1)
     for q in range(len(p1)):
-        dx, dz = p1[q, 0] - x0, p1[q, 1] - z0
-        for k in range(n):
-            s = 1.0 if k == n - 1 else k * step
-            i = int(math.floor(((x0 + dx * s) - ox) / cell))
-            j = int(math.floor(((z0 + dz * s) - oz) / cell))
-            i = min(max(i, 0), nx - 1)
-            j = min(max(j, 0), nz - 1)
-            if not free[i, j]:
-                out[q] = False
-                break
+        out[q] = _segment_clear(free, ox, oz, cell, x0, z0, p1[q, 0], p1[q, 1], n)
     return out
+
+
+@njit(cache=True, nogil=True)
+def _segment_clear(free: np.ndarray, ox: float, oz: float, cell: float, x0: float, z0: float,
+                   x1: float, z1: float, n: int) -> bool:
+    """One segment of ``_segments_clear``."""
+    nx, nz = free.shape
+    step = 1.0 / (n - 1)
+    dx, dz = x1 - x0, z1 - z0
+    for k in range(n):
+        s = 1.0 if k == n - 1 else k * step
+        i = int(math.floor(((x0 + dx * s) - ox) / cell))
+        j = int(math.floor(((z0 + dz * s) - oz) / cell))
+        i = min(max(i, 0), nx - 1)
+        j = min(max(j, 0), nz - 1)
+        if not free[i, j]:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _nearest_ahead(route: np.ndarray, cum: np.ndarray, progress: int, px: float, pz: float,
+                   lookahead_m: float) -> tuple[int, float]:
+    """``(k, d)``: the route point nearest ``(px, pz)`` among those from ``progress`` on
+    within ``lookahead_m`` of route length (at least two, where the route has them), as an
+    offset ``k`` from ``progress`` (the first of equals), and its distance ``d``."""
+    end = int(np.searchsorted(cum, cum[progress] + lookahead_m, side="right"))
+    end = max(end, min(progress + 2, len(route)))
+    best, best_d = 0, math.inf
+    for q in range(progress, end):
+        d = math.hypot(route[q, 0] - px, route[q, 1] - pz)
+        if d < best_d:
+            best, best_d = q - progress, d
+    return best, best_d
+
+
+@njit(cache=True, nogil=True)
+def _sight_target(route: np.ndarray, cum: np.ndarray, progress: int, px: float, pz: float,
+                  lookahead_m: float, reach_m: float, free: np.ndarray, ox: float, oz: float,
+                  cell: float) -> int:
+    """The index of the route point to head for from ``(px, pz)``: of every other point from
+    ``progress`` to ``lookahead_m`` of route length on (counted back from the last), the
+    furthest in straight sight on ``free`` (segments sampled as ``segments_clear`` samples
+    them); with none in sight, the point ``reach_m`` of route length on."""
+    end = max(int(np.searchsorted(cum, cum[progress] + lookahead_m, side="right")),
+              progress + 1)
+    longest = 0.0
+    for q in range(end - 1, progress - 1, -2):
+        longest = max(longest, math.hypot(route[q, 0] - px, route[q, 1] - pz))
+    n = max(2, int(math.ceil(longest / (cell / 3.0))) + 1)
+    for q in range(end - 1, progress - 1, -2):
+        if _segment_clear(free, ox, oz, cell, px, pz, route[q, 0], route[q, 1], n):
+            return q
+    step = int(np.searchsorted(cum, cum[progress] + reach_m))
+    return min(step, len(route) - 1)
 
 
 def smooth_path(grid: NavGrid, free: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -477,32 +521,24 @@ class Autopilot:
         return smooth_path(self.grid, self._route_free, self.route)
 
     def _target(self, p: np.ndarray, t: float, may_replan: bool = True) -> np.ndarray:
-        """The ground point ``(2,)`` to head for from ``p (2,)`` at time ``t``."""
+        """The ground point ``(2,)`` to head for from ``p (2,)`` at time ``t``: the furthest
+        point of the route's next ``lookahead_m`` in straight sight (``_sight_target``), after
+        moving the progress on to the nearest point (it only moves forward, so a route that
+        doubles back is followed, not cut); a route strayed from is planned again."""
         cfg = self.config
-        route = self.route
-        # Progress only moves forward, so a route that doubles back is followed, not cut.
-        window_end = int(np.searchsorted(self._cum, self._cum[self._progress] + cfg.lookahead_m,
-                                         side="right"))
-        window_end = max(window_end, min(self._progress + 2, len(route)))
-        near = route[self._progress : window_end]
-        d = np.hypot(near[:, 0] - p[0], near[:, 1] - p[1])
-        k = int(np.argmin(d))
-        if (d[k] > cfg.replan_off_path_m and may_replan and self.reachable
+        px, pz = float(p[0]), float(p[1])
+        k, d = _nearest_ahead(self.route, self._cum, self._progress, px, pz, cfg.lookahead_m)
+        if (d > cfg.replan_off_path_m and may_replan and self.reachable
                 and t >= self._replan_t + cfg.replan_min_s):
-            self._replan(float(p[0]), float(p[1]))
+            self._replan(px, pz)
             self._replan_t = t
             return self._target(p, t, may_replan=False)
         self._progress += k
-        reach = self._cum[self._progress] + cfg.lookahead_m
-        end = max(int(np.searchsorted(self._cum, reach, side="right")), self._progress + 1)
-        # Every other route cell is enough to find the furthest visible one (and half the work).
-        ahead = route[self._progress : end][::-1][::2][::-1]
-        ok = segments_clear(self.grid, self._sight, p, ahead)
-        if ok.any():
-            return ahead[int(np.flatnonzero(ok)[-1])]
-        # Too close to a wall to see anything: aim a little further down the route.
-        step = int(np.searchsorted(self._cum, self._cum[self._progress] + cfg.reach_m))
-        return route[min(step, len(route) - 1)]
+        g = self.grid
+        q = _sight_target(self.route, self._cum, self._progress, px, pz, cfg.lookahead_m,
+                          cfg.reach_m, self._sight, float(g.origin[0]), float(g.origin[1]),
+                          float(g.cell_m))
+        return self.route[q]
 
     def decide(self, t: float, position: np.ndarray, camera_yaw: float) -> AutopilotDecision:
         """Keys to hold at time ``t`` (seconds) with the avatar's root at ground point

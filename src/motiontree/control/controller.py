@@ -194,6 +194,12 @@ class Controller:
         edge = int(self.graph.succ_offset[old] + k[0])
         return float(max(int(bf[edge]), self.config.blend_frames))
 
+    @property
+    def interrupting(self) -> bool:
+        """Whether the planner may leave the clip playing early (an ``InterruptingPlanner``,
+        asked every frame)."""
+        return self._interrupting
+
     def step(self, command_cam: np.ndarray, budget: Budget, dt_s: float) -> FrameState:
         """Run one frame (see the module glossary) and return what it shows.
 

@@ -148,7 +148,7 @@ class FrameDriver:
         self.max_dt_s = float(max_dt_s)
         self.clock = clock
         self.keep_rows = keep_rows
-        self.rows: dict[str, list[Any]] = {c: [] for c in TRAJECTORY_COLUMNS}
+        self._rows: list[tuple[Any, ...]] = []  # one tuple per frame, TRAJECTORY_COLUMNS
         self.records: list[CommandRecord] | None = [] if record else None
         # (frame, t) recording started at; None until the first recorded frame.
         self._record_start: tuple[int, float] | None = None
@@ -241,17 +241,16 @@ class FrameDriver:
         self.tree_size_sum += st.tree_size
         self.camera_switches += int(st.camera_switched)
         self.grow_s += st.report.time_s
-        r, b = st.root, st.aabb
+        r = st.root.tolist()
         if self.keep_rows:
             self.overruns_s.append(st.report.overrun_s)
-            row = (
-                st.frame, t, st.clip_name, r[0], r[1], r[2], r[3], b[0], b[1], b[2], b[3],
-                b[4], b[5], st.tree_size, st.camera, st.command_world[0], st.command_world[1],
-                st.report.tests + st.select_tests, int(st.forced_stop), int(st.hold),
-            )
-            for name, v in zip(TRAJECTORY_COLUMNS, row, strict=True):
-                self.rows[name].append(v)
-        self.goal_now = bool(self.controller.scene.goal_reached(float(r[0]), float(r[2])))
+            u = st.command_world
+            self._rows.append((
+                st.frame, t, st.clip_name, *r, *st.aabb.tolist(), st.tree_size, st.camera,
+                float(u[0]), float(u[1]), st.report.tests + st.select_tests,
+                int(st.forced_stop), int(st.hold),
+            ))
+        self.goal_now = bool(self.controller.scene.goal_reached(r[0], r[2]))
         if self.goal_now and self.reached_t is None:
             self.reached_t = t
 
@@ -288,6 +287,12 @@ class FrameDriver:
     # -- results -------------------------------------------------------------------------
 
     @property
+    def rows(self) -> dict[str, list[Any]]:
+        """The kept rows by column (``TRAJECTORY_COLUMNS``), since the last drain."""
+        cols = zip(*self._rows, strict=True) if self._rows else ((),) * len(TRAJECTORY_COLUMNS)
+        return {c: list(v) for c, v in zip(TRAJECTORY_COLUMNS, cols, strict=True)}
+
+    @property
     def mean_tree_size(self) -> float:
         return self.tree_size_sum / self.frames if self.frames else 0.0
 
@@ -297,7 +302,7 @@ class FrameDriver:
         from where it started; the last clip played stays as the one the next choice follows."""
         out = Drained(self.rows, self.records or [], self.overruns_s, self.clips_played[1:],
                       self.choices)
-        self.rows = {c: [] for c in TRAJECTORY_COLUMNS}
+        self._rows = []
         if self.records is not None:
             self.records = []
         self.overruns_s = []

@@ -45,15 +45,16 @@ def keys_to_command(keys: Iterable[str]) -> np.ndarray:
 
     Returns a unit vector, or zeros when no key is held or the keys cancel out.
     """
-    v = np.zeros(2, dtype=np.float64)
+    x = y = 0.0
     for k in set(keys):
         kv = KEY_VECTORS.get(k.lower())
         if kv is not None:
-            v += kv
+            x += kv[0]
+            y += kv[1]
     # "w" and "up" together mean up once, not twice as fast.
-    v = np.clip(v, -1.0, 1.0)
-    n = math.hypot(v[0], v[1])
-    return v / n if n > 0.0 else np.zeros(2, dtype=np.float64)
+    x, y = min(max(x, -1.0), 1.0), min(max(y, -1.0), 1.0)
+    n = math.hypot(x, y)
+    return np.array([x / n, y / n]) if n > 0.0 else np.zeros(2, dtype=np.float64)
 
 
 def stick_to_command(x: float, y: float, deadzone: float = 0.2) -> np.ndarray:

@@ -70,6 +70,14 @@ class Board:
         self.clipset = clipset
         self.fps = float(clipset.fps)
         self.published: list[TimedBoxes] = [TimedBoxes.empty() for _ in range(n_avatars)]
+        # The same rows packed, one slot per avatar (as many rows as the longest clip's
+        # commitment has), so that joining several avatars' is one indexing.
+        g = max(1, int(config.chunk_frames))
+        cap = max(int(math.ceil(int(n) / g)) for n in clipset.n_frames) + 1
+        self._rows = np.zeros((n_avatars, cap, 6))
+        self._t = np.zeros((n_avatars, cap, 2))
+        self._count = np.zeros(n_avatars, dtype=np.int64)
+        self._slot = np.arange(cap)
         self.version = np.zeros(n_avatars, dtype=np.int64)  # commitments made so far
         self.extent = np.full((n_avatars, 6), np.nan)  # bounding box of each commitment
         self._clip_args = clipset_kernel_args(clipset)
@@ -85,6 +93,16 @@ class Board:
         boxes = commitment_boxes(frame_aabbs_world(self.clipset, clip, pose), t_start_s,
                                  self.fps, self.config)
         self.published[avatar] = boxes
+        m = boxes.n_boxes
+        if m > self._slot.size:  # a clip longer than its frame count said: widen the slots
+            grow = m - self._slot.size
+            self._rows = np.pad(self._rows, ((0, 0), (0, grow), (0, 0)))
+            self._t = np.pad(self._t, ((0, 0), (0, grow), (0, 0)))
+            self._slot = np.arange(m)
+        self._rows[avatar, :m] = boxes.boxes
+        self._t[avatar, :m, 0] = boxes.t_start
+        self._t[avatar, :m, 1] = boxes.t_end
+        self._count[avatar] = m
         self.version[avatar] += 1
         self.extent[avatar, :3] = boxes.boxes[:, :3].min(axis=0)
         self.extent[avatar, 3:] = boxes.boxes[:, 3:].max(axis=0)
@@ -104,7 +122,11 @@ class Board:
         """The published boxes of ``avatars`` as one ``TimedBoxes``."""
         if len(avatars) == 0:
             return TimedBoxes.empty()
-        return TimedBoxes.concat([self.published[int(o)] for o in avatars])
+        ids = np.asarray(avatars, dtype=np.int64)
+        used = self._slot[None, :] < self._count[ids][:, None]
+        t = self._t[ids][used]
+        return TimedBoxes.trusted(self._rows[ids][used], np.ascontiguousarray(t[:, 0]),
+                                  np.ascontiguousarray(t[:, 1]))
 
     def may_commit(self, avatar: int, clip: int, pose: np.ndarray, t_start_s: float) -> bool:
         """The rule of the module glossary for ``avatar`` and ``clip`` from ``pose (3,)`` at

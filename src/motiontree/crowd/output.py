@@ -8,6 +8,7 @@ before either replaces an earlier one (``motiontree.io.replacing``).
 from __future__ import annotations
 
 import csv
+import gc
 import json
 import math
 import time
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from motiontree.control.driver import TRAJECTORY_COLUMNS
+from motiontree.control.heap import HeapSettler
 from motiontree.control.runner import check_output_dir
 from motiontree.crowd.config import CROWD_DEFAULTS, CrowdConfig
 from motiontree.crowd.sim import Crowd
@@ -65,12 +67,20 @@ def run_crowd(scene: Scene, graph: MotionGraph, n_avatars: int, seconds: float, 
     frames = int(math.floor(seconds / interval_s + 1e-9)) + 1
     from motiontree.crowd.scheduler import FrameShares
 
+    # Full garbage collections kept out of the frames as a paced loop keeps them
+    # (``control.heap``); the heap is unfrozen again when the run is over.
+    settler = HeapSettler(crowd.control_config.settle_heap_s)
     cpu1 = time.process_time()
-    for k in range(frames):
-        crowd.step(FrameShares(n_avatars, tests=tests,
-                               seconds=None if budget_ms is None else budget_ms / 1e3))
-        if progress is not None:
-            progress(k + 1, frames)
+    try:
+        for k in range(frames):
+            crowd.step(FrameShares(n_avatars, tests=tests,
+                                   seconds=None if budget_ms is None else budget_ms / 1e3))
+            settler.update((k + 1) * interval_s)
+            if progress is not None:
+                progress(k + 1, frames)
+    finally:
+        if settler.done:
+            gc.unfreeze()
     run_cpu_s = time.process_time() - cpu1
     trajs = crowd.trajectories()
     summary = crowd.summary(trajs)

@@ -11,6 +11,10 @@ Glossary:
 - Time budget ``S`` seconds per frame: each avatar in turn gets an equal share of what is left,
   ``(S - time used so far) / avatars still to step``; time one avatar leaves unused (an empty
   tree, a full one) goes to the avatars after it.
+- Out of time: under a time budget, once the frame's time is used up, the avatars still to
+  step get no growth; those that need not choose a clip this frame also put off bringing
+  their trees up to date with their neighbours' new commitments (``Crowd.step``) to a frame
+  with time for it. A test budget never runs out this way.
 """
 
 from __future__ import annotations
@@ -58,6 +62,11 @@ class FrameShares:
         self._seconds = seconds
         self._start = clock()
         self._given = 0
+
+    @property
+    def out_of_time(self) -> bool:
+        """True once a time budget's frame is used up (never for a test budget)."""
+        return self._seconds is not None and self.clock() - self._start >= self._seconds
 
     def next_budget(self) -> Budget:
         """The budget of the next avatar in the order."""

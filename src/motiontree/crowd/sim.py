@@ -284,6 +284,12 @@ class Crowd:
             av.rechecked += rep.rechecked
             av.freed += rep.freed
 
+    def _chooses(self, av: Avatar, t: float) -> bool:
+        """Whether ``av`` may choose a clip in the frame at time ``t``: its root clip ends
+        within the frame (or has ended: it holds), or its planner may leave a clip early."""
+        return (av.planner.root_end_s <= t + self.dt + 1e-9
+                or av.controller.interrupting)
+
     def step(self, shares: FrameShares) -> None:
         """Run one frame for every avatar, budgets from ``shares`` in urgency order."""
         t = self.frame * self.dt
@@ -294,7 +300,10 @@ class Crowd:
         self._near_rows()
         for a in order:
             av = avs[a]
-            self._sync(av)
+            # Out of time, an avatar that will not choose this frame neither grows nor needs
+            # its tree up to date; the commitment rule checks any clip it chooses anyway.
+            if not shares.out_of_time or self._chooses(av, t):
+                self._sync(av)
             av.budget = shares.next_budget()
             st = av.driver.tick(self.dt)
             if st.started:

@@ -209,6 +209,10 @@ class Scene:
 
         Returns a bool for scalars, a bool array otherwise. The goal's circle includes its rim.
         """
+        if isinstance(x, float | int) and isinstance(z, float | int):
+            # One point (every avatar, every frame): scalars, not arrays.
+            g = self.goal
+            return math.hypot(float(x) - float(g[0]), float(z) - float(g[1])) <= float(g[2])
         d = np.hypot(np.asarray(x, dtype=np.float64) - self.goal[0],
                      np.asarray(z, dtype=np.float64) - self.goal[1])
         inside = d <= self.goal[2]

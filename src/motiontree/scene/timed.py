@@ -152,9 +152,16 @@ class TimedBoxes:
         skips the checks (a crowd joins its neighbours' commitments many times a frame)."""
         if not parts:
             return cls.empty()
+        return cls.trusted(np.concatenate([p.boxes for p in parts]),
+                           np.concatenate([p.t_start for p in parts]),
+                           np.concatenate([p.t_end for p in parts]))
+
+    @classmethod
+    def trusted(cls, boxes: np.ndarray, t_start: np.ndarray, t_end: np.ndarray) -> TimedBoxes:
+        """Boxes already known valid (taken from checked ones), without the checks: new
+        contiguous float64 arrays ``(N, 6)``, ``(N,)``, ``(N,)``, made read-only here."""
         out = cls.__new__(cls)
-        for name in ("boxes", "t_start", "t_end"):
-            arr = np.concatenate([getattr(p, name) for p in parts])
+        for name, arr in (("boxes", boxes), ("t_start", t_start), ("t_end", t_end)):
             arr.setflags(write=False)
             object.__setattr__(out, name, arr)
         return out

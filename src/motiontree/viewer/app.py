@@ -26,7 +26,7 @@ import os
 import time
 from collections import deque
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from direct.showbase.ShowBase import ShowBase
@@ -131,6 +131,21 @@ def _pick_pipe(offscreen: bool, displays: tuple[str, ...]) -> tuple[str, Any]:
                         f"(tried {', '.join(tried)}; {needs})")
 
 
+class FrameCost(NamedTuple):
+    """Where one on-screen frame went, start to start: what it cost the main thread
+    (``motiontree.control.usage``: CPU seconds, involuntary context switches) and the wall
+    seconds of the frame task's parts: redrawing the tree, the session's tick (the planner's
+    growth inside it), drawing the pose, and the whole task (a wait for the interval
+    included). The rest of the frame is Panda3D's: rendering, swapping, its other tasks."""
+
+    cpu_s: float
+    switches: int
+    overlay_s: float
+    tick_s: float
+    draw_s: float
+    task_s: float
+
+
 class ViewerApp(ShowBase):
     """The viewer for one ``Session`` (see the module glossary).
 
@@ -189,11 +204,10 @@ class ViewerApp(ShowBase):
         # On screen: wall-clock time of each recent frame (the last ``frame_history``), and
         # the count and sum over all frames for the mean frame rate.
         self.frame_s: deque[float] = deque(maxlen=max(1, config.frame_history))
-        # ...and what each cost the main thread (CPU seconds, involuntary context switches:
-        # ``motiontree.control.usage``), over the same start-to-start spans.
-        self.frame_cpu_s: deque[float] = deque(maxlen=max(1, config.frame_history))
-        self.frame_switches: deque[int] = deque(maxlen=max(1, config.frame_history))
+        # ...and where each went (``FrameCost``, over the same start-to-start spans).
+        self.frame_costs: deque[FrameCost] = deque(maxlen=max(1, config.frame_history))
         self._usage = ThreadUsage()
+        self._phases = (0.0, 0.0, 0.0, 0.0)  # this frame's overlay, tick, draw, task (s)
         self.frames_shown = 0
         self.frame_total_s = 0.0
         self.quit_requested = False
@@ -549,8 +563,7 @@ class ViewerApp(ShowBase):
         cpu_s, switches = self._usage.lap()
         if dt > 0:
             self.frame_s.append(dt)
-            self.frame_cpu_s.append(cpu_s)
-            self.frame_switches.append(switches)
+            self.frame_costs.append(FrameCost(cpu_s, switches, *self._phases))
             self.frames_shown += 1
             self.frame_total_s += dt
             inst = 1.0 / dt
@@ -563,6 +576,7 @@ class ViewerApp(ShowBase):
         if self._overlay_pending:
             self._overlay_pending = False
             self._update_overlay(force=False)
+        overlay_s = time.perf_counter() - now
         # Other work: everything since last frame's growth ended, plus this frame's input and
         # the tree's drawing.
         other = 0.0 if self._last_plan_end is None else now - self._last_plan_end
@@ -581,7 +595,9 @@ class ViewerApp(ShowBase):
                 self.session.controller.last_pre_grow_s
             extra = max(0.0, self._last_plan_end - t_tick - float(stats.used_s) - pre)
             self._tick_extra_s += 0.2 * (min(extra, self.session.interval_s) - self._tick_extra_s)
+        drawn = time.perf_counter()
         self.draw(state, overlay=False)
+        tick_s, draw_s = drawn - t_tick, time.perf_counter() - drawn
         if state is not None and self._overlay_due(state.frame):
             self._overlay_pending = True
         if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
@@ -593,6 +609,7 @@ class ViewerApp(ShowBase):
             if rest > 0:
                 time.sleep(rest)
                 self._last_plan_end += rest
+        self._phases = (overlay_s, tick_s, draw_s, time.perf_counter() - now)
         return task.cont
 
     @property
