@@ -552,9 +552,10 @@ def test_unknown_controller_is_refused():
 
 def test_window_loop_counts_the_trees_drawing_in_the_next_frames_other_work(viewer,
                                                                            monkeypatch):
-    """On screen, the tree grown in a frame is drawn at the start of the next, before that
-    frame's other work is measured for the planner's budget: a slow drawing shows up in the
-    time the planner is told has gone, instead of making the frame run over."""
+    """On screen, the tree grown in a frame is copied at the start of the next and drawn at
+    the start of the one after, each before that frame's other work is measured for the
+    planner's budget: a slow copy or drawing shows up in the time the planner is told has
+    gone, instead of making the frame run over, and no frame has both."""
     seen: list[float] = []
     real_tick = viewer.session.tick
 
@@ -562,23 +563,32 @@ def test_window_loop_counts_the_trees_drawing_in_the_next_frames_other_work(view
         seen.append(other_work_s)
         return real_tick(dt_s, other_work_s)
 
-    drawn: list[int] = []
+    done: list[tuple[str, int]] = []
 
-    def slow_drawing(force: bool = True) -> None:
-        drawn.append(len(seen))
+    def slow_copy(force: bool):
+        done.append(("copy", len(seen)))
+        time.sleep(0.05)
+        return "a copy"
+
+    def slow_drawing(snap) -> None:
+        assert snap == "a copy"
+        done.append(("draw", len(seen)))
         time.sleep(0.05)
 
     monkeypatch.setattr(viewer.session, "tick", tick)
-    monkeypatch.setattr(viewer, "_update_overlay", slow_drawing)
+    monkeypatch.setattr(viewer, "_overlay_snapshot", slow_copy)
+    monkeypatch.setattr(viewer.overlay, "update", slow_drawing)
     monkeypatch.setattr(viewer, "_overlay_pending", False)
+    monkeypatch.setattr(viewer, "_overlay_snap", False)
     monkeypatch.setattr(viewer, "_last_plan_end", None)
     monkeypatch.setattr(viewer, "_last_start", None)
     task = type("Task", (), {"cont": 1})()
-    for _ in range(3):
+    for _ in range(5):
         assert viewer._frame_task(task) == 1
-    # Offscreen the tree is due every frame: drawn before the 2nd and 3rd ticks, not after.
-    assert drawn == [1, 2]
-    assert seen[1] >= 0.05 and seen[2] >= 0.05
+    # Offscreen the tree is due every frame: copied before the 2nd tick, drawn before the
+    # 3rd, copied again before the 4th (due after the 3rd), drawn before the 5th.
+    assert done == [("copy", 1), ("draw", 2), ("copy", 3), ("draw", 4)]
+    assert all(seen[k] >= 0.05 for k in (1, 2, 3, 4))
 
 
 def test_window_loop_counts_a_ticks_own_work_not_its_growth(viewer, monkeypatch):

@@ -228,6 +228,7 @@ class ViewerApp(ShowBase):
         self._last_start: float | None = None
         self._last_plan_end: float | None = None
         self._overlay_pending = False  # the on-screen loop redraws the tree next frame
+        self._overlay_snap: Any = False  # ...and draws this copy the frame after (False: none)
         self._tick_extra_s = 0.0  # smoothed: a tick's time beyond its growth
         if not offscreen:
             self._gamepad = Gamepad(self)
@@ -314,6 +315,14 @@ class ViewerApp(ShowBase):
         Unless ``force``, the drawing is kept while the tree's size, root and the command
         are what they were when it was drawn, for up to ``overlay_max_age_frames`` frames
         (a tree that stopped growing under a held key looks the same frame after frame)."""
+        self._overlay_snap = False  # a copy waiting to be drawn is older than this one
+        snap = self._overlay_snapshot(force)
+        if snap is not False:
+            self.overlay.update(snap)
+
+    def _overlay_snapshot(self, force: bool) -> Any:
+        """The tree to draw now (a ``TreeSnapshot``, or None for no tree), or False when the
+        drawing may stay as it is (see ``_update_overlay``)."""
         tree = self.session.tree
         key = None
         if tree is not None:
@@ -323,10 +332,10 @@ class ViewerApp(ShowBase):
         frame = self.session.frames
         if (not force and key is not None and key == self._overlay_key
                 and frame - self._overlay_frame < self.viewer_config.overlay_max_age_frames):
-            return
+            return False
         self._overlay_key = key
         self._overlay_frame = frame
-        self.overlay.update(tree.snapshot() if tree is not None else None)
+        return tree.snapshot() if tree is not None else None
 
     def _overlay_due(self, frame: int) -> bool:
         """Whether the tree's drawing is rebuilt after frame ``frame``: every frame offscreen,
@@ -573,9 +582,14 @@ class ViewerApp(ShowBase):
         # The tree grown last frame is drawn now, before this frame's budget is measured, so
         # the planner's spare time leaves room for it (drawn after the growth, a frame that
         # redraws the tree would run over by the drawing's cost, and the next one short).
-        if self._overlay_pending:
+        # Copying a tree of 60,000 nodes and drawing it take 10-15 and 3-5 ms on a quiet
+        # machine: one frame takes the copy, the next draws it, so neither frame has both.
+        if self._overlay_snap is not False:
+            self.overlay.update(self._overlay_snap)
+            self._overlay_snap = False
+        elif self._overlay_pending:
             self._overlay_pending = False
-            self._update_overlay(force=False)
+            self._overlay_snap = self._overlay_snapshot(force=False)
         overlay_s = time.perf_counter() - now
         # Other work: everything since last frame's growth ended, plus this frame's input and
         # the tree's drawing.
