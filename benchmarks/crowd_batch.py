@@ -5,6 +5,7 @@ crowds jam, per scene, with deterministic test budgets.
         --avatars 8 --seconds 60 --out runs.jsonl [--scen FILE.scen]
 
     python benchmarks/crowd_batch.py --summarize runs.jsonl [more.jsonl ...]
+    python benchmarks/crowd_batch.py --summarize docs/data/crowd_campaign.jsonl.gz
 
 A scene spec ending in ``corridor.txt`` sends half the avatars head on into the other half; a
 Moving AI ``.map`` whose map ``--scen`` names takes its starts and goals from that file, run
@@ -15,6 +16,7 @@ one JSON line (its summary) as soon as it ends, so a batch cut short keeps what 
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 from collections import Counter
 
@@ -77,7 +79,9 @@ def summarize(paths: list[str]) -> None:
     strategy, when not the default)."""
     by_scene: dict[str, list[dict]] = {}
     for path in paths:
-        with open(path, encoding="utf-8") as f:
+        # The campaign's rows are kept compressed (docs/data/crowd_campaign.jsonl.gz).
+        opener = gzip.open if path.endswith(".gz") else open
+        with opener(path, "rt", encoding="utf-8") as f:
             for line in f:
                 if line.strip():
                     r = json.loads(line)
