@@ -591,6 +591,43 @@ def test_window_loop_counts_the_trees_drawing_in_the_next_frames_other_work(view
     assert all(seen[k] >= 0.05 for k in (1, 2, 3, 4))
 
 
+def test_window_loop_puts_the_trees_copy_off_while_a_frame_will_choose_a_clip(viewer,
+                                                                            monkeypatch):
+    """The tree is not copied in a frame that will choose the next clip (both cost a tree's
+    worth of work), but after ``overlay_max_put_off_frames`` such frames in a row it is; and
+    the player's tree says it will choose when its root clip ends within the interval."""
+    copies: list[int] = []
+    frames = [0]
+    choosing = [True]
+    monkeypatch.setattr(viewer, "_overlay_snapshot",
+                        lambda force: copies.append(frames[0]) or "a copy")
+    monkeypatch.setattr(viewer.overlay, "update", lambda snap: None)
+    monkeypatch.setattr(viewer, "_chooses_this_frame", lambda: choosing[0])
+    monkeypatch.setattr(viewer, "_overlay_due", lambda frame: True)
+    monkeypatch.setattr(viewer, "_overlay_pending", False)
+    monkeypatch.setattr(viewer, "_overlay_snap", False)
+    monkeypatch.setattr(viewer, "_overlay_put_off", 0)
+    task = type("Task", (), {"cont": 1})()
+    wait = viewer.viewer_config.overlay_max_put_off_frames
+    for k in range(1, wait + 3):
+        frames[0] = k
+        viewer._frame_task(task)
+    # Due after frame 1; put off in frames 2 .. wait + 1; copied in frame wait + 2.
+    assert copies == [wait + 2]
+    choosing[0] = False
+    frames[0] = wait + 3
+    viewer._frame_task(task)  # draws the copy
+    frames[0] = wait + 4
+    viewer._frame_task(task)  # due again, nothing chosen: copied at once
+    assert copies == [wait + 2, wait + 4]
+    monkeypatch.undo()
+    tree = viewer.session.tree
+    if tree is not None:
+        ctrl = viewer.session.controller
+        assert viewer._chooses_this_frame() == (
+            tree.root_end_s <= ctrl.t + viewer.session.interval_s)
+
+
 def test_window_loop_counts_a_ticks_own_work_not_its_growth(viewer, monkeypatch):
     """The time a tick spends besides growing (stepping, choosing, posing) is carried into
     the next frame's other work; the growth itself is not, whether one tree grew or a whole

@@ -229,6 +229,7 @@ class ViewerApp(ShowBase):
         self._last_plan_end: float | None = None
         self._overlay_pending = False  # the on-screen loop redraws the tree next frame
         self._overlay_snap: Any = False  # ...and draws this copy the frame after (False: none)
+        self._overlay_put_off = 0  # frames the copy waited for a frame that chooses no clip
         self._tick_extra_s = 0.0  # smoothed: a tick's time beyond its growth
         if not offscreen:
             self._gamepad = Gamepad(self)
@@ -336,6 +337,14 @@ class ViewerApp(ShowBase):
         self._overlay_key = key
         self._overlay_frame = frame
         return tree.snapshot() if tree is not None else None
+
+    def _chooses_this_frame(self) -> bool:
+        """Whether the player's tree will choose a clip in the coming frame: its root clip
+        ends within one frame interval (a planner without a tree never does)."""
+        tree = self.session.tree
+        if tree is None or self.session.crowd is not None:
+            return False
+        return float(tree.root_end_s) <= self.session.controller.t + self.session.interval_s
 
     def _overlay_due(self, frame: int) -> bool:
         """Whether the tree's drawing is rebuilt after frame ``frame``: every frame offscreen,
@@ -584,12 +593,18 @@ class ViewerApp(ShowBase):
         # redraws the tree would run over by the drawing's cost, and the next one short).
         # Copying a tree of 60,000 nodes and drawing it take 10-15 and 3-5 ms on a quiet
         # machine: one frame takes the copy, the next draws it, so neither frame has both.
+        # Nor is the copy taken in a frame that will choose the next clip (choosing and
+        # re-rooting a tree that size is another 15-20 ms), for up to a few frames.
         if self._overlay_snap is not False:
             self.overlay.update(self._overlay_snap)
             self._overlay_snap = False
-        elif self._overlay_pending:
+        elif self._overlay_pending and (not self._chooses_this_frame() or self._overlay_put_off
+                                        >= self.viewer_config.overlay_max_put_off_frames):
             self._overlay_pending = False
+            self._overlay_put_off = 0
             self._overlay_snap = self._overlay_snapshot(force=False)
+        elif self._overlay_pending:
+            self._overlay_put_off += 1
         overlay_s = time.perf_counter() - now
         # Other work: everything since last frame's growth ended, plus this frame's input and
         # the tree's drawing.

@@ -182,6 +182,9 @@ class ViewerConfig:
     # On screen the overlay is not rebuilt while the tree's size, root and the command stay
     # the same, for up to this many frames.
     overlay_max_age_frames: int = 15
+    # On screen the tree is not copied for drawing in a frame that chooses the next clip, for
+    # up to this many frames in a row.
+    overlay_max_put_off_frames: int = 3
     # Heights above the floor, so flat things never fight it for depth: the shadow and the
     # goal's disc lowest, the tree's points above them.
     shadow_lift_m: float = 0.012
