@@ -256,6 +256,7 @@ class ViewerApp(ShowBase):
         self.overlay = TreeOverlay(self.world, session.graph.clipset, self.viewer_config)
         self._overlay_key: Any = None
         self._overlay_frame = -1
+        self._overlay_snap = False  # the old session's copy is not drawn in the new one
         self.crowd_figures: Figures | None = None
         self.others_overlay: TreeOverlay | None = None
         n_others = len(session.other_trees)
