@@ -58,6 +58,23 @@ def test_published_boxes_cover_every_frame_at_its_time(chunk, t0, clip):
     assert np.any(live & np.all(pub.boxes == frames[-1], axis=1))
 
 
+@given(st.integers(1, 90), st.integers(1, 12), st.integers(0, 2**32 - 1))
+def test_published_boxes_are_the_chunks_of_frames_they_cover(n, chunk, seed):
+    """Chunk ``i`` of a commitment bounds frames ``i * chunk`` to ``(i + 1) * chunk``
+    inclusive (the last one up to the clip's end), exactly as a frame-by-frame loop finds;
+    the extra last row is the last frame."""
+    from motiontree.crowd import CrowdConfig
+
+    rng = np.random.default_rng(seed)
+    lo = rng.normal(size=(n, 3)) * 5.0
+    frames = np.hstack([lo, lo + rng.uniform(0.1, 2.0, size=(n, 3))])
+    pub = commitment_boxes(frames, 0.0, 30.0, CrowdConfig(chunk_frames=chunk))
+    starts = range(0, n, chunk)
+    want = [np.concatenate([frames[s : s + chunk + 1, :3].min(axis=0),
+                            frames[s : s + chunk + 1, 3:].max(axis=0)]) for s in starts]
+    assert np.array_equal(pub.boxes, np.vstack([*want, frames[-1]]))
+
+
 def board(n: int, moving: MovingBoxes | None = None) -> Board:
     scene = load_scene(CORRIDOR)
     world = TimedWorld(CollisionWorld(scene.boxes, scene.bounds),

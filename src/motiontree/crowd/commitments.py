@@ -44,10 +44,12 @@ def commitment_boxes(frame_boxes: np.ndarray, t_start_s: float, fps: float,
     g = max(1, int(config.chunk_frames))
     starts = np.arange(0, n, g)
     rows = np.empty((len(starts) + 1, 6))
-    for i, s in enumerate(starts):
-        part = fb[s : min(s + g + 1, n)]
-        rows[i, :3] = part[:, :3].min(axis=0)
-        rows[i, 3:] = part[:, 3:].max(axis=0)
+    # Chunk i spans frames starts[i] .. starts[i] + g inclusive (the next chunk's first frame
+    # too, so that consecutive chunks overlap), the last one up to the clip's end.
+    rows[:-1, :3] = np.minimum.reduceat(fb[:, :3], starts, axis=0)
+    rows[:-1, 3:] = np.maximum.reduceat(fb[:, 3:], starts, axis=0)
+    rows[:-2, :3] = np.minimum(rows[:-2, :3], fb[starts[1:], :3])
+    rows[:-2, 3:] = np.maximum(rows[:-2, 3:], fb[starts[1:], 3:])
     rows[-1] = fb[-1]
     pad = config.time_pad_s
     t0 = t_start_s + starts / fps - pad
