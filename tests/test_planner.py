@@ -409,3 +409,22 @@ def test_progress_weight_lowers_a_clip_that_stops(weight) -> None:
     g_hi = planner.config.g_hi  # straight along the command
     assert walk == pytest.approx(g_hi, rel=1e-6)
     assert idle == pytest.approx(g_hi * (1.0 - weight), rel=1e-6)
+
+
+def test_a_tree_copy_of_a_clip_tree_reads_as_the_tree_did() -> None:
+    """The copy of a command-matching tree gives the snapshot of the moment it was taken,
+    after the planner has grown toward another command and chosen a clip."""
+    planner = Planner(toy_graph(), open_world(), strategy=1)
+    planner.reset(1, np.zeros(3))
+    planner.set_command(np.array([1.0, 0.0]))
+    planner.grow(TestBudget(150))
+    now = planner.snapshot()
+    copy = planner.tree_copy()
+    planner.set_command(np.array([-1.0, 0.0]))
+    planner.grow(TestBudget(150))
+    planner.select_next()
+    later = copy.snapshot()
+    for field in ("node", "clip", "pose", "depth", "parent", "priority", "growth_priority",
+                  "on_best_branch"):
+        np.testing.assert_array_equal(getattr(later, field), getattr(now, field), err_msg=field)
+    assert now.on_best_branch.any()

@@ -265,3 +265,24 @@ def test_coarse_runs_pass_the_beam_safely():
     for col in ("root_x", "root_z", "heading", "tree_size"):
         np.testing.assert_array_equal(runs[0].trajectory[col], runs[1].trajectory[col])
 
+
+
+def test_a_tree_copy_reads_as_the_tree_did_when_copied(segmented, open_world):
+    """``tree_copy().snapshot()`` equals ``snapshot()`` at the time of the copy, best branch
+    and priorities included, and stays so while the planner grows, turns and re-roots on."""
+    p = _planner(segmented, open_world)
+    p.set_command(np.array([0.0, 1.0]))
+    p.grow(TestBudget(400))
+    now = p.snapshot()
+    copy = p.tree_copy()
+    assert copy.size == p.size == now.size
+    p.set_command(np.array([1.0, 0.0]))
+    p.grow(TestBudget(400))
+    p.select_next()
+    p.grow(TestBudget(400))
+    later = copy.snapshot()
+    for field in ("node", "clip", "pose", "end", "depth", "parent", "priority",
+                  "growth_priority", "expanded", "on_best_branch"):
+        np.testing.assert_array_equal(getattr(later, field), getattr(now, field), err_msg=field)
+    assert now.on_best_branch.sum() > 1
+    assert not np.array_equal(p.snapshot().node, now.node)

@@ -9,6 +9,7 @@ from motiontree.planner.fmt import (
     Planner,
     Selection,
     SelectStatus,
+    TreeCopy,
     TreeSnapshot,
 )
 from motiontree.planner.protocol import InterruptingPlanner, MotionPlanner, TimedPlanner
@@ -38,6 +39,7 @@ __all__ = [
     "Strategy",
     "TestBudget",
     "TimedPlanner",
+    "TreeCopy",
     "TreeSnapshot",
     "get_strategy",
 ]

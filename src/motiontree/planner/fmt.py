@@ -146,6 +146,90 @@ class TreeSnapshot:
         return int(self.node.shape[0])
 
 
+def _branch_scores(tree: K.TreeArrays, prio: K.PrioArrays, timed: bool, max_depth: int,
+                   safe_s: float, max_children: int) -> tuple[np.ndarray, np.ndarray]:
+    """``Planner.branch_scores`` of the tree stored in ``tree``."""
+    out_child = np.empty(max_children, dtype=np.int64)
+    out_score = np.empty(max_children, dtype=np.float64)
+    if not timed:
+        m = K.branch_scores(tree, prio, max_depth, out_child, out_score)
+        return out_child[:m], out_score[:m]
+    out_reach = np.empty(max_children, dtype=np.float64)
+    m = K.branch_reach(tree, out_child, out_score, out_reach)
+    score, reach = out_score[:m], out_reach[:m]
+    if m and np.isfinite(reach).any():
+        # Proven free far enough ahead first: a choice whose open futures all lie near must
+        # not win on a good-looking start.
+        need = min(safe_s, float(reach.max()))
+        score = np.where(reach >= need - 1e-6, score, -np.inf)
+    return out_child[:m], score
+
+
+def _best_of(nodes: np.ndarray, scores: np.ndarray) -> int:
+    """``Planner.best_child`` from the root's children and their scores."""
+    if not len(nodes):
+        return -1
+    if not np.isfinite(scores).any():
+        # Every branch is a proven dead end: the first (the successor listed first).
+        return int(nodes[0])
+    return int(nodes[int(np.argmax(scores))])
+
+
+@dataclass(frozen=True, eq=False)
+class TreeCopy:
+    """A tree's storage and what its priorities read, as ``Planner.tree_copy`` took them:
+    ``snapshot()`` reads only these, so it may run on another thread (its kernels let go of
+    Python's lock) while the planner grows on."""
+
+    tree: K.TreeArrays
+    prio: K.PrioArrays
+    timed: bool
+    max_depth: int
+    safe_s: float
+    max_children: int
+
+    @property
+    def size(self) -> int:
+        """Alive nodes, the root included."""
+        return int(self.tree.meta[K.M_ALIVE])
+
+    def snapshot(self) -> TreeSnapshot:
+        """Copies of the alive nodes' data in pre-order (allocates; not for the hot path)."""
+        a = self.tree
+        root = int(a.meta[K.M_ROOT])
+        cap = a.clip.shape[0]
+        prio = np.zeros(cap, dtype=np.float64)
+        order = np.empty(self.size, dtype=np.int64)
+        m = K.command_priorities(a, self.prio, prio, order)
+        order = order[:m]
+        pos = np.full(cap, -1, dtype=np.int64)
+        pos[order] = np.arange(m)
+        parent_slots = a.parent[order]
+        parent_idx = np.where(parent_slots >= 0, pos[np.maximum(parent_slots, 0)], -1)
+        depth = a.depth[order] - a.depth[root]
+        best_branch = np.zeros(m, dtype=bool)
+        chosen = _best_of(*_branch_scores(a, self.prio, self.timed, self.max_depth,
+                                          self.safe_s, self.max_children))
+        if chosen >= 0:
+            best = pos[chosen]
+            # Pre-order: a subtree is the run of nodes after it until depth returns to its own.
+            after = np.flatnonzero(depth[best + 1 :] <= depth[best])
+            end_i = best + 1 + int(after[0]) if len(after) else m
+            best_branch[best:end_i] = True
+        return TreeSnapshot(
+            node=order.astype(np.int32),
+            clip=a.clip[order].copy(),
+            pose=a.pose[order].astype(np.float64),
+            end=a.end[order].astype(np.float64),
+            depth=depth.astype(np.int32),
+            parent=parent_idx.astype(np.int32),
+            priority=prio[order],
+            growth_priority=np.exp(a.logp[order].astype(np.float64) - float(a.logp[root])),
+            expanded=(a.flags[order] & K.EXPANDED) > 0,
+            on_best_branch=best_branch,
+        )
+
+
 class Planner:
     """Grows and reads a feasible motion tree over a motion graph in a scene.
 
@@ -583,70 +667,30 @@ class Planner:
 
         Timed strategies score a child by the best open leaf below it, and a child whose open
         leaves do not reach ``safe_s`` ahead (or as far as any child's do) scores ``-inf``."""
-        n_out = self._max_children
-        out_child = np.empty(n_out, dtype=np.int64)
-        out_score = np.empty(n_out, dtype=np.float64)
-        if not self.strategy.timed:
-            m = K.branch_scores(
-                self._tree, self._prio, self.config.max_depth, out_child, out_score
-            )
-            return out_child[:m], out_score[:m]
-        out_reach = np.empty(n_out, dtype=np.float64)
-        m = K.branch_reach(self._tree, out_child, out_score, out_reach)
-        score, reach = out_score[:m], out_reach[:m]
-        if m and np.isfinite(reach).any():
-            # Proven free far enough ahead first: a choice whose open futures all lie near must
-            # not win on a good-looking start.
-            need = min(self.config.safe_s, float(reach.max()))
-            score = np.where(reach >= need - 1e-6, score, -np.inf)
-        return out_child[:m], score
+        return _branch_scores(self._tree, self._prio, self.strategy.timed,
+                              self.config.max_depth, self.config.safe_s, self._max_children)
 
     def best_child(self) -> int:
         """The child of the root ``select_next`` would choose now; -1 when there is none."""
-        nodes, scores = self.branch_scores()
-        if not len(nodes):
-            return -1
-        if not np.isfinite(scores).any():
-            # Every branch is a proven dead end: the first (the successor listed first).
-            return int(nodes[0])
-        return int(nodes[int(np.argmax(scores))])
+        return _best_of(*self.branch_scores())
 
     def snapshot(self) -> TreeSnapshot:
         """Copies of the alive nodes' data in pre-order (allocates; not for the hot path)."""
+        return self._tree_view(self._tree, self._prio).snapshot()
+
+    def tree_copy(self) -> TreeCopy:
+        """The tree as it is now, copied (about 4 MB at 65,536 nodes, a plain copy of its
+        arrays): ``tree_copy().snapshot()`` equals ``snapshot()`` now, and can be computed
+        later or on another thread while this planner goes on."""
+        tree = K.TreeArrays(*(np.array(x, copy=True) for x in self._tree))
+        # The desired trajectory and the priority parameters change with the command.
+        prio = self._prio._replace(fpar=self._prio.fpar.copy(), traj=self._prio.traj.copy())
+        return self._tree_view(tree, prio)
+
+    def _tree_view(self, tree: K.TreeArrays, prio: K.PrioArrays) -> TreeCopy:
         self._require_started()
-        a = self._a
-        cap = self.config.max_nodes
-        prio = np.zeros(cap, dtype=np.float64)
-        order = np.empty(self.size, dtype=np.int64)
-        m = K.command_priorities(self._tree, self._prio, prio, order)
-        order = order[:m]
-        pos = np.full(cap, -1, dtype=np.int64)
-        pos[order] = np.arange(m)
-        parent_slots = a["parent"][order]
-        parent_idx = np.where(parent_slots >= 0, pos[np.maximum(parent_slots, 0)], -1)
-        depth = a["depth"][order] - a["depth"][self.root]
-        best_branch = np.zeros(m, dtype=bool)
-        chosen = self.best_child()
-        if chosen >= 0:
-            best = pos[chosen]
-            # Pre-order: a subtree is the run of nodes after it until depth returns to its own.
-            after = np.flatnonzero(depth[best + 1 :] <= depth[best])
-            end_i = best + 1 + int(after[0]) if len(after) else m
-            best_branch[best:end_i] = True
-        return TreeSnapshot(
-            node=order.astype(np.int32),
-            clip=a["clip"][order].copy(),
-            pose=a["pose"][order].astype(np.float64),
-            end=a["end"][order].astype(np.float64),
-            depth=depth.astype(np.int32),
-            parent=parent_idx.astype(np.int32),
-            priority=prio[order],
-            growth_priority=np.exp(
-                a["logp"][order].astype(np.float64) - float(a["logp"][self.root])
-            ),
-            expanded=(a["flags"][order] & K.EXPANDED) > 0,
-            on_best_branch=best_branch,
-        )
+        return TreeCopy(tree, prio, self.strategy.timed, self.config.max_depth,
+                        self.config.safe_s, self._max_children)
 
     def is_free(self, clip: int, pose: np.ndarray, t_s: float | None = None) -> bool:
         """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test), in a
