@@ -231,3 +231,79 @@ def test_the_overlay_is_redrawn_only_when_the_tree_or_the_command_changes(viewer
         viewer.session.driver.frames += 1
     viewer._update_overlay(force=False)
     assert len(calls) == 3, "an old drawing is redrawn anyway"
+
+
+def test_a_crowd_steps_on_a_second_thread_while_the_last_frame_renders(viewer, monkeypatch):
+    """On screen a crowd's step starts after the frame's input and drawing (sort 45), runs on
+    another thread while Panda3D renders (sort 50), is joined after it (sort 55), and the next
+    frame draws what it computed. The step is told the time the frame had already used, a
+    frame lasts at least the interval, and an error in the step comes out at the join."""
+    import threading
+    import time
+
+    from motiontree.viewer.app import StepBesideRender
+
+    viewer.set_session(_session(avatars=3))
+    session = viewer.session
+    real_tick = session.tick
+    ticks: list[tuple[int, float, int]] = []  # (thread, other work, frame computed)
+
+    def tick(dt_s: float, other_work_s: float):
+        state = real_tick(dt_s, other_work_s)
+        ticks.append((threading.get_ident(), other_work_s, state.frame))
+        return state
+
+    drawn: list[int | None] = []
+    real_draw = viewer.draw
+
+    def draw(state, overlay: bool = True) -> None:
+        drawn.append(None if state is None else state.frame)
+        real_draw(state, overlay)
+
+    monkeypatch.setattr(session, "tick", tick)
+    monkeypatch.setattr(viewer, "draw", draw)
+    monkeypatch.setattr(viewer, "_last_start", None)
+    beside = StepBesideRender()
+    monkeypatch.setattr(viewer, "_beside", beside)
+    task = type("Task", (), {"cont": 1})()
+    lengths: list[float] = []
+    try:
+        for _ in range(4):
+            assert viewer._frame_task(task) == 1
+            assert viewer._start_step_task(task) == 1
+            assert beside.pending
+            viewer.render_frame()  # the main thread renders meanwhile
+            assert viewer._join_step_task(task) == 1
+            assert not beside.pending
+            lengths.append(time.perf_counter() - viewer._last_start)
+            assert lengths[-1] >= session.interval_s - 1e-4
+        # Every step ran off the main thread, was told what the frame had used before it
+        # started, and the frame after drew its state.
+        assert all(t != threading.get_ident() for t, _, _ in ticks)
+        assert all(0.0 < other < n for (_, other, _), n in zip(ticks, lengths, strict=True))
+        frames = [f for _, _, f in ticks]
+        assert frames == list(range(frames[0], frames[0] + 4))
+        assert drawn == [None, *frames[:3]]
+        # Nothing is started once the window is to close, and a failing step fails the join.
+        viewer.quit_requested = True
+        viewer._start_step_task(task)
+        assert not beside.pending
+        viewer.quit_requested = False
+
+        def broken(dt_s: float, other_work_s: float):
+            raise ValueError("a broken step")
+
+        monkeypatch.setattr(session, "tick", broken)
+        viewer._frame_task(task)
+        viewer._start_step_task(task)
+        with pytest.raises(ValueError, match="a broken step"):
+            viewer._join_step_task(task)
+        # One avatar alone steps in the frame task, as before.
+        monkeypatch.setattr(session, "tick", real_tick)
+        viewer.set_session(_session())
+        viewer._frame_task(task)
+        viewer._start_step_task(task)
+        assert not beside.pending and viewer._ticked is None
+    finally:
+        beside.close()
+        viewer.quit_requested = False

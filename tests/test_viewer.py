@@ -653,3 +653,47 @@ def test_window_loop_counts_a_ticks_own_work_not_its_growth(viewer, monkeypatch)
         viewer._frame_task(task)
     # About 10 ms; far below the 60 ms tick, of which the growth is not counted.
     assert 0.006 < viewer._tick_extra_s < 0.040
+
+
+def test_window_loop_reads_the_trees_copy_on_another_thread(viewer, monkeypatch):
+    """With the overlay's thread, a frame only copies the tree; reading the copy (slow here:
+    60 ms) runs on that thread without counting in any frame's other work, and the first frame
+    after it is done draws what it read, once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    seen: list[float] = []
+    real_tick = viewer.session.tick
+
+    def tick(dt_s: float, other_work_s: float):
+        seen.append(other_work_s)
+        return real_tick(dt_s, other_work_s)
+
+    class SlowCopy:
+        def snapshot(self):
+            time.sleep(0.06)
+            return "what the copy holds"
+
+    drawn: list[tuple[object, int]] = []
+    monkeypatch.setattr(viewer.session, "tick", tick)
+    monkeypatch.setattr(viewer, "_overlay_source", lambda force: SlowCopy())
+    monkeypatch.setattr(viewer.overlay, "update", lambda snap: drawn.append((snap, len(seen))))
+    monkeypatch.setattr(viewer, "_overlay_due", lambda frame: len(seen) == 1)
+    monkeypatch.setattr(viewer, "_overlay_pending", False)
+    monkeypatch.setattr(viewer, "_overlay_snap", False)
+    monkeypatch.setattr(viewer, "_overlay_job", None)
+    monkeypatch.setattr(viewer, "_last_plan_end", None)
+    monkeypatch.setattr(viewer, "_last_start", None)
+    walker = ThreadPoolExecutor(max_workers=1)
+    monkeypatch.setattr(viewer, "_walker", walker)
+    task = type("Task", (), {"cont": 1})()
+    try:
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < 5.0 and not drawn:
+            viewer._frame_task(task)
+        viewer._frame_task(task)
+    finally:
+        walker.shutdown(wait=True)
+    # Due after the first tick, copied before the second, drawn once when read.
+    assert [d for d, _ in drawn] == ["what the copy holds"]
+    assert drawn[0][1] >= 2
+    assert max(seen[1:]) < 0.05, "the reading was counted as the frame's work"

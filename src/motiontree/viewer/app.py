@@ -15,6 +15,10 @@ Glossary:
   the rest of the frame, and that sleep is not counted as work.
 - A crowd (``Session(avatars=N)``): the player's avatar is drawn as alone; the others are
   one ``Figures`` mesh, posed only when ``in_sight``, and their trees (key O) one overlay.
+  On screen the crowd's step runs on a second thread while Panda3D renders the frame before
+  it (``ViewerConfig.crowd_step_beside_render``, ``StepBesideRender``): started after the
+  frame's input, drawing and other tasks, joined after rendering, so that nothing else
+  touches the session while it runs; the frame that follows draws what it computed.
 - Offscreen: the caller advances frames itself (``advance``), renders (``render_frame``) and
   reads pixels (``capture``), see ``offscreen``.
 """
@@ -25,6 +29,8 @@ import math
 import os
 import time
 from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -72,6 +78,47 @@ DISPLAY_PACKAGES = {
     "p3tinydisplay": "libx11-6",
     "p3headlessgl": "libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri",
 }
+
+
+class StepBesideRender:
+    """One function at a time run on a second thread, while the main thread renders.
+
+    ``start(fn)`` runs ``fn()`` there; ``join()`` waits for it and returns what it returned
+    and the seconds it ran (re-raising what it raised), or None when nothing was started.
+    Between a ``join`` and the next ``start`` the thread runs nothing, so the main thread's
+    key handlers and drawing never meet the function."""
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="motiontree-step")
+        self._future: Future[tuple[Any, float]] | None = None
+
+    @property
+    def pending(self) -> bool:
+        """Whether a function was started and not joined yet."""
+        return self._future is not None
+
+    def start(self, fn: Callable[[], Any]) -> None:
+        if self._future is not None:
+            raise RuntimeError("a step is still running beside the render")
+
+        def timed() -> tuple[Any, float]:
+            t0 = time.perf_counter()
+            out = fn()
+            return out, time.perf_counter() - t0
+
+        self._future = self._pool.submit(timed)
+
+    def join(self) -> tuple[Any, float] | None:
+        future, self._future = self._future, None
+        return None if future is None else future.result()
+
+    def close(self) -> None:
+        """Wait for a started function (its result and errors are dropped) and end the
+        thread."""
+        future, self._future = self._future, None
+        if future is not None:
+            future.exception()
+        self._pool.shutdown(wait=True)
 
 
 class RendererError(InputError):
@@ -231,9 +278,23 @@ class ViewerApp(ShowBase):
         self._overlay_snap: Any = False  # ...and draws this copy the frame after (False: none)
         self._overlay_put_off = 0  # frames the copy waited for a frame that chooses no clip
         self._tick_extra_s = 0.0  # smoothed: a tick's time beyond its growth
+        self._frame_dt = 0.0  # this frame's length as the frame task measured it (s)
+        # On screen, a crowd's step beside the render (see the module glossary).
+        self._beside: StepBesideRender | None = None
+        # On screen, the thread that reads the tree's copies for its drawing.
+        self._walker: ThreadPoolExecutor | None = None
+        self._beside_share_s = 0.0  # the share of the frame the step beside was started with
+        self._beside_over_s = 0.0  # smoothed: how far such steps ran past their share
         if not offscreen:
             self._gamepad = Gamepad(self)
+            self._walker = ThreadPoolExecutor(max_workers=1,
+                                              thread_name_prefix="motiontree-overlay")
             self.taskMgr.add(self._frame_task, "motiontree-frame")
+            if config.crowd_step_beside_render:
+                self._beside = StepBesideRender()
+                # Panda3D renders in its task "igLoop" at sort 50.
+                self.taskMgr.add(self._start_step_task, "motiontree-step-start", sort=45)
+                self.taskMgr.add(self._join_step_task, "motiontree-step-join", sort=55)
 
     # -- set-up --------------------------------------------------------------------------
 
@@ -257,6 +318,9 @@ class ViewerApp(ShowBase):
         self._overlay_key: Any = None
         self._overlay_frame = -1
         self._overlay_snap = False  # the old session's copy is not drawn in the new one
+        self._overlay_job: Future[Any] | None = None  # ...nor what the walker reads of it
+        # What a step beside the last render computed and the seconds it ran (None: none).
+        self._ticked: tuple[FrameState | None, float] | None = None
         self.crowd_figures: Figures | None = None
         self.others_overlay: TreeOverlay | None = None
         n_others = len(session.other_trees)
@@ -318,6 +382,7 @@ class ViewerApp(ShowBase):
         are what they were when it was drawn, for up to ``overlay_max_age_frames`` frames
         (a tree that stopped growing under a held key looks the same frame after frame)."""
         self._overlay_snap = False  # a copy waiting to be drawn is older than this one
+        self._overlay_job = None
         snap = self._overlay_snapshot(force)
         if snap is not False:
             self.overlay.update(snap)
@@ -325,6 +390,12 @@ class ViewerApp(ShowBase):
     def _overlay_snapshot(self, force: bool) -> Any:
         """The tree to draw now (a ``TreeSnapshot``, or None for no tree), or False when the
         drawing may stay as it is (see ``_update_overlay``)."""
+        src = self._overlay_source(force)
+        return src.snapshot() if src is not None and src is not False else src
+
+    def _overlay_source(self, force: bool) -> Any:
+        """A copy of the tree to draw (a ``TreeCopy``, whose ``snapshot()`` may be taken on
+        another thread), None for no tree, or False as ``_overlay_snapshot``."""
         tree = self.session.tree
         key = None
         if tree is not None:
@@ -337,7 +408,7 @@ class ViewerApp(ShowBase):
             return False
         self._overlay_key = key
         self._overlay_frame = frame
-        return tree.snapshot() if tree is not None else None
+        return tree.tree_copy() if tree is not None else None
 
     def _chooses_this_frame(self) -> bool:
         """Whether the player's tree will choose a clip in the coming frame: its root clip
@@ -596,14 +667,30 @@ class ViewerApp(ShowBase):
         # machine: one frame takes the copy, the next draws it, so neither frame has both.
         # Nor is the copy taken in a frame that will choose the next clip (choosing and
         # re-rooting a tree that size is another 15-20 ms), for up to a few frames.
+        # With a second thread (on screen) the frame only copies the tree's arrays (about
+        # 1 ms); reading them in pre-order, the priorities and the best branch (the 10-15 ms
+        # of a snapshot, up to 66 ms on a busy machine) run there, and the first frame task
+        # that finds them done draws them.
+        job = self._overlay_job
         if self._overlay_snap is not False:
             self.overlay.update(self._overlay_snap)
             self._overlay_snap = False
-        elif self._overlay_pending and (not self._chooses_this_frame() or self._overlay_put_off
-                                        >= self.viewer_config.overlay_max_put_off_frames):
+        elif job is not None and job.done():
+            self._overlay_job = None
+            self.overlay.update(job.result())
+        elif job is None and self._overlay_pending and (
+                not self._chooses_this_frame()
+                or self._overlay_put_off >= self.viewer_config.overlay_max_put_off_frames):
             self._overlay_pending = False
             self._overlay_put_off = 0
-            self._overlay_snap = self._overlay_snapshot(force=False)
+            if self._walker is None:
+                self._overlay_snap = self._overlay_snapshot(force=False)
+            else:
+                src = self._overlay_source(force=False)
+                if src is None:
+                    self._overlay_snap = None  # no tree: drawn empty next frame
+                elif src is not False:
+                    self._overlay_job = self._walker.submit(src.snapshot)
         elif self._overlay_pending:
             self._overlay_put_off += 1
         overlay_s = time.perf_counter() - now
@@ -614,10 +701,18 @@ class ViewerApp(ShowBase):
         # The frame's own work around the growth (the motion's step before it, choosing and
         # posing after it) is counted too, as it ran in recent frames.
         t_tick = time.perf_counter()
-        state = self.session.tick(dt, other + self._tick_extra_s)
+        beside = self._steps_beside()
+        self._frame_dt = dt
+        tick_s = 0.0
+        if beside:
+            # The crowd stepped while the last frame rendered (``_start_step_task``).
+            state, tick_s = self._ticked if self._ticked is not None else (None, 0.0)
+            self._ticked = None
+        else:
+            state = self.session.tick(dt, other + self._tick_extra_s)
         self._last_plan_end = time.perf_counter()
         stats = self.session.last_stats
-        if state is not None and stats is not None and not stats.deterministic:
+        if not beside and state is not None and stats is not None and not stats.deterministic:
             # The tick's time less the growth it did (the whole crowd's, in a crowd) and, for
             # one avatar, less the step's work before its growth, which the controller already
             # takes out of the growth's deadline.
@@ -627,19 +722,55 @@ class ViewerApp(ShowBase):
             self._tick_extra_s += 0.2 * (min(extra, self.session.interval_s) - self._tick_extra_s)
         drawn = time.perf_counter()
         self.draw(state, overlay=False)
-        tick_s, draw_s = drawn - t_tick, time.perf_counter() - drawn
+        if not beside:
+            tick_s = drawn - t_tick
+        draw_s = time.perf_counter() - drawn
         if state is not None and self._overlay_due(state.frame):
             self._overlay_pending = True
         if self.stop_after_s is not None and self.session.t >= self.stop_after_s:
             self.request_quit()
         self._heap.update(time.perf_counter() - self._built_at)
         finished_early = state is None or state.report.reason is not GrowStop.BUDGET
-        if finished_early:
+        if finished_early and not beside:
             rest = self.session.interval_s - (time.perf_counter() - now)
             if rest > 0:
                 time.sleep(rest)
                 self._last_plan_end += rest
         self._phases = (overlay_s, tick_s, draw_s, time.perf_counter() - now)
+        return task.cont
+
+    def _steps_beside(self) -> bool:
+        """Whether this frame's session steps beside the render (on screen, a crowd)."""
+        return self._beside is not None and self.session.crowd is not None
+
+    def _start_step_task(self, task: Any) -> Any:
+        """Start the crowd's next step on the second thread, just before Panda3D renders.
+        Its share of the frame is what the frame has left; the render runs beside it."""
+        assert self._beside is not None
+        if self._steps_beside() and not self.quit_requested and not self._beside.pending:
+            start = self._last_start if self._last_start is not None else time.perf_counter()
+            # What the frame used so far, and what recent steps ran past their share (the
+            # last avatar's step is not cut short by the deadline).
+            other = time.perf_counter() - start + self._beside_over_s
+            self._beside_share_s = max(0.0, self.session.interval_s - other)
+            dt, session = self._frame_dt, self.session
+            self._beside.start(lambda: session.tick(dt, other))
+        return task.cont
+
+    def _join_step_task(self, task: Any) -> Any:
+        """Wait for the step started before rendering; then, as the crowd's clock advances
+        by the interval each frame, wait out the rest of the interval."""
+        assert self._beside is not None
+        if self._beside.pending:
+            self._ticked = self._beside.join()
+            if self._ticked is not None:
+                over = min(max(0.0, self._ticked[1] - self._beside_share_s),
+                           self.session.interval_s)
+                self._beside_over_s += 0.2 * (over - self._beside_over_s)
+            if self._last_start is not None:
+                rest = self.session.interval_s - (time.perf_counter() - self._last_start)
+                if rest > 0:
+                    time.sleep(rest)
         return task.cont
 
     @property
@@ -653,6 +784,12 @@ class ViewerApp(ShowBase):
 
     def close(self) -> None:
         """Release the window and Panda3D's global state (another app may open after)."""
+        if self._beside is not None:
+            self._beside.close()
+            self._beside = None
+        if self._walker is not None:
+            self._walker.shutdown(wait=True)
+            self._walker = None
         try:
             self.destroy()
         except Exception:  # noqa: BLE001  (tearing down a half-open window must not mask errors)

@@ -59,8 +59,14 @@ class ViewerConfig:
     # frame) and wear these shirts and trousers.
     crowd_place_attempts: int = 3
     # On screen each avatar of a crowd grows its tree for at least this long a frame
-    # (seconds; about 400 tests), even when the frame has no spare time left.
-    crowd_min_growth_s: float = 3e-4
+    # (seconds; about 130 tests), even when the frame has no spare time left. At 0.3 ms a
+    # crowd of 30 had 9 ms of the frame as a floor and ran at 24-27 fps; the crowd runs of
+    # docs/CROWDS.md give each avatar 100 tests a frame.
+    crowd_min_growth_s: float = 1e-4
+    # On screen a crowd's step runs on a second thread while Panda3D renders the frame before
+    # it (the renderer lets go of Python's lock): the step's Python and the software
+    # renderer's work then share the two cores instead of following each other.
+    crowd_step_beside_render: bool = True
     crowd_capsule_segments: int = 6
     # Other avatars are posed (their joints computed) only when their root is in the picture
     # or this much of the picture's half size beyond its edges.
