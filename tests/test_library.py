@@ -65,25 +65,31 @@ EXTRA = {
     "jog_to_walk": ("JOG", "WALK", {"walk", "jog"}),
 }
 FULL = {**CONTRACT, **EXTRA}
+# The turns the built-in graphs in segments add.
+LATE = {
+    "late_left_90": ("WALK", "WALK", {"walk", "turn"}),
+    "late_right_90": ("WALK", "WALK", {"walk", "turn"}),
+}
+ALL = {**FULL, **LATE}
 CROUCHED = ("crouch_idle", "crouch_walk", "crouch_left", "crouch_right")
 STILL = ("idle", "crouch_idle", "crouch_down", "stand_up")
-STEPPING = [n for n in FULL if n not in STILL]
+STEPPING = [n for n in ALL if n not in STILL]
 # Name -> signed turn in degrees (left positive) for every clip named after its turn.
 NAMED_TURNS = {
     n: (1 if "_left_" in n else -1) * int(n.rsplit("_", 1)[1])
-    for n in FULL
+    for n in ALL
     if ("_left_" in n or "_right_" in n)
 }
 
 
 @pytest.fixture(scope="module")
 def clips() -> dict[str, library.Clip]:
-    return {c.name: c for c in library.builtin_clips(full=True)}
+    return {c.name: c for c in library.builtin_clips(full=True, late=True)}
 
 
 @pytest.fixture(scope="module")
 def motions() -> dict[str, library.Motion]:
-    return library.builtin_motions(full=True)
+    return library.builtin_motions(full=True, late=True)
 
 
 @pytest.fixture(scope="module")
@@ -99,12 +105,13 @@ def _to_local(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def test_every_contract_clip_exists_with_its_tags_and_classes(clips) -> None:
-    """The default library is the 19 clips, the full one adds the extra clips after them;
-    in no other names, with the contract's tags and classes."""
+    """The default library is the 19 clips, the full one adds the extra clips after them,
+    and the late turns come last; in no other names, with the contract's tags and classes."""
     assert [c.name for c in library.builtin_clips()] == list(CONTRACT)
     assert list(library.builtin_motions()) == list(CONTRACT)
-    assert list(clips) == list(FULL)
-    for name, (start, end, tags) in FULL.items():
+    assert [c.name for c in library.builtin_clips(full=True)] == list(FULL)
+    assert list(clips) == list(ALL)
+    for name, (start, end, tags) in ALL.items():
         assert clips[name].tags == frozenset(tags), name
         assert library.boundary_class(name, "start") == start
         assert library.boundary_class(name, "end") == end
@@ -128,15 +135,15 @@ def test_clips_start_over_the_origin_facing_z(clips) -> None:
 def test_boundary_poses_match_between_connected_clips(clips, world) -> None:
     """The extra frame of a clip, seen from its end pose, is each successor's first frame."""
     pairs = 0
-    for a, (_, a_end, _) in CONTRACT.items():
+    for a, (_, a_end, _) in {**CONTRACT, **LATE}.items():
         end_pos = _to_local(world[a][-1], clips[a].end_pose)
-        for b, (b_start, _, _) in CONTRACT.items():
+        for b, (b_start, _, _) in {**CONTRACT, **LATE}.items():
             if b_start != a_end:
                 continue
             pairs += 1
             np.testing.assert_allclose(end_pos, world[b][0], atol=1e-6, err_msg=f"{a} -> {b}")
             np.testing.assert_allclose(end_pos, clips[b].positions[0], atol=1e-5)
-    assert pairs == 6 * 6 + 8 * 8 + 5 * 5  # STAND, WALK and CROUCH ends times starts
+    assert pairs == 6 * 6 + 10 * 10 + 5 * 5  # STAND, WALK and CROUCH ends times starts
 
 
 def _class_pairs(table: dict[str, tuple[str, str, set[str]]]) -> set[tuple[str, str]]:
@@ -165,6 +172,17 @@ def test_builtin_graphs_are_strongly_connected_with_the_table_s_clips() -> None:
     assert default.names == tuple(CONTRACT) and default.n_edges() == 125
     assert full.names[:19] == default.names
     assert validate_graph("builtin:full") == []
+
+
+def test_late_turns_join_the_graphs_in_segments_only() -> None:
+    """The late turns are in both built-in graphs in segments, cut like any clip, and in
+    neither clip graph; every other clip of the segment graph is its clip graph's."""
+    for base in ("default", "full"):
+        clip_names = set(load_graph(f"builtin:{base}").names)
+        seg = load_graph(f"builtin:{base}-segments")
+        sources = {n.split("@")[0] for n in seg.names if "<" not in n}
+        assert not clip_names & set(LATE)
+        assert sources == clip_names | set(LATE)
 
 
 def test_boundary_classes_are_distinct_poses(world) -> None:
@@ -306,17 +324,61 @@ def _two_thirds_s(clip) -> float:  # type: ignore[no-untyped-def]
     return float(np.flatnonzero(h >= 2.0 / 3.0 * abs(clip.end_pose[2]))[0] / clip.fps)
 
 
-def test_sharp_turns_turn_within_the_first_step(clips) -> None:
-    """The 90 degree turns turn from their first frames: walking, two thirds of the turn
-    within 0.4 s (the right foot's stance); a step later, for the ``step_*`` turns, within
-    0.3 s of 0.5 s (the left foot's stance), after walking straight until then (within the
-    gait's 6 degree twist); on the spot within 0.6 s."""
+def test_sharp_turns_turn_within_a_step_of_their_start(clips) -> None:
+    """The 90 degree walking turns start at three points of the walk cycle: ``walk_*`` at
+    its start, ``step_*`` a third of a cycle on, ``late_*`` (two cycles long) as the right
+    foot lands, 0.82 s on. Each walks straight until then (within the gait's 6 degree
+    twist) and is two thirds round within 0.3 s of its start; on the spot within 0.6 s."""
+    starts = {"walk": 0.0, "step": library.STEP_TURN[0], "late": library.LATE_TURN[0]}
+    assert starts["step"] == pytest.approx(11 / 30) and starts["late"] == pytest.approx(0.82)
     for side in ("left", "right"):
-        assert _two_thirds_s(clips[f"walk_{side}_90"]) < 0.4
-        step = clips[f"step_{side}_90"]
-        assert 0.5 < _two_thirds_s(step) < 0.8
-        assert np.rad2deg(np.abs(step.root_track[: int(0.5 * step.fps), 2])).max() < 6.0
+        for kind, start in starts.items():
+            clip = clips[f"{kind}_{side}_90"]
+            assert start < _two_thirds_s(clip) < start + 0.3, clip.name
+            before = clip.root_track[: int(start * clip.fps), 2]
+            assert np.rad2deg(np.abs(before)).max(initial=0.0) < 6.0, clip.name
         assert _two_thirds_s(clips[f"turn_{side}_90"]) < 0.6
+    assert clips["late_left_90"].duration_s == pytest.approx(2.2)
+
+
+def _foot_yaw_and_ankle(clip, side: str):  # type: ignore[no-untyped-def]
+    """Yaw (ankle to ball, radians), ankle height and planted mask (ball below 3 cm)."""
+    pos = clip.positions.astype(np.float64)
+    ankle = pos[:, clip.joint_names.index(f"{side}Foot")]
+    ball = pos[:, clip.joint_names.index(f"{side}ToeBase")]
+    yaw = np.arctan2(ball[:, 0] - ankle[:, 0], ball[:, 2] - ankle[:, 2])
+    return yaw, ankle[:, 1], ball[:, 1] < 0.03
+
+
+def _wrap_deg(a: np.ndarray) -> np.ndarray:
+    return np.rad2deg((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def test_planted_feet_stay_within_45_degrees_of_the_hips(clips) -> None:
+    """In every clip a planted foot points within 45 degrees of the root heading (less its
+    toe-out): a hip turns about 50 degrees, and no turn twists a leg past that."""
+    toe = np.rad2deg(library.DEFAULT_GAIT.toe_out_rad)
+    for clip in clips.values():
+        for side, sign in (("Left", 1.0), ("Right", -1.0)):
+            yaw, _, down = _foot_yaw_and_ankle(clip, side)
+            twist = _wrap_deg(yaw - clip.root_track[:, 2]) - sign * toe
+            assert np.abs(twist[down]).max(initial=0.0) < 45.0, (clip.name, side)
+
+
+def test_walking_turns_turn_planted_feet_only_with_the_heel_up(clips) -> None:
+    """The sharp walking turns turn a planted foot on its ball once its heel is up (the ankle
+    at least 1.5 cm above where it stands flat), never flat with the heel sweeping."""
+    flat = library.DEFAULT_GAIT.ankle_height_m
+    for kind in ("walk", "step", "late"):
+        for side in ("left", "right"):
+            clip = clips[f"{kind}_{side}_90"]
+            turned = 0
+            for foot in ("Left", "Right"):
+                yaw, ankle, down = _foot_yaw_and_ankle(clip, foot)
+                turning = down[1:] & down[:-1] & (np.abs(_wrap_deg(np.diff(yaw))) > 0.5)
+                turned += int(turning.sum())
+                assert (ankle[1:][turning] > flat + 0.015).all(), (clip.name, foot)
+            assert turned > 0, clip.name
 
 
 def _run_of(low: np.ndarray, frame: int) -> tuple[int, int]:
@@ -507,7 +569,7 @@ def test_export_writes_bvh_files_that_read_back(tmp_path: Path, clips, cli) -> N
     code, out, err = cli("library", "export", str(tmp_path / "bvh"))
     assert code == 0, err
     files = sorted((tmp_path / "bvh").glob("*.bvh"))
-    assert [f.stem for f in files] == sorted(FULL)
+    assert [f.stem for f in files] == sorted(ALL)
     for f in files:
         m = read_bvh(f)
         clip = clips[f.stem]
@@ -522,7 +584,7 @@ def test_show_lists_every_clip(monkeypatch, cli) -> None:
     monkeypatch.setenv("COLUMNS", "200")
     code, out, _ = cli("library", "show")
     assert code == 0
-    for name in FULL:
+    for name in ALL:
         assert name in out
 
 
@@ -531,7 +593,7 @@ def test_docs_table_is_the_generated_one(cli) -> None:
     code, out, _ = cli("library", "show", "--markdown")
     assert code == 0
     lines = out.splitlines()
-    assert len(lines) == 2 + len(FULL)
+    assert len(lines) == 2 + len(ALL)
     doc = (Path(__file__).parents[1] / "docs" / "LIBRARY.md").read_text().splitlines()
     start = doc.index(lines[0])
     assert doc[start : start + len(lines)] == lines

@@ -9,9 +9,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from motiontree.graph.builtin import builtin_graph
+from motiontree.graph.builtin import segment_source
 from motiontree.graph.model import to_local
-from motiontree.graph.segments import SegmentConfig, cut_points, segment_graph
+from motiontree.graph.segments import (
+    SegmentConfig,
+    cut_points,
+    segment_graph,
+    shared_cuts,
+    shared_prefixes,
+)
 from motiontree.motion.clip import pose_compose
 from motiontree.motion.footlock import FOOTLOCK_DEFAULTS
 from motiontree.motion.segment import (
@@ -25,7 +31,8 @@ from motiontree.motion.segment import (
 
 @pytest.fixture(scope="module")
 def graph():
-    return builtin_graph()
+    """The clip graph ``builtin:default-segments`` cuts (the default one and the late turns)."""
+    return segment_source()
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +48,68 @@ def test_cut_points_cover_the_clip_in_short_segments(n_frames, max_frames):
     gaps = np.diff(cuts)
     assert np.all(gaps >= 1) and np.all(gaps <= max_frames)
     assert len(gaps) == math.ceil(n_frames / max_frames)
+
+
+@given(st.lists(st.integers(2, 200), min_size=1, max_size=6), st.integers(1, 12),
+       st.data())
+def test_shared_cuts_follow_the_shorter_clip_over_a_shared_start(lengths, max_frames, data):
+    """Whatever starts clips share, each clip's cuts run from 0 to its length in segments of
+    at most ``max_frames``, rising strictly; over the frames a clip shares with a shorter one
+    (the one sharing most), it is cut wherever that one is."""
+    n = np.array(lengths, dtype=np.int64)
+    pre = np.zeros((len(n), len(n)), dtype=np.int64)
+    for a in range(len(n)):
+        for b in range(a + 1, len(n)):
+            pre[a, b] = pre[b, a] = data.draw(st.integers(0, int(min(n[a], n[b]))))
+    cuts = shared_cuts(n, pre, max_frames)
+    for c, cut in enumerate(cuts):
+        assert cut[0] == 0 and cut[-1] == n[c]
+        gaps = np.diff(cut)
+        assert np.all(gaps >= 1) and np.all(gaps <= max_frames)
+        shorter = [p for p in range(len(n)) if n[p] < n[c] or (n[p] == n[c] and p < c)]
+        if not shorter:
+            assert np.array_equal(cut, cut_points(int(n[c]), max_frames))
+            continue
+        p = max(shorter, key=lambda q: (pre[c, q], -q))
+        d = min(int(pre[c, p]), int(n[c]) - 1)
+        theirs = cut_points(int(n[p]), max_frames)
+        assert np.isin(theirs[(theirs > 0) & (theirs <= d)], cut).all()
+
+
+def test_turns_that_walk_first_are_cut_where_the_walk_is(graph, segmented):
+    """The built-in turns walk as the walk does until they turn; each is cut at the walk's
+    cuts up to its start, so a walk may leave for it at every decision point before then:
+    the two-cycle ``late_*_90`` is entered from the walk as late as frame 22."""
+    cs = graph.clipset
+    names = list(cs.names)
+    pre = shared_prefixes(list(cs.clips))
+    walk = names.index("walk")
+    walk_cuts = cut_points(int(cs.n_frames[walk]), 6)
+    for side in ("left", "right"):
+        for kind, frames in (("step", 10), ("late", 24)):
+            c = names.index(f"{kind}_{side}_90")
+            assert pre[c, walk] >= frames, (kind, int(pre[c, walk]))
+            np.testing.assert_array_equal(
+                segmented.first_frame[segmented.source_clip == c][:4], walk_cuts[:4])
+    seg_names = list(segmented.graph.clipset.names)
+    walk16 = seg_names.index("walk@16")
+    succ = {seg_names[j] for j in segmented.graph.successors(walk16)}
+    assert {"late_left_90@22<walk@22", "late_right_90@22<walk@22"} <= succ
+
+
+def test_clips_share_a_start_only_while_every_joint_agrees(graph):
+    """``shared_prefixes`` is symmetric, 0 on the diagonal, and counts a clip against a copy
+    of itself cut short as sharing exactly that copy's frames."""
+    from dataclasses import replace
+
+    cs = graph.clipset
+    walk = cs.clips[list(cs.names).index("walk")]
+    bent = walk.positions.copy()
+    bent[20:, 0, 0] += 0.01
+    other = replace(walk, name="bent", positions=bent)
+    pre = shared_prefixes([walk, other, cs.clips[0]])
+    assert np.array_equal(pre, pre.T) and np.all(np.diag(pre) == 0)
+    assert pre[0, 1] == 20 and pre[0, 2] == 0
 
 
 @given(st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-7, 7)))
@@ -245,7 +314,8 @@ def test_the_avatar_shows_the_frames_the_collision_test_checks(segmented):
 
 
 def test_segmented_built_in_graphs_load_by_name(segmented):
-    """``builtin:default-segments`` is the default graph in segments, under its own name."""
+    """``builtin:default-segments`` is the default graph with the late turns in segments,
+    under its own name."""
     from motiontree.graph import load_graph
 
     g = load_graph("builtin:default-segments")

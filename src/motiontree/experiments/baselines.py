@@ -119,6 +119,8 @@ class ClipFacts:
     speed: np.ndarray  # (C,) float64 ground speed over the clip, m/s
     moving: np.ndarray  # (C,) bool
     tags: tuple[frozenset[str], ...]
+    # (C,) float64 seconds until the heading has made half the clip's turn (0 for no turn)
+    half_turn_s: np.ndarray | None = None
 
     @staticmethod
     def of(clipset: Any, config: BaselineConfig = BASELINE_DEFAULTS) -> ClipFacts:
@@ -127,7 +129,12 @@ class ClipFacts:
         speed = np.hypot(ep[:, 0], ep[:, 1]) / dur
         turn = np.array([wrap_angle(float(h)) for h in ep[:, 2]])
         tags = tuple(frozenset(c.tags) for c in clipset.clips)
-        return ClipFacts(turn, ep[:, 1].copy(), speed, speed >= config.moving_mps, tags)
+        half = np.zeros(len(turn))
+        for i, clip in enumerate(clipset.clips):
+            h = np.abs(np.asarray(clip.root_track, dtype=np.float64)[:, 2])
+            if abs(turn[i]) > 1e-6 and h.max() >= 0.5 * abs(turn[i]):
+                half[i] = float(np.argmax(h >= 0.5 * abs(turn[i]))) / float(clipset.fps)
+        return ClipFacts(turn, ep[:, 1].copy(), speed, speed >= config.moving_mps, tags, half)
 
     def stays(self, c: int) -> bool:
         return (not self.moving[c]) and bool(self.tags[c] & {"idle", "stay"})
@@ -213,10 +220,17 @@ def canned_choice(
     if not cands:
         want_moving = cclass != "rest"
         cands = [c for c in succ if bool(facts.moving[c]) == want_moving] or succ
-    # Closest turn to the target; then the faster clip for moves, the slower for the rest.
+    # Closest turn to the target (within a degree counts as the same); then the clip that
+    # turns soonest (a table maps a key to the turn that answers it first); then the faster
+    # clip for moves, the slower for the rest.
+    err = {c: abs(wrap_angle(facts.turn[c] - target)) for c in cands}
+    best = min(err.values())
+    cands = [c for c in cands if err[c] <= best + math.radians(1.0)]
+
     def key(c: int) -> tuple[float, float, int]:
         speed = -facts.speed[c] if kind in (KIND_MOVE, KIND_START) else facts.speed[c]
-        return (abs(wrap_angle(facts.turn[c] - target)), float(speed), c)
+        soon = 0.0 if facts.half_turn_s is None else float(facts.half_turn_s[c])
+        return (soon, float(speed), c)
 
     return min(cands, key=key)
 

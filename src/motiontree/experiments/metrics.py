@@ -56,7 +56,8 @@ Glossary:
   ``k + slide_frames`` as shown (joint positions of the run), or recomputed from the clip frames
   as the player draws a clip change (``graph.build.blending``: the old clip's last frame, the
   new clip's first ``slide_frames + 1`` with the boundary offset fading out; in a baked graph,
-  a graph in segments, the new clip's frames as they are, its blend being in them). The
+  a graph in segments, the new clip's frames as they are, its blend being in them, and those of
+  the segments that followed it in the run where it is shorter than the window). The
   recomputation holds for a switch at the old clip's end into the new clip's frame 0, what
   every clip-level planner does; a switch after the old clip played less than its length
   (motion matching's jumps, interrupts) is not measured that way.
@@ -355,7 +356,7 @@ def shown_slides(joints: np.ndarray, frames: np.ndarray, contacts: FootContacts,
 
 
 def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: FootContacts,
-                cache: dict[tuple[str, str], float] | None = None,
+                cache: dict[tuple[str, ...], float] | None = None,
                 config: MetricsConfig = METRICS_DEFAULTS, baked: bool = False) -> np.ndarray:
     """Foot slide ``(M,)`` metres of every transition of ``transition_frames``, recomputed from
     the clip frames (see the glossary); nan for a switch after the old clip played less than
@@ -365,7 +366,7 @@ def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: F
     frames follow the old one's last frame unchanged, with nothing blended again."""
     from motiontree.graph.build.blending import blend_positions
     from motiontree.graph.build.footslide import foot_slide
-    from motiontree.motion.clip import to_world
+    from motiontree.motion.clip import pose_compose, to_world
 
     clips = [str(c) for c in trajectory["clip"]]
     frames = transition_frames(clips)
@@ -385,18 +386,34 @@ def clip_slides(trajectory: dict[str, np.ndarray], clipset: ClipSet, contacts: F
         # left early or entered late, which the clip frames alone cannot redraw.
         if (k - start) * played < int(clipset.n_frames[ia]) - 1.5:
             continue
-        if (a, b) not in cache:
-            ca, cb = clipset.clips[ia], clipset.clips[ib]
-            if baked:
-                p = np.concatenate((
-                    ca.positions[-1:].astype(np.float64),
-                    to_world(cb.positions[: config.slide_frames + 1].astype(np.float64),
-                             ca.end_pose),
-                ))
-            else:
-                p = blend_positions(ca, cb, config.slide_frames)
-            cache[(a, b)] = foot_slide(p, contacts.feet, contacts.contact_y)
-        out[i] = cache[(a, b)]
+        ca = clipset.clips[ia]
+        if baked:
+            # The new segment and, while the window is longer, the ones that followed it.
+            after = [ib]
+            have = int(clipset.n_frames[ib])
+            j = k
+            while have < config.slide_frames + 1:
+                while j < len(clips) and clips[j] == clipset.names[after[-1]]:
+                    j += 1
+                if j >= len(clips) or clips[j] not in index:
+                    break
+                after.append(index[clips[j]])
+                have += int(clipset.n_frames[after[-1]])
+            key: tuple[str, ...] = (a, *(str(clipset.names[c]) for c in after))
+            if key not in cache:
+                parts = [ca.positions[-1:].astype(np.float64)]
+                pose = np.asarray(ca.end_pose, dtype=np.float64)
+                for c in after:
+                    parts.append(to_world(clipset.clips[c].positions.astype(np.float64), pose))
+                    pose = pose_compose(pose, np.asarray(clipset.clips[c].end_pose))
+                p = np.concatenate(parts)[: config.slide_frames + 2]
+                cache[key] = foot_slide(p, contacts.feet, contacts.contact_y)
+        else:
+            key = (a, b)
+            if key not in cache:
+                p = blend_positions(ca, clipset.clips[ib], config.slide_frames)
+                cache[key] = foot_slide(p, contacts.feet, contacts.contact_y)
+        out[i] = cache[key]
     return out
 
 
@@ -476,7 +493,7 @@ def problem_metrics(
     config: MetricsConfig = METRICS_DEFAULTS,
     clipset: ClipSet | None = None,
     contacts: FootContacts | None = None,
-    slide_cache: dict[tuple[str, str], float] | None = None,
+    slide_cache: dict[tuple[str, ...], float] | None = None,
     baked: bool = False,
 ) -> dict[str, Any]:
     """Every metric of one run as a flat dict (keys as the columns of ``results.csv``).

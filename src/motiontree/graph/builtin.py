@@ -9,8 +9,10 @@ Glossary:
   distance (metres, mean over joints).
 - ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 19
   first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
-- ``builtin:default-segments`` and ``builtin:full-segments``: those graphs cut into decision
-  points at most 0.25 s apart (``graph.segments``; built on first use, 4 and 11 s here).
+- ``builtin:default-segments`` and ``builtin:full-segments``: those graphs with the two
+  ``library.LATE_CLIP_TABLE`` turns (which only a planner deciding inside clips enters in
+  time), cut into decision points at most 0.25 s apart (``graph.segments``; built on first
+  use, 5 and 12 s here).
 - Every built-in graph is built once per version of the code and kept on disk
   (``graph.cache``); later processes read it in a fraction of a second.
 """
@@ -33,15 +35,15 @@ BUILTIN_GRAPHS = ("default", "full", "default-segments", "full-segments")
 
 
 @cache
-def builtin_boundaries(full: bool = False) -> tuple[Boundary, ...]:
-    """Boundary poses of the built-in clips, in ``builtin_clips(full)`` order."""
+def builtin_boundaries(full: bool = False, late: bool = False) -> tuple[Boundary, ...]:
+    """Boundary poses of the built-in clips, in ``builtin_clips(full, late)`` order."""
     # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
-    motions = library.builtin_motions(full)
+    motions = library.builtin_motions(full, late)
     return tuple(
         boundary_from_motion(motions[c.name], 0, motions[c.name].n_frames - 1, c)
-        for c in library.builtin_clips(full)
+        for c in library.builtin_clips(full, late)
     )
 
 
@@ -60,14 +62,26 @@ def _build(name: str) -> MotionGraph:
     """Build the built-in graph ``name`` (a known one)."""
     if name.endswith("-segments"):
         base = name.removesuffix("-segments")
-        seg = segment_graph(builtin_graph(base)).graph
+        seg = segment_graph(segment_source(base)).graph
         return replace(seg, name=f"built-in {base} graph in segments", source=f"builtin:{name}")
+    return _clip_graph(name)
+
+
+def segment_source(name: str = "default") -> MotionGraph:
+    """The clip graph ``builtin:NAME-segments`` cuts (``NAME`` is ``default`` or ``full``):
+    ``builtin:NAME`` with the late turns (``library.LATE_CLIP_TABLE``) after its clips."""
+    return _clip_graph(name, late=True)
+
+
+def _clip_graph(name: str, late: bool = False) -> MotionGraph:
+    """The clip graph ``default`` or ``full``, with the late turns if ``late``: an edge
+    wherever one clip's end boundary pose is another's start pose."""
     # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
     full = name == "full"
-    clipset = ClipSet.from_clips(library.builtin_clips(full))
-    dist = boundary_distances(builtin_boundaries(full))
+    clipset = ClipSet.from_clips(library.builtin_clips(full, late))
+    dist = boundary_distances(builtin_boundaries(full, late))
     edges = np.argwhere(dist < DEFAULTS.builtin_match_m)
     return MotionGraph.from_edges(
         clipset, edges, name=f"built-in {name} graph", source=f"builtin:{name}"

@@ -8,6 +8,11 @@ Glossary:
   ``n = ceil(F / max_frames)`` nearly equal segments (cuts at ``round(k F / n)``), with
   ``max_frames = floor(max_segment_s * fps)``. Segments of one clip follow each other by
   *continuation* edges, so a decision can be taken at every segment end.
+- Shared start: a clip whose first frames are another clip's (the built-in turns walk as
+  the walk does until they turn) is cut where that clip is over the frames they share, and
+  into nearly equal segments after (``shared_cuts``); otherwise a clip twice the walk's length
+  would be cut every 6 frames where the walk is cut every 5.5, and a walk could not leave
+  for it at the decision points before it turns.
 - Clip-end edges: each source edge ``a -> b`` joins ``a``'s last segment to ``b``'s first.
   When the source graph blends that edge (takes whose boundaries differ), the target is a
   transition segment with the blend baked in instead.
@@ -47,6 +52,8 @@ __all__ = [
     "cut_points",
     "planted_heights",
     "segment_graph",
+    "shared_cuts",
+    "shared_prefixes",
     "transition_slide",
     "with_decision_points",
 ]
@@ -85,6 +92,53 @@ def cut_points(n_frames: int, max_frames: int) -> np.ndarray:
         raise ValueError(f"need n_frames >= 1 and max_frames >= 1, got {n_frames}, {max_frames}")
     n = math.ceil(n_frames / max_frames)
     return np.round(np.arange(n + 1) * (n_frames / n)).astype(np.int64)
+
+
+def shared_prefixes(clips: list[Clip], tol_m: float = 1e-3) -> np.ndarray:
+    """``(C, C)`` int64: how many leading frames clips ``a`` and ``b`` share (every joint
+    within ``tol_m`` metres, each in its clip frame); 0 on the diagonal."""
+    n = len(clips)
+    out = np.zeros((n, n), dtype=np.int64)
+    if n < 2:
+        return out
+    shapes = {c.positions.shape[1] for c in clips}
+    first = np.stack([c.positions[0].astype(np.float64) for c in clips]) if len(shapes) == 1 \
+        else None
+    for a in range(n):
+        for b in range(a + 1, n):
+            pa, pb = clips[a].positions, clips[b].positions
+            if pa.shape[1] != pb.shape[1]:
+                continue
+            if first is not None and np.abs(first[a] - first[b]).max() > tol_m:
+                continue
+            m = min(len(pa), len(pb))
+            far = np.abs(pa[:m].astype(np.float64) - pb[:m]).max(axis=(1, 2)) > tol_m
+            out[a, b] = out[b, a] = int(np.argmax(far)) if far.any() else m
+    return out
+
+
+def shared_cuts(n_frames: np.ndarray, prefixes: np.ndarray, max_frames: int) -> list[np.ndarray]:
+    """Cuts of each clip (see the glossary): ``cut_points``, unless a clip shares its start
+    with a shorter clip (or one as long, earlier in the list) whose cuts within the shared
+    frames its own cuts miss; then those cuts, and nearly equal segments from the last of
+    them to the clip's end. The other clip is the one sharing the most frames (ties: the
+    lower index)."""
+    plain = [cut_points(int(n), max_frames) for n in n_frames]
+    idx = np.arange(len(plain))
+    out = []
+    for c, own in enumerate(plain):
+        cuts = own
+        base = (n_frames < n_frames[c]) | ((n_frames == n_frames[c]) & (idx < c))
+        shared = np.where(base, prefixes[c], 0)
+        p = int(np.argmax(shared))
+        d = min(int(shared[p]), int(n_frames[c]) - 1)
+        theirs = plain[p][(plain[p] > 0) & (plain[p] <= d)] if d > 0 else plain[p][:0]
+        if len(theirs) and not np.isin(theirs, own).all():
+            last = int(theirs[-1])
+            rest = last + cut_points(int(n_frames[c]) - last, max_frames)
+            cuts = np.concatenate(([0], theirs, rest[1:])).astype(np.int64)
+        out.append(cuts)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,7 +252,7 @@ def segment_graph(graph: MotionGraph, config: SegmentConfig = SEGMENT_DEFAULTS) 
     first: list[int] = []
     stop: list[int] = []
     trans: list[bool] = []
-    cuts = [cut_points(int(n), max_frames) for n in cs.n_frames]
+    cuts = shared_cuts(cs.n_frames, shared_prefixes(list(cs.clips)), max_frames)
     seg_index: list[np.ndarray] = []  # per source clip: segment index of each regular segment
     for c, clip in enumerate(cs.clips):
         ids = []

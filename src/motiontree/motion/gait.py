@@ -466,7 +466,10 @@ class Stance:
     ``land_pitch`` > 0 lands heel first, < 0 toe first; ``off_pitch`` < 0 leaves over the toe.
     ``lift_m``, ``sway_m`` describe the swing that lands into this stance. ``pivot``
     ``(t0, t1, rad)`` turns the flat foot about its ball by ``rad`` between ``t0`` and ``t1``
-    (a smootherstep); ``pose`` is then the foot before the pivot.
+    (a smootherstep); ``pose`` is then the foot before the pivot. ``rise`` ``(t0, pitch)``
+    lifts the heel early: from ``t0`` the foot rolls onto its ball, to ``pitch`` (< 0) over
+    ``off_s``, and stands there until the leaving rocker takes it on to ``off_pitch`` (a foot
+    that turns on its ball well before it would push off).
     """
 
     pose: tuple[float, float, float]
@@ -480,6 +483,7 @@ class Stance:
     sway_m: float = 0.0
     sway_width_s: float | None = None
     pivot: tuple[float, float, float] | None = None
+    rise: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -519,10 +523,16 @@ def stance_pitch(st: Stance, t: np.ndarray) -> np.ndarray:
         u = (t - st.t_on) / st.land_s
         ease = 0.5 * (1.0 + np.cos(np.pi * np.clip(u, 0.0, 1.0)))
         out += np.where(u < 1.0, st.land_pitch * ease, 0.0)
-    if st.t_off is not None and st.off_pitch != 0.0:
+    leave = st.off_pitch
+    if st.rise is not None:
+        t0, held = st.rise
+        u = (t - t0) / st.off_s
+        out += held * 0.5 * (1.0 - np.cos(np.pi * np.clip(u, 0.0, 1.0)))
+        leave -= held
+    if st.t_off is not None and leave != 0.0:
         u = (t - (st.t_off - st.off_s)) / st.off_s
         ease = 0.5 * (1.0 - np.cos(np.pi * np.clip(u, 0.0, 1.0)))
-        out += np.where(u > 0.0, st.off_pitch * ease, 0.0)
+        out += np.where(u > 0.0, leave * ease, 0.0)
     return out
 
 

@@ -67,6 +67,17 @@ CONTACT_HEIGHT_M = 0.03
 # heel down sweeps the heel round the ball, and the toes' sweep counts as foot slide.
 PIVOT_HEEL_UP_S = 0.06
 TWIST_RAD = float(np.deg2rad(36.0))
+# A sharp turn's foot that is down as the turn starts rolls onto its ball to this pitch
+# (radians, heel up about 5 cm) so that it can turn on it before it would push off.
+RISE_PITCH_RAD = -0.4
+# Where the sharp walking turns start (seconds into the walk cycle, the right foot at
+# mid-stance at 0), turn time (s), slowing and cycles: ``walk_*_90`` at 0 (defaults of
+# ``_walk_turn``), ``step_*_90`` a third of a cycle on (frame 11 of the walk's 33, the left
+# foot flat), ``late_*_90`` two thirds on (frame 22, as the right foot lands) in a clip of two
+# cycles. Frames 11 and 22 are decision points of the walk cut into 0.2 s segments
+# (``graph.segments``), so a walk leaves for a turn where the turn starts.
+STEP_TURN = (11 / 30, 0.5, 0.3, 1)
+LATE_TURN = (0.82, 0.45, 0.3, 2)
 
 
 @dataclass(frozen=True)
@@ -128,7 +139,16 @@ EXTRA_CLIP_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("jog_to_walk", JOG, WALK, ("walk", "jog")),
 )
 FULL_CLIP_TABLE = CLIP_TABLE + EXTRA_CLIP_TABLE
-CLIP_INFO = {c.name: c for c in FULL_CLIP_TABLE}
+# The sharp turns that start as the right foot lands, two cycles long: the built-in graphs
+# in segments add them (``builtin:default-segments``, ``builtin:full-segments``). Only a
+# planner that decides inside clips enters them in time; on a clip graph they are a walk and
+# a turn in one clip, and the clip-level tree took them where the walk and then
+# ``walk_*_90`` did better.
+LATE_CLIP_TABLE: tuple[ClipInfo, ...] = (
+    ClipInfo("late_left_90", WALK, WALK, ("walk", "turn")),
+    ClipInfo("late_right_90", WALK, WALK, ("walk", "turn")),
+)
+CLIP_INFO = {c.name: c for c in FULL_CLIP_TABLE + LATE_CLIP_TABLE}
 
 
 # --- Shared pieces -------------------------------------------------------------------------
@@ -539,28 +559,56 @@ def _beta24(u: np.ndarray) -> np.ndarray:
     return 1.0 - (1.0 - u) ** 4 * (1.0 + 4.0 * u)
 
 
+def _on_ball(st: Stance, after: float, rad: float, by: float, walk: Stride) -> Stance:
+    """``st`` turning by ``rad`` on its ball (unchanged for 0): the heel rises once ``after``
+    has passed (or at the usual push-off, if that comes first), and the
+    foot turns from ``PIVOT_HEEL_UP_S`` later until ``by`` (at least 0.1 s, and done 0.03 s
+    before the lift)."""
+    t_off = st.t_off
+    if t_off is None or rad == 0.0:
+        return st
+    # A foot that has just landed rolls on from its heel to its ball half way through the
+    # landing rocker.
+    flat = after if st.t_on is None else max(after, st.t_on + 0.5 * walk.heel_rocker_s)
+    natural = t_off - walk.toe_rocker_s
+    if flat < natural:
+        st = replace(st, rise=(flat, RISE_PITCH_RAD))
+    p0 = min(flat, natural) + PIVOT_HEEL_UP_S
+    p1 = max(p0 + 0.1, min(t_off - 0.03, by))
+    return replace(st, pivot=(p0, p1, rad))
+
+
 def _walk_turn(
     cfg: GaitConfig,
     turn_rad: float,
     name: str,
     start_s: float = 0.0,
-    turn_s: float = 0.8,
+    turn_s: float = 0.55,
     slow: float = 0.3,
+    n_cycles: int = 1,
 ) -> Motion:
-    """WALK -> WALK in one cycle turning by ``turn_rad`` (left positive) from ``start_s``.
+    """WALK -> WALK over ``n_cycles`` cycles turning by ``turn_rad`` (left positive) from
+    ``start_s``.
 
     The heading eases in by ``_beta24`` over ``turn_s`` seconds (two thirds of the turn
     0.4 ``turn_s`` after ``start_s``) and the walk slows by ``slow`` meanwhile, straight
-    before and after. With ``start_s`` 0 the turn starts over the right foot, planted as the
-    clip begins; the left foot lands pointing between the hips' headings at its landing and
-    its lift. A planted foot turns on its ball, heel up, only by what keeps it within
-    ``TWIST_RAD`` of the hips (the 50 degrees a hip turns, less the toe-out and a margin).
+    before and after; up to ``start_s`` the clip is the walk itself, so that a walk can leave
+    for it at any of its decision points before the turn. The right foot is at mid-stance
+    at 0 s and at every cycle's end, the left half a cycle later.
+
+    Each foot that is down when the turn starts stays where the walk put it and turns on its
+    ball: its heel rises from the turn's start (or once the foot is flat, if it has only just
+    landed), and it turns by what keeps the hips within ``TWIST_RAD`` of it until it lifts
+    (the 50 degrees a hip turns, less the toe-out and a margin). A foot that lands during
+    the turn lands pointing between the hips' headings at its landing and its lift, within
+    ``TWIST_RAD`` of both, and turns on its ball once its heel is up by what that leaves.
     """
     walk = walk_stride(cfg)
     period = walk.cycle_s
-    n = _frames(period, cfg)
+    n = _frames(n_cycles * period, cfg)
     end = n * cfg.frame_s
     v = walk.speed_mps
+    sign = float(np.sign(turn_rad))
 
     def heading(t: float) -> float:
         return float(turn_rad * _beta24(np.asarray((t - start_s) / turn_s)))
@@ -573,56 +621,46 @@ def _walk_turn(
         return v * (1.0 - slow * window((np.asarray(t) - start_s) / (end - start_s)))
 
     path = path_from_rates(n, cfg, speed, turn)
-    toe = cfg.toe_out_rad
-    # The right foot, planted as the clip begins, turns on its ball once its heel is up, by
-    # as much as the hips turn beyond ``TWIST_RAD`` before it lifts.
-    r_first = walk_stance(cfg, path, RIGHT, 0.0, first=True)
-    r_lift = float(r_first.t_off)  # type: ignore[arg-type]
-    r_spare = max(0.0, abs(heading(r_lift)) - TWIST_RAD)
-    if r_spare > 0.0:
-        r_first = replace(
-            r_first,
-            pivot=(
-                r_lift - walk.toe_rocker_s + PIVOT_HEEL_UP_S,
-                r_lift - 0.03,
-                float(np.sign(turn_rad) * r_spare),
-            ),
-        )
-    r_last = walk_stance(cfg, path, RIGHT, end, last=True)
-    # A turn that starts after the left foot has landed puts it down where a straight walk
-    # does, so that the clip's first step is the walk's own (and leaving a walk for it at
-    # that step slides nothing).
     straight = path_from_rates(n, cfg, lambda t: v * np.ones_like(t), lambda t: np.zeros_like(t))
-    early = walk_stance(cfg, path, LEFT, 0.5 * period)
-    placed = early if start_s < float(early.t_on) else walk_stance(  # type: ignore[arg-type]
-        cfg, straight, LEFT, 0.5 * period
-    )
-    l_on, l_off = float(placed.t_on), float(placed.t_off)  # type: ignore[arg-type]
-    ball = np.array([placed.pose[0], 0.0, placed.pose[1]]) + yaw_rotate(
-        np.array([0.0, 0.0, cfg.ball_forward_m]), placed.pose[2]
-    )
-    # The left foot lands pointing half way between the hips' headings at its landing and at
-    # its lift, or, when the turn starts after it has landed, straight on as in a walk; what
-    # it must turn beyond what the hips allow it turns on its ball as its heel rises.
-    h_on, h_off = heading(l_on), heading(l_off)
-    sign = float(np.sign(turn_rad))
-    yaw = 0.5 * (h_on + h_off) if start_s < l_on else h_on
-    spare = max(0.0, abs(h_off - yaw) - TWIST_RAD)
-    if start_s < l_on:
-        yaw -= sign * spare  # land within TWIST_RAD of the hips too
-        spare *= 2.0
-    left = replace(
-        _pivot_stance(cfg, l_on, l_off, ball, yaw + toe, yaw + toe), sway_m=walk.sway_m
-    )
-    heel_up = l_off - walk.toe_rocker_s + (PIVOT_HEEL_UP_S if start_s < l_on else 0.0)
-    turns = (heel_up, l_off - 0.03, sign * spare)
-    left = replace(left, pivot=turns if spare > 0.0 else None)
+    toe = cfg.toe_out_rad
+    half = walk.stance_half_s
+    stances: dict[str, list[Stance]] = {LEFT: [], RIGHT: []}
+    mids = [(RIGHT, k * period) for k in range(n_cycles + 1)]
+    mids += [(LEFT, (k + 0.5) * period) for k in range(n_cycles)]
+    for side, t_mid in sorted(mids, key=lambda m: m[1]):
+        first, last = t_mid == 0.0, t_mid == n_cycles * period
+        t_on, t_off = t_mid - half, t_mid + half
+        if last:
+            stances[side].append(walk_stance(cfg, path, side, t_mid, last=True))
+        elif t_off <= start_s:
+            stances[side].append(walk_stance(cfg, straight, side, t_mid, first=first))
+        elif first or t_on <= start_s:
+            # Down as the turn starts: it stays where the walk put it and turns on its ball.
+            st = walk_stance(cfg, straight, side, t_mid, first=first)
+            spare = abs(heading(t_off)) - TWIST_RAD
+            stances[side].append(_on_ball(st, start_s if first else max(start_s, t_on),
+                                          sign * max(spare, 0.0), start_s + 0.7 * turn_s, walk))
+        else:
+            # Lands during the turn: as far round as the hips allow, then on its ball.
+            placed = walk_stance(cfg, path, side, t_mid)
+            ball = np.array([placed.pose[0], 0.0, placed.pose[1]]) + yaw_rotate(
+                np.array([0.0, 0.0, cfg.ball_forward_m]), placed.pose[2]
+            )
+            h_on, h_off = heading(t_on), heading(t_off)
+            spare = abs(h_off - h_on) - 2.0 * TWIST_RAD
+            yaw = h_on + sign * TWIST_RAD if spare > 0.0 else 0.5 * (h_on + h_off)
+            foot = yaw + SIDE_SIGN[side] * toe
+            st = replace(_pivot_stance(cfg, t_on, t_off, ball, foot, foot), sway_m=walk.sway_m,
+                         pivot=None)
+            stances[side].append(_on_ball(st, t_on, sign * max(spare, 0.0), start_s + 0.7 * turn_s,
+                                          walk))
     plans = {
-        LEFT: _left_plan(cfg, path, [left], lead=walk, trail=walk),
-        RIGHT: FootPlan(RIGHT, [r_first, r_last]),
+        LEFT: _left_plan(cfg, path, stances[LEFT], lead=walk, trail=walk),
+        RIGHT: FootPlan(RIGHT, stances[RIGHT]),
     }
     ctl = Controls(gait=lambda t: np.ones_like(t))
     return synthesize(cfg, n, path, plans, ctl, name)
+
 
 def _crouch_change(cfg: GaitConfig, down: bool) -> Motion:
     """STAND -> CROUCH (``down``) or back; the feet stay put while the hips move back or forward."""
@@ -1035,11 +1073,13 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
         "walk": lambda: _walk(cfg, 0.0, 1, 0.0, "walk"),
         "walk_left_30": lambda: _walk(cfg, 30 * deg, 1, 0.05, "walk_left_30"),
         "walk_left_90": lambda: _walk_turn(cfg, 90 * deg, "walk_left_90"),
+        "late_left_90": lambda: _walk_turn(cfg, 90 * deg, "late_left_90", *LATE_TURN),
+        "late_right_90": lambda: _walk_turn(cfg, -90 * deg, "late_right_90", *LATE_TURN),
         "walk_right_30": lambda: _walk(cfg, -30 * deg, 1, 0.05, "walk_right_30"),
         "walk_right_90": lambda: _walk_turn(cfg, -90 * deg, "walk_right_90"),
         "walk_stop": lambda: _walk_stop(cfg),
-        "step_left_90": lambda: _walk_turn(cfg, 90 * deg, "step_left_90", 0.5, 0.55),
-        "step_right_90": lambda: _walk_turn(cfg, -90 * deg, "step_right_90", 0.5, 0.55),
+        "step_left_90": lambda: _walk_turn(cfg, 90 * deg, "step_left_90", *STEP_TURN),
+        "step_right_90": lambda: _walk_turn(cfg, -90 * deg, "step_right_90", *STEP_TURN),
         "crouch_down": lambda: _crouch_change(cfg, True),
         "crouch_idle": lambda: _crouch_idle(cfg),
         "crouch_walk": lambda: _crouch_walk(cfg, 0.0, "crouch_walk"),
@@ -1097,18 +1137,19 @@ def _motion(name: str) -> Motion:
     return m
 
 
-def _table(full: bool) -> tuple[ClipInfo, ...]:
-    return FULL_CLIP_TABLE if full else CLIP_TABLE
+def _table(full: bool, late: bool = False) -> tuple[ClipInfo, ...]:
+    return (FULL_CLIP_TABLE if full else CLIP_TABLE) + (LATE_CLIP_TABLE if late else ())
 
 
-def builtin_motions(full: bool = False) -> dict[str, Motion]:
+def builtin_motions(full: bool = False, late: bool = False) -> dict[str, Motion]:
     """Every built-in clip as a ``Motion`` with one extra last frame (the successor's first).
 
-    The 19 clips of ``CLIP_TABLE``, or with ``full`` every clip of ``FULL_CLIP_TABLE``.
+    The 19 clips of ``CLIP_TABLE``, or with ``full`` every clip of ``FULL_CLIP_TABLE``; with
+    ``late`` the ``LATE_CLIP_TABLE`` after them.
     Deterministic and cached; the dict is new on every call, the motions (read-only arrays)
     are shared.
     """
-    return {c.name: _motion(c.name) for c in _table(full)}
+    return {c.name: _motion(c.name) for c in _table(full, late)}
 
 
 @cache
@@ -1117,10 +1158,11 @@ def _clip(name: str) -> Clip:
     return clip_from_motion(m, 0, m.n_frames - 1, name, CLIP_INFO[name].tags, source="builtin")
 
 
-def builtin_clips(full: bool = False) -> list[Clip]:
-    """The 17 built-in clips in ``CLIP_TABLE`` order, or with ``full`` all of
-    ``FULL_CLIP_TABLE`` (the 19 first); cached and deterministic."""
-    return [_clip(c.name) for c in _table(full)]
+def builtin_clips(full: bool = False, late: bool = False) -> list[Clip]:
+    """The 19 built-in clips in ``CLIP_TABLE`` order, or with ``full`` all of
+    ``FULL_CLIP_TABLE`` (the 19 first); with ``late`` the ``LATE_CLIP_TABLE`` after them;
+    cached and deterministic."""
+    return [_clip(c.name) for c in _table(full, late)]
 
 
 def builtin_skeleton() -> Motion:
