@@ -258,6 +258,17 @@ def test_crouched_clips_fit_under_a_1_2_m_beam(clips) -> None:
         assert clip.aabb[:, 4].max() < 1.2, name
 
 
+def test_upright_clips_keep_the_head_top_above_1_6_m(clips) -> None:
+    """Walking, jogging and turning never bend the legs so far that the skull top drops under
+    1.6 m (1.75 m standing): a turn that left a foot planted too long behind the body would
+    stretch that leg and drop the pelvis."""
+    for name, clip in clips.items():
+        if name in CROUCHED or name in ("crouch_down", "stand_up"):
+            continue
+        head = clip.positions[:, clip.joint_names.index("Head_End"), 1]
+        assert head.min() + library.DEFAULT_GAIT.top_margin_m > 1.6, name
+
+
 def test_standing_height_is_about_1_75_m(clips) -> None:
     """Standing still, the skull top is 1.70-1.80 m above the floor."""
     top = clips["idle"].aabb[:, 4]
@@ -327,7 +338,7 @@ def _two_thirds_s(clip) -> float:  # type: ignore[no-untyped-def]
 def test_sharp_turns_turn_within_a_step_of_their_start(clips) -> None:
     """The 90 degree walking turns start at three points of the walk cycle: ``walk_*`` at
     its start, ``step_*`` a third of a cycle on, ``late_*`` (two cycles long) as the right
-    foot lands, 0.82 s on. Each walks straight until then (within the gait's 6 degree
+    foot has landed, 0.82 s on. Each walks straight until then (within the gait's 6 degree
     twist) and is two thirds round within 0.3 s of its start; on the spot within 0.6 s."""
     starts = {"walk": 0.0, "step": library.STEP_TURN[0], "late": library.LATE_TURN[0]}
     assert starts["step"] == pytest.approx(11 / 30) and starts["late"] == pytest.approx(0.82)

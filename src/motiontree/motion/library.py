@@ -70,14 +70,16 @@ TWIST_RAD = float(np.deg2rad(36.0))
 # A sharp turn's foot that is down as the turn starts rolls onto its ball to this pitch
 # (radians, heel up about 5 cm) so that it can turn on it before it would push off.
 RISE_PITCH_RAD = -0.4
-# Where the sharp walking turns start (seconds into the walk cycle, the right foot at
-# mid-stance at 0), turn time (s), slowing and cycles: ``walk_*_90`` at 0 (defaults of
-# ``_walk_turn``), ``step_*_90`` a third of a cycle on (frame 11 of the walk's 33, the left
-# foot flat), ``late_*_90`` two thirds on (frame 22, as the right foot lands) in a clip of two
-# cycles. Frames 11 and 22 are decision points of the walk cut into 0.2 s segments
-# (``graph.segments``), so a walk leaves for a turn where the turn starts.
+# Where the sharp walking turns start and how (``_walk_turn``'s start s, turn s, slowing,
+# cycles, slowing s): ``walk_*_90`` where the walk cycle starts (its defaults, the right foot
+# at mid-stance), ``step_*_90`` a third of a cycle on (frame 11 of the walk's 33, the left foot
+# flat), ``late_*_90`` 0.82 s on, as the right foot has landed (just after frame 22), in a
+# clip of two cycles that brakes harder (60 % over 0.75 s) because the body would otherwise
+# travel too far from the right foot before it lifts. Frames 11 and 22 are decision points of
+# the walk cut into 0.2 s segments (``graph.segments``), so a walk can leave for each turn
+# where, or just before, it starts.
 STEP_TURN = (11 / 30, 0.5, 0.3, 1)
-LATE_TURN = (0.82, 0.45, 0.3, 2)
+LATE_TURN = (0.82, 0.5, 0.6, 2, 0.75)
 
 
 @dataclass(frozen=True)
@@ -586,22 +588,26 @@ def _walk_turn(
     turn_s: float = 0.55,
     slow: float = 0.3,
     n_cycles: int = 1,
+    slow_s: float | None = None,
 ) -> Motion:
     """WALK -> WALK over ``n_cycles`` cycles turning by ``turn_rad`` (left positive) from
     ``start_s``.
 
     The heading eases in by ``_beta24`` over ``turn_s`` seconds (two thirds of the turn
-    0.4 ``turn_s`` after ``start_s``) and the walk slows by ``slow`` meanwhile, straight
-    before and after; up to ``start_s`` the clip is the walk itself, so that a walk can leave
-    for it at any of its decision points before the turn. The right foot is at mid-stance
-    at 0 s and at every cycle's end, the left half a cycle later.
+    0.4 ``turn_s`` after ``start_s``), and the walk slows by up to ``slow`` (a fraction) over
+    ``slow_s`` seconds from ``start_s`` (None: to the clip's end); it walks straight before
+    and after. Up to ``start_s`` the clip is the walk itself, so that a walk can leave for it
+    at any of its decision points before the turn. The right foot is at mid-stance at 0 s and
+    at every cycle's end, the left half a cycle later.
 
     Each foot that is down when the turn starts stays where the walk put it and turns on its
-    ball: its heel rises from the turn's start (or once the foot is flat, if it has only just
-    landed), and it turns by what keeps the hips within ``TWIST_RAD`` of it until it lifts
-    (the 50 degrees a hip turns, less the toe-out and a margin). A foot that lands during
-    the turn lands pointing between the hips' headings at its landing and its lift, within
-    ``TWIST_RAD`` of both, and turns on its ball once its heel is up by what that leaves.
+    ball (``_on_ball``): its heel rises from the turn's start (or half way through its landing
+    rocker, if it has only just landed), and it turns by what keeps the hips within
+    ``TWIST_RAD`` of it until it lifts (the 50 degrees a hip turns, less the toe-out and a
+    margin). A foot that lands during the turn lands pointing half way between the hips'
+    headings at its landing and its lift when they differ by at most twice ``TWIST_RAD``;
+    otherwise ``TWIST_RAD`` round from the first, and then turns on its ball the same way by
+    the rest.
     """
     walk = walk_stride(cfg)
     period = walk.cycle_s
@@ -617,8 +623,10 @@ def _walk_turn(
         u = np.clip((np.asarray(t) - start_s) / turn_s, 0.0, 1.0)
         return turn_rad * 20.0 * u * (1.0 - u) ** 3 / turn_s
 
+    slow_s = end - start_s if slow_s is None else slow_s
+
     def speed(t: np.ndarray) -> np.ndarray:
-        return v * (1.0 - slow * window((np.asarray(t) - start_s) / (end - start_s)))
+        return v * (1.0 - slow * window((np.asarray(t) - start_s) / slow_s))
 
     path = path_from_rates(n, cfg, speed, turn)
     straight = path_from_rates(n, cfg, lambda t: v * np.ones_like(t), lambda t: np.zeros_like(t))
