@@ -78,8 +78,8 @@ RISE_PITCH_RAD = -0.4
 # travel too far from the right foot before it lifts. Frames 11 and 22 are decision points of
 # the walk cut into 0.2 s segments (``graph.segments``), so a walk can leave for each turn
 # where, or just before, it starts.
-STEP_TURN = (11 / 30, 0.5, 0.3, 1)
-LATE_TURN = (0.82, 0.5, 0.6, 2, 0.75)
+STEP_TURN = (11 / 30, 0.45, 0.3, 1)
+LATE_TURN = (0.82, 0.45, 0.6, 2, 0.75)
 
 
 @dataclass(frozen=True)
