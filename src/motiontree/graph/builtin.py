@@ -12,7 +12,7 @@ Glossary:
 - ``builtin:default-segments`` and ``builtin:full-segments``: those graphs with the two
   ``library.LATE_CLIP_TABLE`` turns (which only a planner deciding inside clips enters in
   time), cut into decision points at most 0.25 s apart (``graph.segments``; built on first
-  use, 5 and 12 s here).
+  use, about 8 and 20 s of processor time here).
 - Every built-in graph is built once per version of the code and kept on disk
   (``graph.cache``); later processes read it in a fraction of a second.
 """
