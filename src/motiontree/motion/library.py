@@ -646,8 +646,8 @@ def _walk_turn(
             # Down as the turn starts: it stays where the walk put it and turns on its ball.
             st = walk_stance(cfg, straight, side, t_mid, first=first)
             spare = abs(heading(t_off)) - TWIST_RAD
-            stances[side].append(_on_ball(st, start_s if first else max(start_s, t_on),
-                                          sign * max(spare, 0.0), start_s + 0.7 * turn_s, walk))
+            stances[side].append(_on_ball(st, start_s, sign * max(spare, 0.0),
+                                          start_s + 0.7 * turn_s, walk))
         else:
             # Lands during the turn: as far round as the hips allow, then on its ball.
             placed = walk_stance(cfg, path, side, t_mid)
