@@ -856,13 +856,13 @@ auto = true
 
 def test_unknown_builtin_clip_is_an_error_listing_the_library(tmp_path: Path) -> None:
     """A misspelt built-in name gets a suggestion and the list of every built-in clip."""
-    from motiontree.motion.library import FULL_CLIP_TABLE, LATE_CLIP_TABLE
+    from motiontree.motion.library import FULL_CLIP_TABLE, SEGMENT_TURN_TABLE
 
     spec = write_spec(tmp_path, "[[clip]]\nname = 'w'\nbuiltin = 'wlak'\n", header="")
     (p,) = validate_graph(spec)
     assert p.kind == "unknown-builtin" and p.severity == "error"
     assert p.message.startswith("clip 'w': no built-in clip named 'wlak' (did you mean 'walk'?)")
-    assert p.message.endswith(", ".join(sorted(c.name for c in FULL_CLIP_TABLE + LATE_CLIP_TABLE)))
+    assert p.message.endswith(", ".join(sorted(c.name for c in FULL_CLIP_TABLE + SEGMENT_TURN_TABLE)))
 
 
 def test_spec_may_name_clips_of_the_full_library(tmp_path: Path) -> None:

@@ -66,11 +66,13 @@ EXTRA = {
 }
 FULL = {**CONTRACT, **EXTRA}
 # The turns the built-in graphs in segments add.
-LATE = {
+SEGMENT_TURNS = {
     "late_left_90": ("WALK", "WALK", {"walk", "turn"}),
     "late_right_90": ("WALK", "WALK", {"walk", "turn"}),
+    "quick_left_45": ("WALK", "WALK", {"walk", "turn"}),
+    "quick_right_45": ("WALK", "WALK", {"walk", "turn"}),
 }
-ALL = {**FULL, **LATE}
+ALL = {**FULL, **SEGMENT_TURNS}
 CROUCHED = ("crouch_idle", "crouch_walk", "crouch_left", "crouch_right")
 STILL = ("idle", "crouch_idle", "crouch_down", "stand_up")
 STEPPING = [n for n in ALL if n not in STILL]
@@ -84,12 +86,12 @@ NAMED_TURNS = {
 
 @pytest.fixture(scope="module")
 def clips() -> dict[str, library.Clip]:
-    return {c.name: c for c in library.builtin_clips(full=True, late=True)}
+    return {c.name: c for c in library.builtin_clips(full=True, segment_turns=True)}
 
 
 @pytest.fixture(scope="module")
 def motions() -> dict[str, library.Motion]:
-    return library.builtin_motions(full=True, late=True)
+    return library.builtin_motions(full=True, segment_turns=True)
 
 
 @pytest.fixture(scope="module")
@@ -135,15 +137,15 @@ def test_clips_start_over_the_origin_facing_z(clips) -> None:
 def test_boundary_poses_match_between_connected_clips(clips, world) -> None:
     """The extra frame of a clip, seen from its end pose, is each successor's first frame."""
     pairs = 0
-    for a, (_, a_end, _) in {**CONTRACT, **LATE}.items():
+    for a, (_, a_end, _) in {**CONTRACT, **SEGMENT_TURNS}.items():
         end_pos = _to_local(world[a][-1], clips[a].end_pose)
-        for b, (b_start, _, _) in {**CONTRACT, **LATE}.items():
+        for b, (b_start, _, _) in {**CONTRACT, **SEGMENT_TURNS}.items():
             if b_start != a_end:
                 continue
             pairs += 1
             np.testing.assert_allclose(end_pos, world[b][0], atol=1e-6, err_msg=f"{a} -> {b}")
             np.testing.assert_allclose(end_pos, clips[b].positions[0], atol=1e-5)
-    assert pairs == 6 * 6 + 10 * 10 + 5 * 5  # STAND, WALK and CROUCH ends times starts
+    assert pairs == 6 * 6 + 12 * 12 + 5 * 5  # STAND, WALK and CROUCH ends times starts
 
 
 def _class_pairs(table: dict[str, tuple[str, str, set[str]]]) -> set[tuple[str, str]]:
@@ -174,15 +176,15 @@ def test_builtin_graphs_are_strongly_connected_with_the_table_s_clips() -> None:
     assert validate_graph("builtin:full") == []
 
 
-def test_late_turns_join_the_graphs_in_segments_only() -> None:
-    """The late turns are in both built-in graphs in segments, cut like any clip, and in
-    neither clip graph; every other clip of the segment graph is its clip graph's."""
+def test_segment_turns_join_the_graphs_in_segments_only() -> None:
+    """The late and quick turns are in both built-in graphs in segments, cut like any clip,
+    and in neither clip graph; every other clip of the segment graph is its clip graph's."""
     for base in ("default", "full"):
         clip_names = set(load_graph(f"builtin:{base}").names)
         seg = load_graph(f"builtin:{base}-segments")
         sources = {n.split("@")[0] for n in seg.names if "<" not in n}
-        assert not clip_names & set(LATE)
-        assert sources == clip_names | set(LATE)
+        assert not clip_names & set(SEGMENT_TURNS)
+        assert sources == clip_names | set(SEGMENT_TURNS)
 
 
 def test_boundary_classes_are_distinct_poses(world) -> None:
@@ -352,6 +354,18 @@ def test_sharp_turns_turn_within_a_step_of_their_start(clips) -> None:
     assert clips["late_left_90"].duration_s == pytest.approx(2.2)
 
 
+def test_quick_turns_turn_45_degrees_within_the_first_step(clips) -> None:
+    """``quick_*_45`` turn 45 degrees from the walk cycle's start and are two thirds round
+    within a quarter of a second (0.17-0.2 s), where the 30 degree walking turns take over
+    half a second (0.63 s: they turn evenly over the whole cycle): the answer to a diagonal
+    key."""
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        clip = clips[f"quick_{side}_45"]
+        assert np.rad2deg(clip.end_pose[2]) == pytest.approx(sign * 45.0, abs=0.01)
+        assert _two_thirds_s(clip) < 0.25 and _two_thirds_s(clips[f"walk_{side}_30"]) > 0.5
+        assert clip.duration_s == pytest.approx(clips["walk"].duration_s)
+
+
 def _foot_yaw_and_ankle(clip, side: str):  # type: ignore[no-untyped-def]
     """Yaw (ankle to ball, radians), ankle height and planted mask (ball below 3 cm)."""
     pos = clip.positions.astype(np.float64)
@@ -380,9 +394,9 @@ def test_walking_turns_turn_planted_feet_only_with_the_heel_up(clips) -> None:
     """The sharp walking turns turn a planted foot on its ball once its heel is up (the ankle
     at least 1.5 cm above where it stands flat), never flat with the heel sweeping."""
     flat = library.DEFAULT_GAIT.ankle_height_m
-    for kind in ("walk", "step", "late"):
+    for name in ("walk_{}_90", "step_{}_90", "late_{}_90", "quick_{}_45"):
         for side in ("left", "right"):
-            clip = clips[f"{kind}_{side}_90"]
+            clip = clips[name.format(side)]
             turned = 0
             for foot in ("Left", "Right"):
                 yaw, ankle, down = _foot_yaw_and_ankle(clip, foot)

@@ -23,7 +23,7 @@ app.add_typer(library_app, name="library")
 def _clips_named(names: list[str] | None):  # type: ignore[no-untyped-def]
     from motiontree.motion.library import builtin_clips
 
-    clips = builtin_clips(full=True, late=True)
+    clips = builtin_clips(full=True, segment_turns=True)
     if not names:
         return clips
     known = {c.name: c for c in clips}
@@ -56,7 +56,7 @@ def library_rows() -> list[tuple[str, ...]]:
     from motiontree.motion.library import CLIP_INFO, builtin_clips, clip_stats
 
     rows: list[tuple[str, ...]] = []
-    for clip in builtin_clips(full=True, late=True):
+    for clip in builtin_clips(full=True, segment_turns=True):
         s = clip_stats(clip)
         info = CLIP_INFO[clip.name]
         rows.append(
@@ -126,7 +126,7 @@ def export(
 
     clips = _clips_named(clip)
     targets = _targets(directory, [f"{c.name}.bvh" for c in clips], force)
-    motions = builtin_motions(full=True, late=True)
+    motions = builtin_motions(full=True, segment_turns=True)
     _make_folder(directory)
     with replacing(targets, force) as temps:
         for c, tmp in zip(clips, temps, strict=True):

@@ -10,7 +10,7 @@ Glossary:
 - ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 19
   first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
 - ``builtin:default-segments`` and ``builtin:full-segments``: those graphs with the two
-  ``library.LATE_CLIP_TABLE`` turns (which only a planner deciding inside clips enters in
+  ``library.SEGMENT_TURN_TABLE`` turns (which only a planner deciding inside clips enters in
   time), cut into decision points at most 0.25 s apart (``graph.segments``; built on first
   use, about 8 and 20 s of processor time here).
 - Every built-in graph is built once per version of the code and kept on disk
@@ -35,15 +35,15 @@ BUILTIN_GRAPHS = ("default", "full", "default-segments", "full-segments")
 
 
 @cache
-def builtin_boundaries(full: bool = False, late: bool = False) -> tuple[Boundary, ...]:
-    """Boundary poses of the built-in clips, in ``builtin_clips(full, late)`` order."""
+def builtin_boundaries(full: bool = False, segment_turns: bool = False) -> tuple[Boundary, ...]:
+    """Boundary poses of the built-in clips, in ``builtin_clips(full, segment_turns)`` order."""
     # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
-    motions = library.builtin_motions(full, late)
+    motions = library.builtin_motions(full, segment_turns)
     return tuple(
         boundary_from_motion(motions[c.name], 0, motions[c.name].n_frames - 1, c)
-        for c in library.builtin_clips(full, late)
+        for c in library.builtin_clips(full, segment_turns)
     )
 
 
@@ -69,19 +69,19 @@ def _build(name: str) -> MotionGraph:
 
 def segment_source(name: str = "default") -> MotionGraph:
     """The clip graph ``builtin:NAME-segments`` cuts (``NAME`` is ``default`` or ``full``):
-    ``builtin:NAME`` with the late turns (``library.LATE_CLIP_TABLE``) after its clips."""
-    return _clip_graph(name, late=True)
+    ``builtin:NAME`` with the turns of ``library.SEGMENT_TURN_TABLE`` after its clips."""
+    return _clip_graph(name, segment_turns=True)
 
 
-def _clip_graph(name: str, late: bool = False) -> MotionGraph:
-    """The clip graph ``default`` or ``full``, with the late turns if ``late``: an edge
-    wherever one clip's end boundary pose is another's start pose."""
+def _clip_graph(name: str, segment_turns: bool = False) -> MotionGraph:
+    """The clip graph ``default`` or ``full``, with ``library.SEGMENT_TURN_TABLE`` if
+    ``segment_turns``: an edge wherever one clip's end boundary pose is another's start pose."""
     # The procedural library (about 0.1 s to import) loads only when a built-in graph is built.
     from motiontree.motion import library
 
     full = name == "full"
-    clipset = ClipSet.from_clips(library.builtin_clips(full, late))
-    dist = boundary_distances(builtin_boundaries(full, late))
+    clipset = ClipSet.from_clips(library.builtin_clips(full, segment_turns))
+    dist = boundary_distances(builtin_boundaries(full, segment_turns))
     edges = np.argwhere(dist < DEFAULTS.builtin_match_m)
     return MotionGraph.from_edges(
         clipset, edges, name=f"built-in {name} graph", source=f"builtin:{name}"

@@ -447,7 +447,7 @@ def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
     # The procedural library (about 0.1 s to import) loads only when a built-in clip is built.
     from motiontree.motion import library
 
-    motions = library.builtin_motions(full=True, late=True)
+    motions = library.builtin_motions(full=True, segment_turns=True)
     if cs.builtin not in motions:
         known = sorted(motions)
         raise _ClipProblem(
@@ -456,7 +456,7 @@ def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
             f"{_suggest(str(cs.builtin), known)}; built-in clips are: {', '.join(known)}",
         )
     motion = motions[cs.builtin]
-    base = next(c for c in library.builtin_clips(full=True, late=True) if c.name == cs.builtin)
+    base = next(c for c in library.builtin_clips(full=True, segment_turns=True) if c.name == cs.builtin)
     tags = base.tags if cs.tags is None else frozenset(cs.tags)
     heading = math.radians(cs.heading_offset_deg)
     if abs(motion.fps - fps) > 1e-6:

@@ -1,9 +1,10 @@
-"""The built-in motion library: 43 clips synthesised procedurally (no capture data ships).
+"""The built-in motion library: 47 clips synthesised procedurally (no capture data ships).
 
 ``CLIP_TABLE`` lists the 19 clips of ``builtin:default``; ``FULL_CLIP_TABLE`` adds
 ``EXTRA_CLIP_TABLE`` (jog, tight and pivot turns, sidesteps, backward walk) for
 ``builtin:full``. ``builtin_clips()`` and ``builtin_motions()`` give the 19, and with
-``full=True`` all 43.
+``full=True`` all 43; ``SEGMENT_TURN_TABLE`` holds the four turns the built-in graphs in
+segments add (``segment_turns=True``).
 
 Glossary:
 - Axes: +Y up, ground y = 0, metres, seconds, radians; heading 0 faces +Z and a positive
@@ -80,6 +81,10 @@ RISE_PITCH_RAD = -0.4
 # where, or just before, it starts.
 STEP_TURN = (11 / 30, 0.45, 0.3, 1)
 LATE_TURN = (0.82, 0.45, 0.6, 2, 0.75)
+# ``quick_*_45``: 45 degrees from where the walk cycle starts, over 0.4 s (two thirds round
+# 0.16 s in), slowing by 10 %: the turn a diagonal key asks for, done within the first step
+# where the 30 degree walking turns spread theirs over the whole cycle (half round 0.55 s in).
+QUICK_TURN = (0.0, 0.4, 0.1)
 
 
 @dataclass(frozen=True)
@@ -141,16 +146,23 @@ EXTRA_CLIP_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("jog_to_walk", JOG, WALK, ("walk", "jog")),
 )
 FULL_CLIP_TABLE = CLIP_TABLE + EXTRA_CLIP_TABLE
-# The sharp turns that start as the right foot lands, two cycles long: the built-in graphs
-# in segments add them (``builtin:default-segments``, ``builtin:full-segments``). Only a
-# planner that decides inside clips enters them in time; on a clip graph they are a walk and
-# a turn in one clip, and the clip-level tree took them where the walk and then
-# ``walk_*_90`` did better.
-LATE_CLIP_TABLE: tuple[ClipInfo, ...] = (
+# The turns the built-in graphs in segments add (``builtin:default-segments``,
+# ``builtin:full-segments``):
+# - ``late_*_90``: the sharp turns that start as the right foot lands, two cycles long. Only
+#   a planner that decides inside clips enters them in time; on a clip graph they are a walk
+#   and a turn in one clip, and the clip-level tree took them where the walk and then
+#   ``walk_*_90`` did better.
+# - ``quick_*_45``: 45 degrees within the first step (``QUICK_TURN``). A planner deciding
+#   every 0.2 s turns through the key's 45 degrees with one and walks on; on the clip graphs
+#   the experiments of the paper and the clip-level controllers (canned, mm) keep the 19 clips
+#   they are measured on.
+SEGMENT_TURN_TABLE: tuple[ClipInfo, ...] = (
     ClipInfo("late_left_90", WALK, WALK, ("walk", "turn")),
     ClipInfo("late_right_90", WALK, WALK, ("walk", "turn")),
+    ClipInfo("quick_left_45", WALK, WALK, ("walk", "turn")),
+    ClipInfo("quick_right_45", WALK, WALK, ("walk", "turn")),
 )
-CLIP_INFO = {c.name: c for c in FULL_CLIP_TABLE + LATE_CLIP_TABLE}
+CLIP_INFO = {c.name: c for c in FULL_CLIP_TABLE + SEGMENT_TURN_TABLE}
 
 
 # --- Shared pieces -------------------------------------------------------------------------
@@ -1083,6 +1095,8 @@ def build_motion(name: str, cfg: GaitConfig = DEFAULT_GAIT) -> Motion:
         "walk_left_90": lambda: _walk_turn(cfg, 90 * deg, "walk_left_90"),
         "late_left_90": lambda: _walk_turn(cfg, 90 * deg, "late_left_90", *LATE_TURN),
         "late_right_90": lambda: _walk_turn(cfg, -90 * deg, "late_right_90", *LATE_TURN),
+        "quick_left_45": lambda: _walk_turn(cfg, 45 * deg, "quick_left_45", *QUICK_TURN),
+        "quick_right_45": lambda: _walk_turn(cfg, -45 * deg, "quick_right_45", *QUICK_TURN),
         "walk_right_30": lambda: _walk(cfg, -30 * deg, 1, 0.05, "walk_right_30"),
         "walk_right_90": lambda: _walk_turn(cfg, -90 * deg, "walk_right_90"),
         "walk_stop": lambda: _walk_stop(cfg),
@@ -1145,19 +1159,20 @@ def _motion(name: str) -> Motion:
     return m
 
 
-def _table(full: bool, late: bool = False) -> tuple[ClipInfo, ...]:
-    return (FULL_CLIP_TABLE if full else CLIP_TABLE) + (LATE_CLIP_TABLE if late else ())
+def _table(full: bool, segment_turns: bool = False) -> tuple[ClipInfo, ...]:
+    extra = SEGMENT_TURN_TABLE if segment_turns else ()
+    return (FULL_CLIP_TABLE if full else CLIP_TABLE) + extra
 
 
-def builtin_motions(full: bool = False, late: bool = False) -> dict[str, Motion]:
+def builtin_motions(full: bool = False, segment_turns: bool = False) -> dict[str, Motion]:
     """Every built-in clip as a ``Motion`` with one extra last frame (the successor's first).
 
     The 19 clips of ``CLIP_TABLE``, or with ``full`` every clip of ``FULL_CLIP_TABLE``; with
-    ``late`` the ``LATE_CLIP_TABLE`` after them.
+    ``segment_turns`` the ``SEGMENT_TURN_TABLE`` after them.
     Deterministic and cached; the dict is new on every call, the motions (read-only arrays)
     are shared.
     """
-    return {c.name: _motion(c.name) for c in _table(full, late)}
+    return {c.name: _motion(c.name) for c in _table(full, segment_turns)}
 
 
 @cache
@@ -1166,11 +1181,12 @@ def _clip(name: str) -> Clip:
     return clip_from_motion(m, 0, m.n_frames - 1, name, CLIP_INFO[name].tags, source="builtin")
 
 
-def builtin_clips(full: bool = False, late: bool = False) -> list[Clip]:
+def builtin_clips(full: bool = False, segment_turns: bool = False) -> list[Clip]:
     """The 19 built-in clips in ``CLIP_TABLE`` order, or with ``full`` all of
-    ``FULL_CLIP_TABLE`` (the 19 first); with ``late`` the ``LATE_CLIP_TABLE`` after them;
+    ``FULL_CLIP_TABLE`` (the 19 first); with ``segment_turns`` the ``SEGMENT_TURN_TABLE``
+    after them;
     cached and deterministic."""
-    return [_clip(c.name) for c in _table(full, late)]
+    return [_clip(c.name) for c in _table(full, segment_turns)]
 
 
 def builtin_skeleton() -> Motion:
