@@ -68,7 +68,7 @@ class SegmentConfig:
     min_transition_s: float = 0.1  # a blend shorter than this would pop
     exit_threshold_m: float = 0.05  # pose distance of an exit, metres (see the glossary)
     velocity_weight_s: float = 0.05  # seconds; joint velocity difference weight (m/s)
-    max_exits: int = 6  # exits kept per decision point, best first, one per target clip
+    max_exits: int = 8  # exits kept per decision point, best first, one per target clip
     # Exits whose planted feet still slide further than this (after foot locking, over the
     # transition and the frame after it, ``transition_slide``) are left out. At 2 cm the
     # trajectory tree on builtin:open took 18 s to a goal it reached in 6 s: exits into the
