@@ -286,3 +286,36 @@ def test_a_tree_copy_reads_as_the_tree_did_when_copied(segmented, open_world):
         np.testing.assert_array_equal(getattr(later, field), getattr(now, field), err_msg=field)
     assert now.on_best_branch.sum() > 1
     assert not np.array_equal(p.snapshot().node, now.node)
+
+
+def test_the_motion_playing_goes_on_unless_another_beats_it_by_the_bonus(segmented, open_world):
+    """A child of the root that continues the motion playing scores ``keep_bonus`` more than
+    its best open leaf, and only it: walking on toward +Z with the key turned 90 degrees to
+    the right, a turn wins on its own score, and the walk wins once the bonus exceeds the
+    gap (the tree is the same: the bonus changes no growth)."""
+    g = segmented.graph
+
+    def grown(keep_bonus: float) -> Planner:
+        p = _planner(segmented, open_world, keep_bonus=keep_bonus)
+        p.grow(TestBudget(3_000))
+        p.set_command(np.array([-1.0, 0.0]))
+        p.grow(TestBudget(400))
+        return p
+
+    plain = grown(0.0)
+    nodes, raw = plain.branch_scores()
+    going_on = int(g.continuation[plain.root_clip])
+    clips = plain.arrays["clip"][nodes]
+    on = np.flatnonzero(clips == going_on)
+    assert len(on) == 1 and np.isfinite(raw[on[0]])
+    best = int(np.argmax(raw))
+    assert best != on[0] and "right" in g.names[clips[best]]
+    gap = float(raw[best] - raw[on[0]])
+    for bonus, wins in ((gap + 0.1, on[0]), (max(gap - 0.1, 0.05), best)):
+        p = grown(bonus)
+        n2, s2 = p.branch_scores()
+        np.testing.assert_array_equal(n2, nodes)
+        ok = np.isfinite(raw)
+        np.testing.assert_array_equal(np.isfinite(s2), ok)
+        np.testing.assert_allclose(s2[ok] - raw[ok], np.where(clips == going_on, bonus, 0.0)[ok])
+        assert p.best_child() == int(nodes[wins])

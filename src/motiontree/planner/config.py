@@ -34,7 +34,8 @@ Glossary:
   the good ones stop. The tree is cut off ``horizon_s`` seconds below the root's end.
   Selection: among the root's children whose subtree holds an open leaf at least ``safe_s``
   seconds ahead (or as far as any child's reaches, if none does), the one holding the open
-  leaf of highest log priority.
+  leaf of highest log priority, with ``keep_bonus`` added for the child that continues the
+  root's motion (``MotionGraph.continuation``).
 """
 
 from __future__ import annotations
@@ -61,6 +62,9 @@ class PlannerConfig:
     # Trajectory matching (strategy 5; see the module docstring).
     horizon_s: float = 8.0  # timed strategies grow no node ending later than this
     safe_s: float = 3.0  # a choice must be proven free this far ahead, where any choice is
+    # Selection adds this to the score of the child going on with the motion playing (timed
+    # strategies): near-equal branches must not flip the avatar between two motions.
+    keep_bonus: float = 1.0
     time_reward_per_s: float = 4.0
     trajectory_sigma_m: float = 0.5
     trajectory_heading_weight: float = 1.0

@@ -147,8 +147,10 @@ class TreeSnapshot:
 
 
 def _branch_scores(tree: K.TreeArrays, prio: K.PrioArrays, timed: bool, max_depth: int,
-                   safe_s: float, max_children: int) -> tuple[np.ndarray, np.ndarray]:
-    """``Planner.branch_scores`` of the tree stored in ``tree``."""
+                   safe_s: float, max_children: int, cont: np.ndarray | None = None,
+                   keep_bonus: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``Planner.branch_scores`` of the tree stored in ``tree``; ``cont`` is the graph's
+    continuation of each clip (-1: none), for ``keep_bonus``."""
     out_child = np.empty(max_children, dtype=np.int64)
     out_score = np.empty(max_children, dtype=np.float64)
     if not timed:
@@ -162,6 +164,12 @@ def _branch_scores(tree: K.TreeArrays, prio: K.PrioArrays, timed: bool, max_dept
         # not win on a good-looking start.
         need = min(safe_s, float(reach.max()))
         score = np.where(reach >= need - 1e-6, score, -np.inf)
+    if m and keep_bonus > 0.0 and cont is not None:
+        # The motion playing goes on unless another is better by the bonus: near-equal
+        # scores must not flip the avatar between starting and standing at every decision.
+        going_on = cont[tree.clip[tree.meta[K.M_ROOT]]]
+        if going_on >= 0:
+            score = np.where(tree.clip[out_child[:m]] == going_on, score + keep_bonus, score)
     return out_child[:m], score
 
 
@@ -187,6 +195,8 @@ class TreeCopy:
     max_depth: int
     safe_s: float
     max_children: int
+    cont: np.ndarray | None = None
+    keep_bonus: float = 0.0
 
     @property
     def size(self) -> int:
@@ -209,7 +219,8 @@ class TreeCopy:
         depth = a.depth[order] - a.depth[root]
         best_branch = np.zeros(m, dtype=bool)
         chosen = _best_of(*_branch_scores(a, self.prio, self.timed, self.max_depth,
-                                          self.safe_s, self.max_children))
+                                          self.safe_s, self.max_children, self.cont,
+                                          self.keep_bonus))
         if chosen >= 0:
             best = pos[chosen]
             # Pre-order: a subtree is the run of nodes after it until depth returns to its own.
@@ -345,6 +356,7 @@ class Planner:
             and not self._timed
         )
         self._cont = cont
+        self._keep_bonus = c.keep_bonus if self.strategy.timed else 0.0
         # Crouching costs where standing would do as well (a player who lets go of the keys
         # expects the avatar to stand, not to squat).
         crouch = np.zeros(n_clips, dtype=np.float64)
@@ -668,7 +680,8 @@ class Planner:
         Timed strategies score a child by the best open leaf below it, and a child whose open
         leaves do not reach ``safe_s`` ahead (or as far as any child's do) scores ``-inf``."""
         return _branch_scores(self._tree, self._prio, self.strategy.timed,
-                              self.config.max_depth, self.config.safe_s, self._max_children)
+                              self.config.max_depth, self.config.safe_s, self._max_children,
+                              self._cont, self._keep_bonus)
 
     def best_child(self) -> int:
         """The child of the root ``select_next`` would choose now; -1 when there is none."""
@@ -690,7 +703,7 @@ class Planner:
     def _tree_view(self, tree: K.TreeArrays, prio: K.PrioArrays) -> TreeCopy:
         self._require_started()
         return TreeCopy(tree, prio, self.strategy.timed, self.config.max_depth,
-                        self.config.safe_s, self._max_children)
+                        self.config.safe_s, self._max_children, self._cont, self._keep_bonus)
 
     def is_free(self, clip: int, pose: np.ndarray, t_s: float | None = None) -> bool:
         """Whether ``clip`` played from world ``pose (3,)`` is collision-free (one test), in a
