@@ -862,7 +862,8 @@ def test_unknown_builtin_clip_is_an_error_listing_the_library(tmp_path: Path) ->
     (p,) = validate_graph(spec)
     assert p.kind == "unknown-builtin" and p.severity == "error"
     assert p.message.startswith("clip 'w': no built-in clip named 'wlak' (did you mean 'walk'?)")
-    assert p.message.endswith(", ".join(sorted(c.name for c in FULL_CLIP_TABLE + SEGMENT_TURN_TABLE)))
+    every = FULL_CLIP_TABLE + SEGMENT_TURN_TABLE
+    assert p.message.endswith(", ".join(sorted(c.name for c in every)))
 
 
 def test_spec_may_name_clips_of_the_full_library(tmp_path: Path) -> None:

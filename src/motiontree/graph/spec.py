@@ -456,7 +456,8 @@ def _builtin_clip(cs: ClipSpec, fps: float) -> tuple[Clip, Boundary]:
             f"{_suggest(str(cs.builtin), known)}; built-in clips are: {', '.join(known)}",
         )
     motion = motions[cs.builtin]
-    base = next(c for c in library.builtin_clips(full=True, segment_turns=True) if c.name == cs.builtin)
+    every = library.builtin_clips(full=True, segment_turns=True)
+    base = next(c for c in every if c.name == cs.builtin)
     tags = base.tags if cs.tags is None else frozenset(cs.tags)
     heading = math.radians(cs.heading_offset_deg)
     if abs(motion.fps - fps) > 1e-6:
