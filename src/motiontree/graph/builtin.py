@@ -9,10 +9,10 @@ Glossary:
   distance (metres, mean over joints).
 - ``builtin:full`` does the same over every clip of ``library.FULL_CLIP_TABLE``: the 19
   first, then the jog, tight turns, pivots, sidesteps and backward walk (and the JOG class).
-- ``builtin:default-segments`` and ``builtin:full-segments``: those graphs with the two
+- ``builtin:default-segments`` and ``builtin:full-segments``: those graphs with the four
   ``library.SEGMENT_TURN_TABLE`` turns (which only a planner deciding inside clips enters in
   time), cut into decision points at most 0.25 s apart (``graph.segments``; built on first
-  use, about 8 and 20 s of processor time here).
+  use, about 10 and 22 s of processor time here).
 - Every built-in graph is built once per version of the code and kept on disk
   (``graph.cache``); later processes read it in a fraction of a second.
 """

@@ -82,7 +82,7 @@ RISE_PITCH_RAD = -0.4
 STEP_TURN = (11 / 30, 0.45, 0.3, 1)
 LATE_TURN = (0.82, 0.45, 0.6, 2, 0.75)
 # ``quick_*_45``: 45 degrees from where the walk cycle starts, over 0.4 s (two thirds round
-# 0.16 s in), slowing by 10 %: the turn a diagonal key asks for, done within the first step
+# 0.17-0.2 s in), slowing by 10 %: the turn a diagonal key asks for, done within the first step
 # where the 30 degree walking turns spread theirs over the whole cycle (half round 0.55 s in).
 QUICK_TURN = (0.0, 0.4, 0.1)
 
